@@ -1,0 +1,103 @@
+// Time integrators over a particle index range: Gear predictor-corrector (six values, fifth
+// order) and velocity Verlet, each split into predict and correct as in the paper's flowchart.
+#pragma once
+
+#include <cstddef>
+
+#include "engine/particles.hpp"
+
+namespace grainflow {
+
+enum class IntegratorKind { gear, verlet };
+
+// Gear corrector coefficients for a second-order ODE, six values. Allen & Tildesley, Computer
+// Simulation of Liquids (1987), appendix E / Fiche F.2; c0 = 3/16 instead of 3/20 because the
+// forces depend on velocity (damping), as recommended there and in Poschel & Schwager (2005).
+struct GearCoefficients {
+  static constexpr double c0 = 3.0 / 16.0, c1 = 251.0 / 360.0, c2 = 1.0, c3 = 11.0 / 18.0,
+                          c4 = 1.0 / 6.0, c5 = 1.0 / 60.0;
+};
+
+// Derivatives are stored unscaled (x, v, a, da/dt, ...), so the corrector factors below are
+// c_k * k! / (2 dt^(k-2)).
+struct GearFactors {
+  double dt, h2, h3, h4, h5;       // dt^k / k!
+  double k0, k1, k3, k4, k5;       // corrector multipliers of delta-a
+  explicit GearFactors(double step) : dt(step) {
+    using C = GearCoefficients;
+    h2 = dt * dt / 2.0;
+    h3 = h2 * dt / 3.0;
+    h4 = h3 * dt / 4.0;
+    h5 = h4 * dt / 5.0;
+    k0 = C::c0 * h2;
+    k1 = C::c1 * dt / 2.0;
+    k3 = C::c3 * 3.0 / dt;
+    k4 = C::c4 * 12.0 / (dt * dt);
+    k5 = C::c5 * 60.0 / (dt * dt * dt);
+  }
+};
+
+template <class T>
+inline void gear_predict_one(T& x, T& v, T& a, T& b, T& c, T& e, const GearFactors& g) {
+  const double dt = g.dt;
+  x += v * dt + a * g.h2 + b * g.h3 + c * g.h4 + e * g.h5;
+  v += a * dt + b * g.h2 + c * g.h3 + e * g.h4;
+  a += b * dt + c * g.h2 + e * g.h3;
+  b += c * dt + e * g.h2;
+  c += e * dt;
+}
+
+template <class T>
+inline void gear_correct_one(T& x, T& v, T& a, T& b, T& c, T& e, const T& a_new, const GearFactors& g) {
+  const T da = a_new - a;
+  x += da * g.k0;
+  v += da * g.k1;
+  a = a_new;
+  b += da * g.k3;
+  c += da * g.k4;
+  e += da * g.k5;
+}
+
+template <int D>
+void predict_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
+  if (kind == IntegratorKind::gear) {
+    const GearFactors g(dt);
+    for (std::size_t i = begin; i < end; ++i) {
+      gear_predict_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], g);
+      gear_predict_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], g);
+    }
+  } else {
+    // Velocity Verlet, kick-drift; forces then see the half-step velocity (as LAMMPS does).
+    const double h = 0.5 * dt;
+    for (std::size_t i = begin; i < end; ++i) {
+      p.v[i] += p.d2[i] * h;
+      p.x[i] += p.v[i] * dt;
+      p.w[i] += p.q2[i] * h;
+      p.q[i] += p.w[i] * dt;
+    }
+  }
+}
+
+// Requires p.f / p.tau to hold the total force and torque of this step.
+template <int D>
+void correct_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
+  if (kind == IntegratorKind::gear) {
+    const GearFactors g(dt);
+    for (std::size_t i = begin; i < end; ++i) {
+      const Vec<D> a = p.f[i] * p.inv_mass[i];
+      const Spin<D> alpha = p.tau[i] * p.inv_inertia[i];
+      gear_correct_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], a, g);
+      gear_correct_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], alpha, g);
+    }
+  } else {
+    const double h = 0.5 * dt;
+    for (std::size_t i = begin; i < end; ++i) {
+      p.d2[i] = p.f[i] * p.inv_mass[i];
+      p.v[i] += p.d2[i] * h;
+      p.q2[i] = p.tau[i] * p.inv_inertia[i];
+      p.w[i] += p.q2[i] * h;
+    }
+  }
+}
+
+}  // namespace grainflow

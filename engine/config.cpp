@@ -1,0 +1,370 @@
+// Reads the TOML configuration into Config. Every key is looked up through Reader, which
+// records what it consumed; whatever is left over is reported as an unknown key.
+#include "engine/config.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "engine/errors.hpp"
+
+namespace grainflow {
+namespace {
+
+std::string show(const toml::node& n) {
+  std::ostringstream os;
+  if (auto s = n.as_string()) os << '"' << s->get() << '"';
+  else if (n.is_table()) os << "(a table)";
+  else if (n.is_array()) os << "(an array)";
+  else if (auto i = n.as_integer()) os << i->get();
+  else if (auto f = n.as_floating_point()) os << f->get();
+  else if (auto b = n.as_boolean()) os << (b->get() ? "true" : "false");
+  else os << "(a date/time)";
+  return os.str();
+}
+
+class Reader {
+ public:
+  Reader(toml::table& root, std::string source) : root_(root), source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) const {
+    throw InputError(source_ + ": key '" + key + "' = " + value + ": " + why);
+  }
+
+  const toml::node* find(const std::string& section, const std::string& key) {
+    used_.insert(section + "." + key);
+    auto* sec = root_.get(section);
+    if (!sec) return nullptr;
+    auto* t = sec->as_table();
+    if (!t) fail(section, show(*sec), "must be a table [" + section + "]");
+    return t->get(key);
+  }
+
+  double number(const std::string& s, const std::string& k, double def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    double v;
+    if (auto f = n->as_floating_point()) v = f->get();
+    else if (auto i = n->as_integer()) v = static_cast<double>(i->get());
+    else fail(s + "." + k, show(*n), "must be a number");
+    if (!std::isfinite(v)) fail(s + "." + k, show(*n), "must be finite");
+    return v;
+  }
+  long integer(const std::string& s, const std::string& k, long def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto i = n->as_integer()) return static_cast<long>(i->get());
+    fail(s + "." + k, show(*n), "must be an integer");
+  }
+  bool boolean(const std::string& s, const std::string& k, bool def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto b = n->as_boolean()) return b->get();
+    fail(s + "." + k, show(*n), "must be true or false");
+  }
+  std::string string(const std::string& s, const std::string& k, const std::string& def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto str = n->as_string()) return str->get();
+    fail(s + "." + k, show(*n), "must be a string");
+  }
+  template <class E, std::size_t N>
+  E choice(const std::string& s, const std::string& k, E def, const std::array<std::pair<const char*, E>, N>& names) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    std::string all;
+    if (auto str = n->as_string()) {
+      for (auto& [name, e] : names)
+        if (str->get() == name) return e;
+    }
+    for (auto& [name, e] : names) all += std::string(all.empty() ? "" : ", ") + name;
+    fail(s + "." + k, show(*n), "must be one of " + all);
+  }
+  std::array<double, 2> vec2(const std::string& s, const std::string& k, std::array<double, 2> def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    auto* a = n->as_array();
+    if (!a || a->size() != 2) fail(s + "." + k, show(*n), "must be an array of 2 numbers");
+    std::array<double, 2> out{};
+    for (std::size_t i = 0; i < 2; ++i) {
+      const auto& e = *a->get(i);
+      if (auto f = e.as_floating_point()) out[i] = f->get();
+      else if (auto in = e.as_integer()) out[i] = static_cast<double>(in->get());
+      else fail(s + "." + k, show(*n), "must be an array of 2 numbers");
+      if (!std::isfinite(out[i])) fail(s + "." + k, show(*n), "must be finite");
+    }
+    return out;
+  }
+
+  void reject_unknown() const {
+    for (auto& [sec, node] : root_) {
+      const std::string s(sec.str());
+      auto* t = node.as_table();
+      if (!t) fail(s, show(node), "unknown top-level key (expected a [section])");
+      bool known_section = false;
+      for (auto& u : used_)
+        if (u.rfind(s + ".", 0) == 0) known_section = true;
+      if (!known_section) throw InputError(source_ + ": unknown section [" + s + "]");
+      for (auto& [key, val] : *t) {
+        const std::string full = s + "." + std::string(key.str());
+        if (!used_.count(full)) fail(full, show(val), "unknown key");
+      }
+    }
+  }
+
+ private:
+  toml::table& root_;
+  std::string source_;
+  std::set<std::string> used_;
+};
+
+// Checks with the key and value in the message.
+struct Check {
+  const Reader& r;
+  void positive(const char* key, double v) const {
+    if (!(v > 0)) r.fail(key, fmt(v), "must be > 0");
+  }
+  void non_negative(const char* key, double v) const {
+    if (!(v >= 0)) r.fail(key, fmt(v), "must be >= 0");
+  }
+  void below(const char* key, double v, double hi) const {
+    if (!(v < hi)) r.fail(key, fmt(v), "must be < " + fmt(hi));
+  }
+  static std::string fmt(double v) {
+    std::ostringstream os;
+    os.precision(17);
+    os << v;
+    return os.str();
+  }
+};
+
+void apply_override(toml::table& root, const std::string& item, const std::string& source) {
+  const auto eq = item.find('=');
+  const auto dot = item.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq)
+    throw InputError("--set '" + item + "': expected section.key=value");
+  const std::string section = item.substr(0, dot), key = item.substr(dot + 1, eq - dot - 1),
+                    value = item.substr(eq + 1);
+  if (section.empty() || key.empty()) throw InputError("--set '" + item + "': expected section.key=value");
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{{"v", value}};  // a bare word is a string
+  }
+  auto* sec = root.get(section);
+  if (!sec) {
+    root.insert(section, toml::table{});
+    sec = root.get(section);
+  }
+  if (!sec->is_table()) throw InputError(source + ": --set " + item + ": '" + section + "' is not a section");
+  sec->as_table()->insert_or_assign(key, *parsed.get("v"));
+}
+
+}  // namespace
+
+Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    throw InputError(source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) +
+                     ": malformed TOML: " + std::string(e.description()));
+  }
+  for (auto& o : overrides) apply_override(root, o, source);
+
+  Config c;
+  c.source = source;
+  Reader r(root, source);
+  Check ck{r};
+
+  auto& sim = c.simulation;
+  sim.steps = r.integer("simulation", "steps", sim.steps);
+  if (sim.steps < 0) r.fail("simulation.steps", std::to_string(sim.steps), "must be >= 0");
+  sim.dt = r.number("simulation", "dt", sim.dt);
+  if (r.find("simulation", "dt") && !(sim.dt > 0)) ck.positive("simulation.dt", sim.dt);
+  sim.dt_fraction = r.number("simulation", "dt_fraction", sim.dt_fraction);
+  if (r.find("simulation", "dt_fraction")) ck.positive("simulation.dt_fraction", sim.dt_fraction);
+  sim.allow_large_dt = r.boolean("simulation", "allow_large_dt", sim.allow_large_dt);
+  sim.integrator = r.choice("simulation", "integrator", sim.integrator,
+                            std::array{std::pair{"gear", IntegratorKind::gear}, std::pair{"verlet", IntegratorKind::verlet}});
+  sim.detector = r.choice("simulation", "detector", sim.detector,
+                          std::array{std::pair{"all-pairs", DetectorKind::all_pairs},
+                                     std::pair{"verlet-list", DetectorKind::verlet_list},
+                                     std::pair{"cells", DetectorKind::cells}});
+  if (sim.dt_fraction < 0) sim.dt_fraction = sim.integrator == IntegratorKind::gear ? 0.005 : 0.1;
+  sim.trace_every = r.integer("simulation", "trace_every", sim.trace_every);
+  if (sim.trace_every < 1) r.fail("simulation.trace_every", std::to_string(sim.trace_every), "must be >= 1");
+  sim.energy_budget = r.boolean("simulation", "energy_budget", sim.energy_budget);
+  sim.max_overlap = r.number("simulation", "max_overlap", sim.max_overlap);
+  ck.positive("simulation.max_overlap", sim.max_overlap);
+  sim.quiet = r.boolean("simulation", "quiet", sim.quiet);
+
+  auto& p = c.particles;
+  p.file = r.string("particles", "file", p.file);
+  p.count = r.integer("particles", "count", p.count);
+  p.radius = r.number("particles", "radius", p.radius);
+  ck.positive("particles.radius", p.radius);
+  p.polydispersity = r.number("particles", "polydispersity", p.polydispersity);
+  ck.non_negative("particles.polydispersity", p.polydispersity);
+  ck.below("particles.polydispersity", p.polydispersity, 1.0);
+  p.density = r.number("particles", "density", p.density);
+  ck.positive("particles.density", p.density);
+  p.layout = r.choice("particles", "layout", p.layout,
+                      std::array{std::pair{"lattice", std::string("lattice")}, std::pair{"random", std::string("random")}});
+  p.gap = r.number("particles", "gap", p.gap);
+  ck.non_negative("particles.gap", p.gap);
+  const long seed = r.integer("particles", "seed", static_cast<long>(p.seed));
+  if (seed < 0) r.fail("particles.seed", std::to_string(seed), "must be >= 0");
+  p.seed = static_cast<std::uint64_t>(seed);
+  p.velocity_spread = r.number("particles", "velocity_spread", p.velocity_spread);
+  ck.non_negative("particles.velocity_spread", p.velocity_spread);
+  p.intruder_factor = r.number("particles", "intruder_factor", p.intruder_factor);
+  ck.non_negative("particles.intruder_factor", p.intruder_factor);
+  p.max_start_overlap = r.number("particles", "max_start_overlap", p.max_start_overlap);
+  ck.non_negative("particles.max_start_overlap", p.max_start_overlap);
+  if (p.file.empty() && p.count < 1) r.fail("particles.count", std::to_string(p.count), "must be >= 1 (or give particles.file)");
+
+  auto read_law = [&](const char* sec, ContactParams def) {
+    const std::string s(sec);
+    ContactParams law = def;
+    law.kn = r.number(s, "kn", law.kn);
+    ck.positive((s + ".kn").c_str(), law.kn);
+    law.kt = r.number(s, "kt", law.kt);
+    ck.non_negative((s + ".kt").c_str(), law.kt);
+    law.zeta = r.number(s, "damping", law.zeta);
+    ck.non_negative((s + ".damping").c_str(), law.zeta);
+    law.gamma_t = r.number(s, "tangential_damping", law.gamma_t);
+    ck.non_negative((s + ".tangential_damping").c_str(), law.gamma_t);
+    law.mu = r.number(s, "friction", law.mu);
+    ck.non_negative((s + ".friction").c_str(), law.mu);
+    return law;
+  };
+  c.material.grain = read_law("material", ContactParams{});
+  c.material.wall = read_law("walls", c.material.grain);  // [walls] defaults to the grain law
+
+  auto& b = c.box;
+  b.width = r.number("box", "width", b.width);
+  ck.positive("box.width", b.width);
+  b.height = r.number("box", "height", b.height);
+  ck.positive("box.height", b.height);
+  b.walls[0] = r.boolean("box", "bottom", b.walls[0]);
+  b.walls[1] = r.boolean("box", "top", b.walls[1]);
+  b.walls[2] = r.boolean("box", "left", b.walls[2]);
+  b.walls[3] = r.boolean("box", "right", b.walls[3]);
+
+  auto& sh = c.shaking;
+  sh.gamma = r.number("shaking", "gamma", sh.gamma);
+  ck.non_negative("shaking.gamma", sh.gamma);
+  const bool has_amp = r.find("shaking", "amplitude") != nullptr;
+  sh.amplitude = r.number("shaking", "amplitude", sh.amplitude);
+  if (has_amp) ck.non_negative("shaking.amplitude", sh.amplitude);
+  if (has_amp && r.find("shaking", "gamma")) r.fail("shaking.amplitude", Check::fmt(sh.amplitude), "give either shaking.gamma or shaking.amplitude, not both");
+  sh.period = r.number("shaking", "period", sh.period);
+  ck.non_negative("shaking.period", sh.period);
+  sh.period_steps = r.integer("shaking", "period_steps", sh.period_steps);
+  if (sh.period_steps < 0) r.fail("shaking.period_steps", std::to_string(sh.period_steps), "must be >= 0");
+  if (sh.period > 0 && sh.period_steps > 0) r.fail("shaking.period", Check::fmt(sh.period), "give either shaking.period or shaking.period_steps, not both");
+  if ((sh.gamma > 0 || sh.amplitude > 0) && sh.period == 0 && sh.period_steps == 0)
+    r.fail("shaking.period", "0", "shaking needs shaking.period or shaking.period_steps");
+  sh.start_time = r.number("shaking", "start_time", sh.start_time);
+  ck.non_negative("shaking.start_time", sh.start_time);
+  sh.start_steps = r.integer("shaking", "start_steps", sh.start_steps);
+  if (sh.start_steps < 0) r.fail("shaking.start_steps", std::to_string(sh.start_steps), "must be >= 0");
+
+  sh.start_phase = r.number("shaking", "start_phase", sh.start_phase);
+  if (!(sh.start_phase >= 0 && sh.start_phase < 1)) r.fail("shaking.start_phase", Check::fmt(sh.start_phase), "must be in [0, 1)");
+
+  c.gravity = r.vec2("gravity", "vector", c.gravity);
+
+  auto& nb = c.neighbours;
+  nb.skin = r.number("neighbours", "skin", nb.skin);
+  if (r.find("neighbours", "skin")) ck.non_negative("neighbours.skin", nb.skin);
+  nb.rebuild_every = r.integer("neighbours", "rebuild_every", nb.rebuild_every);
+  if (nb.rebuild_every < 0) r.fail("neighbours.rebuild_every", std::to_string(nb.rebuild_every), "must be >= 0");
+  nb.insertion = r.choice("neighbours", "cell_insertion", nb.insertion,
+                          std::array{std::pair{"counting", CellInsertion::counting}, std::pair{"concurrent", CellInsertion::concurrent}});
+
+  auto& par = c.parallel;
+  par.backend = r.choice("parallel", "backend", par.backend,
+                         std::array{std::pair{"serial", BackendKind::serial}, std::pair{"tbb", BackendKind::tbb},
+                                    std::pair{"openmp", BackendKind::openmp}});
+  par.threads = static_cast<int>(r.integer("parallel", "threads", par.threads));
+  if (par.threads < 1 || par.threads > 1024) r.fail("parallel.threads", std::to_string(par.threads), "must be in 1..1024");
+  par.schedule = r.choice("parallel", "schedule", par.schedule,
+                          std::array{std::pair{"static", std::string("static")}, std::pair{"dynamic", std::string("dynamic")},
+                                     std::pair{"guided", std::string("guided")}});
+  par.chunk = static_cast<int>(r.integer("parallel", "chunk", par.chunk));
+  if (par.chunk < 0) r.fail("parallel.chunk", std::to_string(par.chunk), "must be >= 0");
+  par.partitioner = r.choice("parallel", "partitioner", par.partitioner,
+                             std::array{std::pair{"auto", std::string("auto")}, std::pair{"simple", std::string("simple")},
+                                        std::pair{"static", std::string("static")}, std::pair{"affinity", std::string("affinity")}});
+  par.grain = r.integer("parallel", "grain", par.grain);
+  if (par.grain < 1) r.fail("parallel.grain", std::to_string(par.grain), "must be >= 1");
+  par.force_mode = r.choice("parallel", "force_mode", par.force_mode,
+                            std::array{std::pair{"pair-twice", ForceMode::pair_twice}, std::pair{"slots", ForceMode::slots}});
+
+  auto& o = c.output;
+  o.vtk = r.boolean("output", "vtk", o.vtk);
+  o.every = r.integer("output", "every", o.every);
+  if (o.every < 0) r.fail("output.every", std::to_string(o.every), "must be >= 0");
+  o.interval = r.number("output", "interval", o.interval);
+  ck.non_negative("output.interval", o.interval);
+  o.strobe_phase = r.number("output", "strobe_phase", o.strobe_phase);
+  if (r.find("output", "strobe_phase") && !(o.strobe_phase >= 0 && o.strobe_phase < 1))
+    r.fail("output.strobe_phase", Check::fmt(o.strobe_phase), "must be in [0, 1)");
+  o.contacts = r.boolean("output", "contacts", o.contacts);
+  o.checkpoint_every = r.integer("output", "checkpoint_every", o.checkpoint_every);
+  if (o.checkpoint_every < 0) r.fail("output.checkpoint_every", std::to_string(o.checkpoint_every), "must be >= 0");
+  o.checkpoint_interval = r.number("output", "checkpoint_interval", o.checkpoint_interval);
+  ck.non_negative("output.checkpoint_interval", o.checkpoint_interval);
+  o.final_state = r.boolean("output", "final_state", o.final_state);
+
+  auto& ob = c.observe;
+  ob.convection_nx = static_cast<int>(r.integer("observe", "convection_nx", ob.convection_nx));
+  ob.convection_ny = static_cast<int>(r.integer("observe", "convection_ny", ob.convection_ny));
+  if (ob.convection_nx < 0 || ob.convection_nx > 4096) r.fail("observe.convection_nx", std::to_string(ob.convection_nx), "must be in 0..4096");
+  if (ob.convection_ny < 0 || ob.convection_ny > 4096) r.fail("observe.convection_ny", std::to_string(ob.convection_ny), "must be in 0..4096");
+  ob.convection_every = r.integer("observe", "convection_every", ob.convection_every);
+  if (ob.convection_every < 1) r.fail("observe.convection_every", std::to_string(ob.convection_every), "must be >= 1");
+  ob.convection_phase = r.number("observe", "convection_phase", ob.convection_phase);
+  if (r.find("observe", "convection_phase") && !(ob.convection_phase >= 0 && ob.convection_phase < 1))
+    r.fail("observe.convection_phase", Check::fmt(ob.convection_phase), "must be in [0, 1)");
+
+  r.reject_unknown();
+  std::ostringstream os;
+  os << root;
+  c.toml_text = os.str();
+  return c;
+}
+
+Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open config file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), path, overrides);
+}
+
+const char* to_string(DetectorKind d) {
+  switch (d) {
+    case DetectorKind::all_pairs: return "all-pairs";
+    case DetectorKind::verlet_list: return "verlet-list";
+    default: return "cells";
+  }
+}
+const char* to_string(BackendKind b) {
+  switch (b) {
+    case BackendKind::serial: return "serial";
+    case BackendKind::tbb: return "tbb";
+    default: return "openmp";
+  }
+}
+const char* to_string(IntegratorKind i) { return i == IntegratorKind::gear ? "gear" : "verlet"; }
+const char* to_string(ForceMode f) { return f == ForceMode::pair_twice ? "pair-twice" : "slots"; }
+
+}  // namespace grainflow

@@ -1,0 +1,129 @@
+// Plain configuration structs, read from TOML with every key validated (unknown keys are
+// errors) and `section.key=value` overrides applied first. Errors name the key and value.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "algorithms/contact_law.hpp"
+#include "algorithms/integrators.hpp"
+
+namespace grainflow {
+
+enum class DetectorKind { all_pairs, verlet_list, cells };
+enum class BackendKind { serial, tbb, openmp };
+enum class ForceMode { pair_twice, slots };  // paper's action+reaction per particle, or one slot per contact
+enum class CellInsertion { counting, concurrent };
+
+struct SimulationConfig {
+  long steps = 1000;
+  double dt = 0.0;           // 0: dt_fraction * collision time of the lightest pair
+  // dt = dt_fraction * t_c when dt is not given. Default (< 0): 0.1 (the paper) for velocity
+  // Verlet, 0.005 for Gear, which gains energy in critically damped dense beds at coarser steps
+  // (measured, see README "Time step").
+  double dt_fraction = -1.0;
+  bool allow_large_dt = false;
+  IntegratorKind integrator = IntegratorKind::gear;
+  DetectorKind detector = DetectorKind::cells;
+  long trace_every = 100;
+  bool energy_budget = false;
+  double max_overlap = 0.5;  // run-time guard: overlap / smaller radius
+  bool quiet = false;
+};
+
+struct ParticlesConfig {
+  long count = 0;
+  double radius = 1.0;          // mean radius
+  double polydispersity = 0.0;  // radii uniform in radius * (1 +- polydispersity)
+  double density = 1.0 / 3.14159265358979323846;  // per area: m = rho pi r^2
+  std::string layout = "lattice";  // lattice | random
+  double gap = 0.05;            // lattice spacing = 2 r_max (1 + gap)
+  std::uint64_t seed = 1;
+  double velocity_spread = 0.0;  // initial velocity components uniform in +- this
+  std::string file;              // CSV x,y,radius[,vx,vy,omega]; replaces the generator
+  double intruder_factor = 0.0;  // intruder radius / largest grain radius; 0 = none
+  double max_start_overlap = 0.1;  // start-up check: overlap / smaller radius allowed (settled beds overlap)
+};
+
+struct MaterialConfig {
+  ContactParams grain;
+  ContactParams wall;  // mu = wall friction (0: frictionless walls)
+};
+
+struct BoxConfig {
+  double width = 80.0, height = 200.0;
+  std::array<bool, 4> walls{true, false, true, true};  // bottom, top, left, right
+};
+
+struct ShakingConfig {
+  double gamma = 0.0;      // A omega^2 / g; used when amplitude is not given
+  double amplitude = -1.0; // < 0: derive from gamma
+  double period = 0.0;     // time units; 0: use period_steps
+  long period_steps = 0;   // period in time steps (the paper's "2500 a.u.")
+  double start_time = 0.0;
+  long start_steps = 0;    // shaking starts after this many steps (settling)
+  double start_phase = 0.0; // y = A [sin(w tau + 2 pi phi) - sin(2 pi phi)]; 0.75 starts at rest
+};
+
+struct NeighbourConfig {
+  double skin = -1.0;      // < 0: 0.2 * mean radius
+  long rebuild_every = 0;  // 0: only when the largest displacement exceeds skin / 2
+  CellInsertion insertion = CellInsertion::counting;
+};
+
+struct ParallelConfig {
+  BackendKind backend = BackendKind::serial;
+  int threads = 1;
+  std::string schedule = "static";  // OpenMP: static | dynamic | guided
+  int chunk = 0;                    // OpenMP chunk in blocks (0: default)
+  std::string partitioner = "auto"; // TBB: auto | simple | static | affinity
+  long grain = 256;                 // particles (or slots) per block
+  ForceMode force_mode = ForceMode::pair_twice;
+};
+
+struct OutputConfig {
+  long every = 0;             // VTK frame every N steps (0: off)
+  double interval = 0.0;      // or every this much simulated time
+  double strobe_phase = -1.0; // >= 0: one frame per shaking cycle at this phase in [0,1)
+  bool contacts = true;       // write the contacts stream
+  bool vtk = true;
+  long checkpoint_every = 0;  // steps (0: off)
+  double checkpoint_interval = 0.0;
+  bool final_state = true;
+};
+
+struct ObserveConfig {
+  int convection_nx = 0;  // > 0: accumulate the mean grain velocity on an nx x ny grid
+  int convection_ny = 0;
+  long convection_every = 10;   // sample every N steps (after shaking starts)
+  double convection_phase = -1; // >= 0: sample only near this phase (strobe)
+};
+
+struct Config {
+  SimulationConfig simulation;
+  ParticlesConfig particles;
+  MaterialConfig material;
+  BoxConfig box;
+  ShakingConfig shaking;
+  std::array<double, 2> gravity{0.0, -1.0};
+  NeighbourConfig neighbours;
+  ParallelConfig parallel;
+  OutputConfig output;
+  ObserveConfig observe;
+  std::string source;       // path of the file read ("" for text)
+  std::string toml_text;    // the effective configuration after overrides, as TOML
+};
+
+// Parse TOML text (source names it in errors) with overrides "section.key=value" applied.
+Config parse_config(const std::string& text, const std::string& source,
+                    const std::vector<std::string>& overrides = {});
+Config load_config(const std::string& path, const std::vector<std::string>& overrides = {});
+
+const char* to_string(DetectorKind);
+const char* to_string(BackendKind);
+const char* to_string(IntegratorKind);
+const char* to_string(ForceMode);
+
+}  // namespace grainflow

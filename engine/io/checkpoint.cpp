@@ -1,0 +1,259 @@
+// Checkpoint format v1 (little-endian, native doubles):
+//   magic "GFCKPT01" | u32 version | u64 payload bytes | payload | u64 FNV-1a of payload
+// payload: config TOML | dynamic state | particle arrays | pair list (rows, partners, springs)
+//          | wall springs | neighbour reference positions | convection accumulators
+#include "engine/io/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "engine/errors.hpp"
+
+namespace grainflow::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::uint64_t fnv1a(const char* d, std::size_t n) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= static_cast<unsigned char>(d[i]);
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+class Out {
+ public:
+  template <class T>
+  void pod(const T& v) {
+    buf_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  template <class T>
+  void vec(const std::vector<T>& v) {
+    pod<std::uint64_t>(v.size());
+    buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void str(const std::string& s) {
+    pod<std::uint64_t>(s.size());
+    buf_ += s;
+  }
+  std::string& data() { return buf_; }
+
+ private:
+  std::string buf_;
+};
+
+class In {
+ public:
+  In(const std::string& b, std::string path) : buf_(b), path_(std::move(path)) {}
+  template <class T>
+  T pod() {
+    need(sizeof(T));
+    T v;
+    std::memcpy(&v, buf_.data() + at_, sizeof v);
+    at_ += sizeof v;
+    return v;
+  }
+  template <class T>
+  void vec(std::vector<T>& v, std::size_t expect = static_cast<std::size_t>(-1)) {
+    const auto n = pod<std::uint64_t>();
+    if (expect != static_cast<std::size_t>(-1) && n != expect) throw CheckpointError(path_ + ": inconsistent array length");
+    need(n * sizeof(T));
+    v.resize(n);
+    std::memcpy(v.data(), buf_.data() + at_, n * sizeof(T));
+    at_ += n * sizeof(T);
+  }
+  std::string str() {
+    const auto n = pod<std::uint64_t>();
+    need(n);
+    std::string s = buf_.substr(at_, n);
+    at_ += n;
+    return s;
+  }
+
+ private:
+  void need(std::size_t n) const {
+    if (at_ + n > buf_.size() || at_ + n < at_) throw CheckpointError(path_ + ": truncated checkpoint payload");
+  }
+  const std::string& buf_;
+  std::string path_;
+  std::size_t at_ = 0;
+};
+
+long step_of(const std::string& name) {
+  // checkpoint-000000001234.gfc
+  const auto a = name.find('-'), b = name.rfind(".gfc");
+  if (a == std::string::npos || b == std::string::npos || b <= a) return -1;
+  return std::strtol(name.substr(a + 1, b - a - 1).c_str(), nullptr, 10);
+}
+
+void fsync_dir(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
+  if (fd >= 0) {
+    ::fsync(fd);
+    ::close(fd);
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> list_checkpoints(const std::string& dir) {
+  std::vector<std::pair<long, std::string>> found;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind("checkpoint-", 0) == 0 && name.size() > 4 && name.substr(name.size() - 4) == ".gfc")
+      found.emplace_back(step_of(name), e.path().string());
+  }
+  std::sort(found.begin(), found.end(), [](auto& a, auto& b) { return a.first > b.first; });
+  std::vector<std::string> out;
+  for (auto& f : found) out.push_back(f.second);
+  return out;
+}
+
+void write_checkpoint(const std::string& dir, Simulation& sim) {
+  Out o;
+  const auto& p = sim.particles();
+  o.str(sim.config().toml_text);
+  o.str(sim.config().source);
+  const DynamicState& st = sim.dynamic_state();
+  o.pod(st);
+  o.pod<std::uint64_t>(p.size());
+  for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) o.vec(*a);
+  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) o.vec(*a);
+  for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) o.vec(*a);
+  o.vec(p.type);
+  const PairList& l = sim.pairs();
+  o.vec(l.row);
+  o.vec(l.partner);
+  o.vec(l.spring_old);
+  o.vec(sim.wall_springs());
+  o.vec(sim.reference_positions());
+  const auto& f = sim.convection();
+  o.vec(f.vx);
+  o.vec(f.vy);
+  o.vec(f.count);
+
+  std::string& payload = o.data();
+  std::string file(checkpoint_magic, sizeof checkpoint_magic);
+  const std::uint32_t ver = checkpoint_version;
+  const std::uint64_t len = payload.size();
+  file.append(reinterpret_cast<const char*>(&ver), sizeof ver);
+  file.append(reinterpret_cast<const char*>(&len), sizeof len);
+  file += payload;
+  const std::uint64_t sum = fnv1a(payload.data(), payload.size());
+  file.append(reinterpret_cast<const char*>(&sum), sizeof sum);
+
+  char name[64];
+  std::snprintf(name, sizeof name, "checkpoint-%012ld.gfc", st.step);
+  const std::string path = dir + "/" + name, tmp = path + ".tmp";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  if (fd < 0) throw IoError("cannot write " + tmp + ": " + std::strerror(errno));
+  const char* d = file.data();
+  std::size_t left = file.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd, d, left);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      const std::string why = std::strerror(errno);
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw IoError("cannot write " + tmp + ": " + why);
+    }
+    d += w;
+    left -= static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    const std::string why = std::strerror(errno);
+    ::close(fd);
+    ::unlink(tmp.c_str());
+    throw IoError("cannot write " + tmp + ": " + why);
+  }
+  ::close(fd);
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw IoError("cannot rename " + tmp + ": " + std::strerror(errno));
+  fsync_dir(dir);
+  const auto all = list_checkpoints(dir);
+  for (std::size_t k = 2; k < all.size(); ++k) std::remove(all[k].c_str());
+}
+
+std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw CheckpointError(path + ": cannot open checkpoint");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  const std::string file = ss.str();
+  const std::size_t head = sizeof checkpoint_magic + sizeof(std::uint32_t) + sizeof(std::uint64_t);
+  if (file.size() < head + sizeof(std::uint64_t) || std::memcmp(file.data(), checkpoint_magic, sizeof checkpoint_magic) != 0)
+    throw CheckpointError(path + ": not a grainflow checkpoint (bad header)");
+  std::uint32_t ver;
+  std::uint64_t len;
+  std::memcpy(&ver, file.data() + 8, sizeof ver);
+  std::memcpy(&len, file.data() + 12, sizeof len);
+  if (ver != checkpoint_version)
+    throw CheckpointError(path + ": checkpoint format version " + std::to_string(ver) + ", this grainflow reads " +
+                          std::to_string(checkpoint_version));
+  if (file.size() != head + len + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
+  const std::string payload = file.substr(head, len);
+  std::uint64_t sum;
+  std::memcpy(&sum, file.data() + head + len, sizeof sum);
+  if (sum != fnv1a(payload.data(), payload.size())) throw CheckpointError(path + ": checksum mismatch (damaged checkpoint)");
+
+  In r(payload, path);
+  const std::string toml = r.str();
+  const std::string source = r.str();
+  Config cfg;
+  try {
+    cfg = parse_config(toml, source, overrides);
+  } catch (const InputError& e) {
+    throw;  // a bad override is an input error, not a damaged checkpoint
+  }
+  const auto st = r.pod<DynamicState>();
+  const auto n = r.pod<std::uint64_t>();
+  Particles<2> p;
+  for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) r.vec(*a, n);
+  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) r.vec(*a, n);
+  for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) r.vec(*a, n);
+  r.vec(p.type, n);
+  auto sim = std::make_unique<Simulation>(cfg, std::move(p));
+  PairList& l = sim->pair_list_mut();
+  r.vec(l.row, n + 1);
+  r.vec(l.partner);
+  const bool energy = cfg.simulation.energy_budget;
+  std::vector<Vec<2>> springs;
+  r.vec(springs, l.partner.size());
+  l.size_slots(energy);
+  l.spring_old = std::move(springs);
+  r.vec(sim->wall_springs(), 4 * n);
+  r.vec(sim->reference_positions(), n);
+  auto& f = sim->convection_mut();
+  r.vec(f.vx);
+  r.vec(f.vy);
+  r.vec(f.count);
+  sim->dynamic_state() = st;
+  sim->after_restore();
+  return sim;
+}
+
+std::unique_ptr<Simulation> load_newest_checkpoint(const std::string& dir, const std::vector<std::string>& overrides) {
+  const auto all = list_checkpoints(dir);
+  if (all.empty()) throw CheckpointError(dir + ": no checkpoint to resume from (set output.checkpoint_every)");
+  std::string errors;
+  for (const auto& path : all) {
+    try {
+      return read_checkpoint(path, overrides);
+    } catch (const CheckpointError& e) {
+      errors += std::string(errors.empty() ? "" : "; ") + e.what();
+    }
+  }
+  throw CheckpointError("no valid checkpoint in " + dir + ": " + errors);
+}
+
+}  // namespace grainflow::io

@@ -1,0 +1,47 @@
+// Snapshot of one output frame: plain copies of what the writers need, so a frame can be
+// written on another thread while the simulation goes on. Always 3 components (z = 0 in 2D).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace grainflow::io {
+
+struct GrainFrame {
+  std::vector<std::int64_t> id;
+  std::vector<std::array<double, 3>> position;
+  std::vector<double> radius;
+  std::vector<std::array<double, 3>> velocity;
+  std::vector<std::array<double, 3>> angular_velocity;  // (0, 0, omega) in 2D
+  std::vector<std::array<double, 3>> force;
+  std::vector<std::int32_t> coordination;  // number of active contacts
+  std::vector<std::uint8_t> type;          // 0 grain, 1 intruder
+};
+
+// The box as line segments (2D) at its current, shaken position.
+struct BoxFrame {
+  std::vector<std::array<double, 3>> a;  // segment start
+  std::vector<std::array<double, 3>> b;  // segment end
+  std::vector<std::int32_t> wall;        // 0 bottom, 1 top, 2 left, 3 right
+};
+
+// One line cell per active grain-grain contact, between the two centres.
+struct ContactFrame {
+  std::vector<std::int32_t> i;  // index into GrainFrame arrays
+  std::vector<std::int32_t> j;
+  std::vector<double> normal_force;      // magnitude
+  std::vector<double> tangential_force;  // magnitude
+  std::vector<double> overlap;
+  std::vector<std::uint8_t> sliding;  // 1 when the Coulomb cap is active
+};
+
+struct Frame {
+  std::int64_t step = 0;
+  double time = 0.0;
+  GrainFrame grains;
+  BoxFrame box;
+  ContactFrame contacts;
+};
+
+}  // namespace grainflow::io

@@ -1,0 +1,30 @@
+// VTK frame output of a run: hands snapshots to a background writer so the step loop never
+// waits for the disk, and writes the convection field at the end.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "engine/config.hpp"
+#include "engine/io/frame.hpp"
+
+namespace grainflow {
+class Simulation;
+}
+
+namespace grainflow::io {
+
+class FrameOutput {
+ public:
+  virtual ~FrameOutput() = default;
+  virtual void submit(Frame&& f) = 0;  // returns at once unless two frames are still queued
+  virtual void finish() = 0;           // waits for the writer; throws IoError on a failed write
+};
+
+// resume: keep the frames of the existing collections up to time t0.
+std::unique_ptr<FrameOutput> make_frame_output(const std::string& dir, const OutputConfig& o, bool resume, double t0);
+
+// Mean grain velocity (box frame) per bin: convection.vti and convection.csv.
+void write_convection(const std::string& dir, const Simulation& sim);
+
+}  // namespace grainflow::io

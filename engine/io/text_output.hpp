@@ -1,0 +1,39 @@
+// Plain-text outputs: trace.csv rows (each appended with one write, so a killed run leaves
+// only complete rows), final_state.csv and summary.json (written to a temporary name, then
+// renamed).
+#pragma once
+
+#include <string>
+
+#include "engine/simulation.hpp"
+
+namespace grainflow::io {
+
+class TraceWriter {
+ public:
+  // append: keep existing rows (resume), dropping any after `after_step` and any partial line.
+  TraceWriter(const std::string& path, bool append, long after_step);
+  ~TraceWriter();
+  void write(const Observables& o);
+  void sync();
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+};
+
+void write_final_state(const std::string& path, const Simulation& sim);
+
+struct RunTiming {
+  double wall_seconds = 0.0;
+  long steps_run = 0;
+  std::string status = "ok";
+};
+void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing);
+
+// Writes text to path via path.tmp + fsync + rename; throws IoError on failure.
+void write_atomically(const std::string& path, const std::string& text);
+
+std::string hex64(unsigned long long v);
+
+}  // namespace grainflow::io

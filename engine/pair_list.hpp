@@ -1,0 +1,51 @@
+// Candidate pairs as a half CSR list (row i holds partners j > i, ascending) with the
+// tangential spring history of each pair, plus the full per-particle adjacency (partners in
+// ascending id, with the slot of the pair) used to gather forces in a fixed order.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine/executor.hpp"
+#include "engine/vec.hpp"
+
+namespace grainflow {
+
+struct PairList {
+  using V = Vec<2>;
+  // Half list.
+  std::vector<std::uint32_t> row;      // size n + 1
+  std::vector<std::uint32_t> partner;  // size slots
+  // Per slot: contact state of the current step and the spring history (double-buffered:
+  // forces read spring_old and write spring_new, so no slot is read and written at once).
+  std::vector<std::uint8_t> active;    // written by detect
+  std::vector<std::uint8_t> sliding;   // written by forces
+  std::vector<V> spring_old, spring_new;
+  std::vector<double> fn, ft;          // force magnitudes of the current step
+  // Per slot results of the slots force mode.
+  std::vector<V> force;                // on the lower id
+  std::vector<double> tau_lo, tau_hi;
+  // Energy accounting per slot (only when the budget is on).
+  std::vector<double> p_normal, p_tdamp, e_slide;
+  // Full adjacency.
+  std::vector<std::uint32_t> adj_row, adj_partner, adj_slot;
+
+  std::size_t slots() const { return partner.size(); }
+  std::vector<std::uint32_t>& adj_fill_scratch() { return adj_fill_; }
+  std::size_t rows() const { return row.empty() ? 0 : row.size() - 1; }
+
+  // Sizes the per-slot arrays after row/partner were filled.
+  void size_slots(bool energy);
+
+ private:
+  std::vector<std::uint32_t> adj_fill_;
+};
+
+// Copies spring_old of pairs present in both lists (rows matched by particle, partners by a
+// merge of the two ascending rows); new pairs start with a zero spring.
+void merge_history(const PairList& old_list, PairList& new_list, Executor& exec, std::size_t grain);
+
+// Fills adj_row / adj_partner / adj_slot from the half list.
+void build_adjacency(PairList& list, Executor& exec, std::size_t grain);
+
+}  // namespace grainflow

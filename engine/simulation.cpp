@@ -1,0 +1,581 @@
+// The stages of one timestep and the observables of a Simulation.
+#include "engine/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "algorithms/contact_law.hpp"
+#include "algorithms/integrators.hpp"
+#include "engine/errors.hpp"
+#include "engine/step_runner.hpp"
+
+namespace grainflow {
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+enum GuardBits : int { guard_nan = 1, guard_overlap = 2, guard_escape = 4 };
+
+void atomic_max(std::atomic<double>& a, double v) {
+  double cur = a.load(std::memory_order_relaxed);
+  while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
+struct PairEval {
+  ContactOut<2> c;
+  double tau_lo, tau_hi;
+};
+
+// Contact of the pair (lo, hi), lo < hi: both sides of the pair call this with the same
+// arguments, so action and reaction are bit-for-bit opposite.
+inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, std::size_t lo, std::size_t hi,
+                          const Vec<2>& spring_old, double dt) {
+  const Vec<2> d = p.x[lo] - p.x[hi];
+  const double dist = std::sqrt(d.squaredNorm());
+  const Vec<2> n = d / dist;
+  const double rl = p.radius[lo], rh = p.radius[hi];
+  const double delta = rl + rh - dist;
+  const Vec<2> v_rel = p.v[lo] - p.v[hi] + spin_cross(p.w[lo], Vec<2>(-rl * n)) - spin_cross(p.w[hi], Vec<2>(rh * n));
+  const double m_eff = p.mass[lo] * p.mass[hi] / (p.mass[lo] + p.mass[hi]);
+  PairEval e;
+  e.c = evaluate_contact<2>(law, m_eff, n, delta, v_rel, spring_old, dt);
+  e.tau_lo = torque_of(Vec<2>(-rl * n), e.c.ft);
+  e.tau_hi = torque_of(Vec<2>(rh * n), Vec<2>(-e.c.ft));
+  return e;
+}
+
+}  // namespace
+
+Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p_(std::move(particles)) {
+  const std::size_t n = p_.size();
+  box_.width = cfg_.box.width;
+  box_.height = cfg_.box.height;
+  box_.enabled = cfg_.box.walls;
+  grain_ = static_cast<std::size_t>(cfg_.parallel.grain);
+
+  // Time step from the collision time of the lightest pair.
+  double m_min = 1e300, r_sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    m_min = std::min(m_min, p_.mass[i]);
+    r_sum += p_.radius[i];
+    if (p_.type[i] == ParticleType::intruder && intruder_ < 0) intruder_ = static_cast<std::int32_t>(i);
+  }
+  const double r_mean = n ? r_sum / static_cast<double>(n) : 1.0;
+  d_.mean_diameter = 2.0 * r_mean;
+  d_.collision_time = collision_time(cfg_.material.grain.kn, 0.5 * m_min);
+  d_.collision_time_wall = collision_time(cfg_.material.wall.kn, m_min);
+  const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
+  d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * d_.collision_time;
+  if (d_.dt > 0.2 * tc_min && !cfg_.simulation.allow_large_dt) {
+    std::ostringstream os;
+    os << cfg_.source << ": key 'simulation.dt' = " << d_.dt << ": above the stability limit t_c/5 = " << 0.2 * tc_min
+       << " of the stiffest contact (set simulation.allow_large_dt = true to run anyway)";
+    throw InputError(os.str());
+  }
+  d_.g = std::hypot(cfg_.gravity[0], cfg_.gravity[1]);
+  const auto& sh = cfg_.shaking;
+  d_.period = sh.period > 0 ? sh.period : static_cast<double>(sh.period_steps) * d_.dt;
+  d_.omega = d_.period > 0 ? 2.0 * pi / d_.period : 0.0;
+  if (sh.amplitude >= 0) {
+    d_.amplitude = sh.amplitude;
+    d_.gamma = d_.g > 0 ? d_.amplitude * d_.omega * d_.omega / d_.g : 0.0;
+  } else {
+    d_.gamma = sh.gamma;
+    d_.amplitude = d_.omega > 0 ? sh.gamma * d_.g / (d_.omega * d_.omega) : 0.0;
+  }
+  box_.shaking.amplitude = d_.amplitude;
+  box_.shaking.omega = d_.omega;
+  box_.shaking.start_time = sh.start_time + static_cast<double>(sh.start_steps) * d_.dt;
+  box_.shaking.start_angle = 2.0 * pi * sh.start_phase;
+  d_.skin = cfg_.neighbours.skin >= 0 ? cfg_.neighbours.skin : 0.3 * r_mean;
+
+  x_ref_ = p_.x;
+  wall_spring_.assign(4 * n, Vec<2>::Zero());
+  f_wall_.assign(n, Vec<2>::Zero());
+  tau_wall_.assign(n, 0.0);
+  wall_power_.assign(n, 0.0);
+  wall_active_.assign(n, 0);
+  list_ = std::make_unique<PairList>();
+  next_ = std::make_unique<PairList>();
+  list_->row.assign(n + 1, 0);
+
+  if (cfg_.observe.convection_nx > 0 && cfg_.observe.convection_ny > 0) {
+    field_.nx = cfg_.observe.convection_nx;
+    field_.ny = cfg_.observe.convection_ny;
+    field_.dx = box_.width / field_.nx;
+    field_.dy = box_.height / field_.ny;
+    const std::size_t cells = static_cast<std::size_t>(field_.nx) * static_cast<std::size_t>(field_.ny);
+    field_.vx.assign(cells, 0.0);
+    field_.vy.assign(cells, 0.0);
+    field_.count.assign(cells, 0.0);
+  }
+
+  exec_ = make_executor(cfg_.parallel);
+  runner_ = make_step_runner(*this, *exec_);
+  if (cfg_.simulation.detector == DetectorKind::cells) grid_ = std::make_unique<CellGrid>(p_);
+  exec_->execute([&] {
+    if (cfg_.simulation.detector != DetectorKind::all_pairs) rebuild(d_.skin);
+  });
+  for (int w = 0; w < wall_count; ++w) walls_[w] = box_.wall(w, 0.0);
+}
+
+Simulation::~Simulation() = default;
+
+void Simulation::step() {
+  runner_->run_step();
+  std::swap(list_->spring_old, list_->spring_new);
+  ++st_.step;
+  ++st_.steps_since_rebuild;
+  st_.time = static_cast<double>(st_.step) * d_.dt;
+  if (cfg_.simulation.energy_budget) {
+    // Fixed-order sums: the budget is reproducible too.
+    const auto& l = *list_;
+    double pn = 0, pt = 0, es = 0, pw = 0;
+    for (std::size_t k = 0; k < l.slots(); ++k)
+      if (l.active[k]) {
+        pn += l.p_normal[k];
+        pt += l.p_tdamp[k];
+        es += l.e_slide[k];
+      }
+    for (double w : wall_power_) pw += w;
+    st_.energy.normal_damping += pn * d_.dt;
+    st_.energy.tangential_damping += pt * d_.dt;
+    st_.energy.sliding += es;
+    st_.energy.wall_work += pw * d_.dt;
+  }
+}
+
+void Simulation::run_stage(Stage s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  switch (s) {
+    case Stage::walls: stage_walls(); break;
+    case Stage::predict: stage_predict(); break;
+    case Stage::neighbours: stage_neighbours(); break;
+    case Stage::detect: stage_detect(); break;
+    case Stage::forces: stage_forces(); break;
+    case Stage::wall_forces: stage_wall_forces(); break;
+    case Stage::correct: stage_correct(); break;
+    default: break;
+  }
+  stage_seconds_[static_cast<int>(s)] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void Simulation::stage_walls() {
+  const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
+  for (int w = 0; w < wall_count; ++w) walls_[w] = box_.wall(w, t_next);
+}
+
+void Simulation::stage_predict() {
+  const auto kind = cfg_.simulation.integrator;
+  const double dt = d_.dt;
+  exec_->for_blocks(p_.size(), grain_, site_predict,
+                    [&](std::size_t b, std::size_t e) { predict_range(p_, kind, dt, b, e); });
+}
+
+void Simulation::rebuild(double skin) {
+  auto& next = *next_;
+  if (grid_) grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
+  else build_all_pairs(p_, skin, *exec_, grain_, next);
+  next.size_slots(cfg_.simulation.energy_budget);
+  merge_history(*list_, next, *exec_, grain_);
+  build_adjacency(next, *exec_, grain_);
+  std::swap(list_, next_);
+  if (skin > 0) {
+    exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
+      std::copy(p_.x.begin() + static_cast<long>(b), p_.x.begin() + static_cast<long>(e), x_ref_.begin() + static_cast<long>(b));
+    });
+    st_.steps_since_rebuild = 0;
+    ++st_.rebuilds;
+  }
+}
+
+void Simulation::stage_neighbours() {
+  if (cfg_.simulation.detector == DetectorKind::all_pairs) return;
+  std::atomic<double> max_d2{0.0};
+  exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
+    double m = 0.0;
+    for (std::size_t i = b; i < e; ++i) m = std::max(m, (p_.x[i] - x_ref_[i]).squaredNorm());
+    atomic_max(max_d2, m);
+  });
+  const double max_disp = std::sqrt(max_d2.load());
+  const long every = cfg_.neighbours.rebuild_every;
+  if (2.0 * max_disp >= d_.skin || (every > 0 && st_.steps_since_rebuild >= every)) rebuild(d_.skin);
+}
+
+void Simulation::stage_detect() {
+  // The simplest search: all pairs, every step, no skin; history merged like any rebuild.
+  if (cfg_.simulation.detector == DetectorKind::all_pairs) rebuild(0.0);
+  auto& l = *list_;
+  const double max_overlap = cfg_.simulation.max_overlap;
+  exec_->for_blocks(p_.size(), grain_, site_detect, [&](std::size_t b, std::size_t e) {
+    bool bad = false;
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+        const std::uint32_t j = l.partner[k];
+        const double dist = std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
+        const double reach = p_.radius[i] + p_.radius[j];
+        l.active[k] = dist < reach;
+        bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
+      }
+    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+  });
+}
+
+void Simulation::stage_forces() {
+  auto& l = *list_;
+  const ContactParams& law = cfg_.material.grain;
+  const double dt = d_.dt;
+  const bool energy = cfg_.simulation.energy_budget;
+  auto store = [&](std::uint32_t k, const PairEval& e) {
+    l.spring_new[k] = e.c.spring;
+    l.sliding[k] = e.c.sliding;
+    l.fn[k] = e.c.fn;
+    l.ft[k] = std::sqrt(e.c.ft.squaredNorm());
+    if (energy) {
+      l.p_normal[k] = e.c.p_normal;
+      l.p_tdamp[k] = e.c.p_tdamp;
+      l.e_slide[k] = e.c.e_slide;
+    }
+  };
+  if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
+    // The paper's way: each particle's loop computes its own action and reaction, so every
+    // contact is evaluated twice and no two tasks write the same particle. The lower id owns
+    // the pair's history.
+    exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        Vec<2> f = Vec<2>::Zero();
+        double tau = 0.0;
+        for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
+          const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
+          const bool lower = i < j;
+          if (!l.active[k]) {
+            if (lower) l.spring_new[k] = Vec<2>::Zero();
+            continue;
+          }
+          const PairEval pe = lower ? eval_pair(p_, law, i, j, l.spring_old[k], dt) : eval_pair(p_, law, j, i, l.spring_old[k], dt);
+          if (lower) {
+            f += pe.c.force;
+            tau += pe.tau_lo;
+            store(k, pe);
+          } else {
+            f += -pe.c.force;
+            tau += pe.tau_hi;
+          }
+        }
+        p_.f[i] = f;
+        p_.tau[i] = tau;
+      }
+    });
+    return;
+  }
+  // Slots: each contact evaluated once into its slot, then a fixed-order gather per particle.
+  exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+        if (!l.active[k]) {
+          l.spring_new[k] = Vec<2>::Zero();
+          continue;
+        }
+        const PairEval pe = eval_pair(p_, law, i, l.partner[k], l.spring_old[k], dt);
+        l.force[k] = pe.c.force;
+        l.tau_lo[k] = pe.tau_lo;
+        l.tau_hi[k] = pe.tau_hi;
+        store(k, pe);
+      }
+  });
+  exec_->for_blocks(p_.size(), grain_, site_gather, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      Vec<2> f = Vec<2>::Zero();
+      double tau = 0.0;
+      for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
+        const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
+        if (!l.active[k]) continue;
+        if (i < j) {
+          f += l.force[k];
+          tau += l.tau_lo[k];
+        } else {
+          f += -l.force[k];
+          tau += l.tau_hi[k];
+        }
+      }
+      p_.f[i] = f;
+      p_.tau[i] = tau;
+    }
+  });
+}
+
+void Simulation::stage_wall_forces() {
+  const ContactParams& law = cfg_.material.wall;
+  const double dt = d_.dt;
+  const double max_overlap = cfg_.simulation.max_overlap;
+  int enabled[wall_count];
+  int nw = 0;
+  for (int w = 0; w < wall_count; ++w)
+    if (box_.enabled[w]) enabled[nw++] = w;
+  exec_->for_blocks(p_.size(), grain_, site_wall_forces, [&](std::size_t b, std::size_t e) {
+    int flags = 0;
+    for (std::size_t i = b; i < e; ++i) {
+      Vec<2> f = Vec<2>::Zero();
+      double tau = 0.0, power = 0.0;
+      std::uint8_t touching = 0;
+      const double r = p_.radius[i];
+      for (int a = 0; a < nw; ++a) {
+        const int w = enabled[a];
+        const Wall<2>& wall = walls_[w];
+        Vec<2>& spring = wall_spring_[4 * i + static_cast<std::size_t>(w)];
+        const double dist = (p_.x[i] - wall.point).dot(wall.normal);
+        const double delta = r - dist;
+        if (!(delta > 0.0)) {
+          spring = Vec<2>::Zero();
+          continue;
+        }
+        if (delta > max_overlap * r) flags |= dist < 0 ? guard_escape : guard_overlap;
+        const Vec<2> arm = -r * wall.normal;
+        const Vec<2> v_rel = p_.v[i] + spin_cross(p_.w[i], arm) - wall.velocity;
+        const ContactOut<2> c = evaluate_contact<2>(law, p_.mass[i], wall.normal, delta, v_rel, spring, dt);
+        spring = c.spring;
+        f += c.force;
+        tau += torque_of(arm, c.ft);
+        power += c.force.dot(wall.velocity);
+        touching |= static_cast<std::uint8_t>(1u << w);
+      }
+      f_wall_[i] = f;
+      tau_wall_[i] = tau;
+      wall_power_[i] = power;
+      wall_active_[i] = touching;
+    }
+    if (flags) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
+  });
+}
+
+void Simulation::stage_correct() {
+  const auto kind = cfg_.simulation.integrator;
+  const double dt = d_.dt;
+  const Vec<2> g(cfg_.gravity[0], cfg_.gravity[1]);
+  exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      p_.f[i] = p_.f[i] + f_wall_[i] + p_.mass[i] * g;
+      p_.tau[i] = p_.tau[i] + tau_wall_[i];
+    }
+    correct_range(p_, kind, dt, b, e);
+    bool bad = false;
+    for (std::size_t i = b; i < e; ++i)
+      bad |= !(std::isfinite(p_.x[i].x()) && std::isfinite(p_.x[i].y()) && std::isfinite(p_.v[i].x()) &&
+               std::isfinite(p_.v[i].y()) && std::isfinite(p_.w[i]));
+    if (bad) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+  });
+}
+
+std::string Simulation::check_guards() {
+  const int flags = guard_flag_.load();
+  if (!flags) return {};
+  std::ostringstream os;
+  os << "step " << st_.step << ": ";
+  const std::size_t n = p_.size();
+  if (flags & guard_nan) {
+    for (std::size_t i = 0; i < n; ++i)
+      if (!(std::isfinite(p_.x[i].x()) && std::isfinite(p_.x[i].y()) && std::isfinite(p_.v[i].x()) &&
+            std::isfinite(p_.v[i].y()) && std::isfinite(p_.w[i]))) {
+        os << "particle " << i << " has a non-finite state (likely cause: time step too large for k_n)";
+        return os.str();
+      }
+  }
+  if (flags & guard_escape) {
+    for (std::size_t i = 0; i < n; ++i)
+      for (int w = 0; w < wall_count; ++w)
+        if (box_.enabled[w] && (p_.x[i] - walls_[w].point).dot(walls_[w].normal) < 0) {
+          os << "particle " << i << " escaped the box through wall " << w << " at (" << p_.x[i].x() << ", "
+             << p_.x[i].y() << ") (likely cause: time step too large or walls too soft)";
+          return os.str();
+        }
+  }
+  os << "an overlap exceeds simulation.max_overlap = " << cfg_.simulation.max_overlap
+     << " of a radius (likely cause: time step too large or k_n too small)";
+  const auto& l = *list_;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      const std::uint32_t j = l.partner[k];
+      const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
+      if (ov > cfg_.simulation.max_overlap * std::min(p_.radius[i], p_.radius[j])) {
+        os << ": particles " << i << " and " << j << " overlap by " << ov;
+        return os.str();
+      }
+    }
+  for (std::size_t i = 0; i < n; ++i)
+    for (int w = 0; w < wall_count; ++w) {
+      if (!box_.enabled[w]) continue;
+      const double ov = p_.radius[i] - (p_.x[i] - walls_[w].point).dot(walls_[w].normal);
+      if (ov > cfg_.simulation.max_overlap * p_.radius[i]) {
+        os << ": particle " << i << " overlaps wall " << w << " by " << ov;
+        return os.str();
+      }
+    }
+  return os.str();
+}
+
+std::size_t Simulation::count_contacts() const {
+  std::size_t c = 0;
+  for (std::size_t k = 0; k < list_->slots(); ++k) c += list_->active[k];
+  return c;
+}
+
+Observables Simulation::observe() {
+  Observables o;
+  o.step = st_.step;
+  o.time = st_.time;
+  const Vec<2> g(cfg_.gravity[0], cfg_.gravity[1]);
+  const std::size_t n = p_.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    o.kinetic += 0.5 * p_.mass[i] * p_.v[i].squaredNorm() + 0.5 * p_.inertia[i] * p_.w[i] * p_.w[i];
+    o.potential -= p_.mass[i] * g.dot(p_.x[i]);
+  }
+  const auto& l = *list_;
+  const auto& gl = cfg_.material.grain;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      if (!l.active[k]) continue;
+      ++o.contacts;
+      o.sliding += l.sliding[k];
+      const std::uint32_t j = l.partner[k];
+      const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
+      o.elastic += 0.5 * gl.kn * ov * ov + 0.5 * gl.kt * l.spring_old[k].squaredNorm();
+    }
+  const auto& wl = cfg_.material.wall;
+  for (std::size_t i = 0; i < n; ++i)
+    for (int w = 0; w < wall_count; ++w) {
+      if (!(wall_active_[i] >> w & 1)) continue;
+      ++o.wall_contacts;
+      const double ov = p_.radius[i] - (p_.x[i] - walls_[w].point).dot(walls_[w].normal);
+      if (ov > 0) o.elastic += 0.5 * wl.kn * ov * ov + 0.5 * wl.kt * wall_spring_[4 * i + static_cast<std::size_t>(w)].squaredNorm();
+    }
+  o.floor_y = box_.floor_y(st_.time);
+  o.cycle = box_.shaking.cycle(st_.time);
+  o.phase = box_.shaking.phase(st_.time);
+  if (intruder_ >= 0) {
+    o.has_intruder = true;
+    o.intruder_x = p_.x[static_cast<std::size_t>(intruder_)].x();
+    o.intruder_y = p_.x[static_cast<std::size_t>(intruder_)].y();
+    o.intruder_height = (o.intruder_y - o.floor_y) / d_.mean_diameter;
+  }
+  o.energy = st_.energy;
+  return o;
+}
+
+std::uint64_t Simulation::state_hash() const {
+  // FNV-1a over the bit patterns of x, v, angle and spin, in id order.
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&](double v) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, sizeof bits);
+    for (int b = 0; b < 8; ++b) {
+      h ^= (bits >> (8 * b)) & 0xffu;
+      h *= 1099511628211ull;
+    }
+  };
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    mix(p_.x[i].x());
+    mix(p_.x[i].y());
+    mix(p_.v[i].x());
+    mix(p_.v[i].y());
+    mix(p_.q[i]);
+    mix(p_.w[i]);
+  }
+  return h;
+}
+
+void Simulation::sample_convection() {
+  if (field_.nx == 0 || st_.time < box_.shaking.start_time) return;
+  if (st_.step % cfg_.observe.convection_every != 0) return;
+  const double target = cfg_.observe.convection_phase;
+  if (target >= 0) {
+    const double ph = box_.shaking.phase(st_.time);
+    const double dph = d_.omega * d_.dt * static_cast<double>(cfg_.observe.convection_every) / (2 * pi);
+    double diff = ph - target;
+    diff -= std::floor(diff);
+    if (diff >= dph) return;  // only the first sample at or after the target phase
+  }
+  const double floor = box_.floor_y(st_.time), vbox = box_.shaking.velocity(st_.time);
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    if (p_.type[i] != ParticleType::grain) continue;
+    const int cx = static_cast<int>(std::floor(p_.x[i].x() / field_.dx));
+    const int cy = static_cast<int>(std::floor((p_.x[i].y() - floor) / field_.dy));
+    if (cx < 0 || cy < 0 || cx >= field_.nx || cy >= field_.ny) continue;
+    const std::size_t c = static_cast<std::size_t>(cy) * static_cast<std::size_t>(field_.nx) + static_cast<std::size_t>(cx);
+    field_.vx[c] += p_.v[i].x();
+    field_.vy[c] += p_.v[i].y() - vbox;  // in the box frame
+    field_.count[c] += 1.0;
+  }
+}
+
+void Simulation::after_restore() {
+  build_adjacency(*list_, *exec_, grain_);
+  list_->spring_new.resize(list_->slots());
+  st_.time = static_cast<double>(st_.step) * d_.dt;
+  for (int w = 0; w < wall_count; ++w) walls_[w] = box_.wall(w, st_.time);
+}
+
+io::Frame Simulation::frame() {
+  io::Frame fr;
+  fr.step = st_.step;
+  fr.time = st_.time;
+  const std::size_t n = p_.size();
+  auto& g = fr.grains;
+  g.id.resize(n);
+  g.position.resize(n);
+  g.radius = p_.radius;
+  g.velocity.resize(n);
+  g.angular_velocity.resize(n);
+  g.force.resize(n);
+  g.coordination.assign(n, 0);
+  g.type.resize(n);
+  const auto& l = *list_;
+  for (std::size_t i = 0; i < n; ++i) {
+    g.id[i] = static_cast<std::int64_t>(i);
+    g.position[i] = {p_.x[i].x(), p_.x[i].y(), 0.0};
+    g.velocity[i] = {p_.v[i].x(), p_.v[i].y(), 0.0};
+    g.angular_velocity[i] = {0.0, 0.0, p_.w[i]};
+    g.force[i] = {p_.f[i].x(), p_.f[i].y(), 0.0};
+    g.type[i] = static_cast<std::uint8_t>(p_.type[i]);
+    g.coordination[i] = __builtin_popcount(wall_active_[i]);
+  }
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      if (!l.active[k]) continue;
+      const std::uint32_t j = l.partner[k];
+      ++g.coordination[i];
+      ++g.coordination[j];
+      fr.contacts.i.push_back(static_cast<std::int32_t>(i));
+      fr.contacts.j.push_back(static_cast<std::int32_t>(j));
+      fr.contacts.normal_force.push_back(l.fn[k]);
+      fr.contacts.tangential_force.push_back(l.ft[k]);
+      fr.contacts.overlap.push_back(p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm()));
+      fr.contacts.sliding.push_back(l.sliding[k]);
+    }
+  const double y0 = box_.floor_y(st_.time), w = box_.width, h = box_.height;
+  auto seg = [&](int id, double ax, double ay, double bx, double by) {
+    fr.box.a.push_back({ax, ay, 0.0});
+    fr.box.b.push_back({bx, by, 0.0});
+    fr.box.wall.push_back(id);
+  };
+  if (box_.enabled[wall_bottom]) seg(wall_bottom, 0, y0, w, y0);
+  if (box_.enabled[wall_top]) seg(wall_top, 0, y0 + h, w, y0 + h);
+  if (box_.enabled[wall_left]) seg(wall_left, 0, y0, 0, y0 + h);
+  if (box_.enabled[wall_right]) seg(wall_right, w, y0, w, y0 + h);
+  return fr;
+}
+
+std::string Simulation::describe() const {
+  std::ostringstream os;
+  os.precision(6);
+  os << "grainflow: " << p_.size() << " particles, dt=" << d_.dt << ", t_c=" << d_.collision_time
+     << " (dt = t_c/" << d_.collision_time / d_.dt << "), A=" << d_.amplitude << ", omega=" << d_.omega
+     << ", Gamma=" << d_.gamma << ", g=" << d_.g << ", A/d=" << d_.amplitude / d_.mean_diameter
+     << ", period=" << d_.period << " (" << (d_.dt > 0 ? d_.period / d_.dt : 0) << " steps), skin=" << d_.skin
+     << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
+     << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads;
+  return os.str();
+}
+
+}  // namespace grainflow
