@@ -2,6 +2,7 @@
 // records what it consumed; whatever is left over is reported as an unknown key.
 #include "engine/config.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -133,11 +134,10 @@ struct Check {
   void below(const char* key, double v, double hi) const {
     if (!(v < hi)) r.fail(key, fmt(v), "must be < " + fmt(hi));
   }
-  static std::string fmt(double v) {
-    std::ostringstream os;
-    os.precision(17);
-    os << v;
-    return os.str();
+  static std::string fmt(double v) {  // shortest text that reads back as v: -0.1, not -0.10000000000000001
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
   }
 };
 
@@ -177,6 +177,11 @@ Config parse_config(const std::string& text, const std::string& source, const st
   }
   for (auto& o : overrides) apply_override(root, o, source);
 
+  for (auto& [sec, node] : root) {
+    static const std::set<std::string> sections = {"simulation", "particles", "material", "walls", "box", "shaking",
+                                                   "gravity", "neighbours", "parallel", "output", "observe"};
+    if (!sections.count(std::string(sec.str()))) throw InputError(source + ": unknown section [" + std::string(sec.str()) + "]");
+  }
   Config c;
   c.source = source;
   Reader r(root, source);

@@ -5,6 +5,7 @@
 
 #include <omp.h>
 #include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/partitioner.h>
 #include <oneapi/tbb/task_arena.h>
@@ -23,7 +24,12 @@ class SerialExecutor final : public Executor {
 
 class TbbExecutor final : public Executor {
  public:
-  TbbExecutor(int threads, const std::string& partitioner) : arena_(threads), threads_(threads) {
+  // global_control lifts TBB's default worker limit (cores - 1) when more threads than cores
+  // are asked for (the paper's over-subscribed points of Figures 3-4).
+  TbbExecutor(int threads, const std::string& partitioner)
+      : limit_(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads)),
+        arena_(threads),
+        threads_(threads) {
     if (partitioner == "simple") kind_ = Part::simple;
     else if (partitioner == "static") kind_ = Part::stat;
     else if (partitioner == "affinity") kind_ = Part::affinity;
@@ -47,6 +53,7 @@ class TbbExecutor final : public Executor {
 
  private:
   enum class Part { automatic, simple, stat, affinity };
+  tbb::global_control limit_;
   tbb::task_arena arena_;
   int threads_;
   Part kind_ = Part::automatic;

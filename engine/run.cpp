@@ -40,7 +40,11 @@ void prepare_out_dir(const std::string& dir) {
 class FrameClock {
  public:
   FrameClock(const OutputConfig& o, const Simulation& sim) : o_(o), sim_(sim) {
+    // On resume, advance through the same sequence of sums as an uninterrupted run, so the
+    // frames come at the same steps.
     next_time_ = o.interval;
+    if (o.interval > 0)
+      while (next_time_ <= sim.time() + 1e-12) next_time_ += o.interval;
     last_cycles_ = cycles(sim.time());
   }
   bool enabled() const { return o_.vtk && (o_.every > 0 || o_.interval > 0 || o_.strobe_phase >= 0); }
@@ -77,7 +81,10 @@ class FrameClock {
 
 class CheckpointClock {
  public:
-  explicit CheckpointClock(const OutputConfig& o, double t0) : o_(o), next_time_(t0 + o.checkpoint_interval) {}
+  CheckpointClock(const OutputConfig& o, double t0) : o_(o), next_time_(o.checkpoint_interval) {
+    if (o.checkpoint_interval > 0)
+      while (next_time_ <= t0 + 1e-12) next_time_ += o.checkpoint_interval;
+  }
   bool due(long step, double t) {
     if (o_.checkpoint_every > 0 && step % o_.checkpoint_every == 0) return true;
     if (o_.checkpoint_interval > 0 && t + 1e-12 >= next_time_) {
@@ -93,6 +100,26 @@ class CheckpointClock {
   double next_time_;
 };
 
+// The newest valid checkpoint, falling back to older ones with a warning naming what is wrong
+// (io::load_newest_checkpoint without the silence).
+std::unique_ptr<Simulation> load_for_resume(const std::string& dir, const std::vector<std::string>& overrides, bool quiet) {
+  const auto all = io::list_checkpoints(dir);
+  if (all.empty()) return io::load_newest_checkpoint(dir, overrides);  // throws "no checkpoint"
+  std::string errors;
+  for (const auto& path : all) {
+    std::unique_ptr<Simulation> sim;
+    try {
+      sim = io::read_checkpoint(path, overrides);
+    } catch (const CheckpointError& e) {
+      errors += std::string(errors.empty() ? "" : "; ") + e.what();
+      continue;
+    }
+    if (!errors.empty() && !quiet) std::cerr << "grainflow: warning: skipped " << errors << "; resuming from " << path << "\n";
+    return sim;
+  }
+  throw CheckpointError("no valid checkpoint in " + dir + ": " + errors);
+}
+
 }  // namespace
 
 const char* version() { return "0.1.0"; }
@@ -102,7 +129,7 @@ int run(const RunRequest& req) {
   std::unique_ptr<Simulation> sim;
   const std::string& dir = req.out_dir;
   if (req.resume) {
-    sim = io::load_newest_checkpoint(dir, req.overrides);  // throws CheckpointError
+    sim = load_for_resume(dir, req.overrides, req.quiet);  // throws CheckpointError
   } else {
     Particles<2> particles = make_particles(req.config);
     validate_particles(particles, req.config);
@@ -132,6 +159,19 @@ int run(const RunRequest& req) {
     }
   } restore{old_int, old_term};
 
+  // A checkpoint is taken only when every frame before it is on disk, so a run killed after it
+  // resumes with a complete series: wait for the frame writer, then start a new one.
+  long checkpointed_step = req.resume ? sim->step_count() : -1;
+  auto checkpoint = [&] {
+    if (frame_out) {
+      frame_out->finish();
+      frame_out = io::make_frame_output(dir, cfg.output, true, sim->time());
+    }
+    trace.sync();
+    io::write_checkpoint(dir, *sim);
+    checkpointed_step = sim->step_count();
+  };
+
   const long trace_every = cfg.simulation.trace_every;
   if (!req.resume) {
     trace.write(sim->observe());
@@ -156,13 +196,10 @@ int run(const RunRequest& req) {
     }
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
     if (frame_out && frames.due()) frame_out->submit(sim->frame());
-    if (checkpoints.enabled() && checkpoints.due(s, sim->time())) {
-      trace.sync();
-      io::write_checkpoint(dir, *sim);
-    }
+    if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
     if (g_stop_signal) {
       failure = std::string("stopped by signal ") + (g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM") + " at step " +
-                std::to_string(s) + "; a checkpoint was written, continue with: grainflow resume " + dir;
+                std::to_string(s);
       exit_code = exit_interrupted;
       break;
     }
@@ -183,15 +220,30 @@ int run(const RunRequest& req) {
   timing.steps_run = sim->step_count() - first_step;
   if (frame_out) frame_out->finish();
   trace.sync();
-  if (exit_code != exit_ok) {
-    // A last checkpoint for inspection (or to continue after a signal).
+  if (exit_code == exit_ok && checkpoints.enabled() && checkpointed_step != sim->step_count()) {
+    // The end state too, so that `resume --steps N` continues a finished run where it stopped.
+    io::write_checkpoint(dir, *sim);
+  } else if (exit_code == exit_interrupted) {
+    // After a signal: a checkpoint to continue from.
     try {
-      io::write_checkpoint(dir, *sim);
+      if (checkpointed_step != sim->step_count()) io::write_checkpoint(dir, *sim);
+      failure += "; a checkpoint was written, continue with: grainflow resume " + dir;
     } catch (const std::exception& e) {
-      std::cerr << "grainflow: could not write the last checkpoint: " << e.what() << "\n";
+      failure += "; could not write a checkpoint: " + std::string(e.what());
     }
-    timing.status = exit_code == exit_runtime ? "failed: " + failure : "interrupted";
+  } else if (exit_code == exit_runtime) {
+    // The failing state, for inspection, kept apart so that resume starts from the last good one.
+    const std::string failed_dir = dir + "/failed";
+    try {
+      std::error_code ec;
+      fs::create_directories(failed_dir, ec);
+      io::write_checkpoint(failed_dir, *sim);
+      failure += "; last state in " + io::list_checkpoints(failed_dir).front();
+    } catch (const std::exception& e) {
+      failure += "; could not write the last state: " + std::string(e.what());
+    }
   }
+  if (exit_code != exit_ok) timing.status = exit_code == exit_runtime ? "failed: " + failure : "interrupted";
   if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *sim);
   if (cfg.observe.convection_nx > 0) io::write_convection(dir, *sim);
   io::write_summary(dir + "/summary.json", *sim, timing);

@@ -4,9 +4,11 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <filesystem>
 #include <map>
 #include <random>
 #include <sstream>
@@ -19,6 +21,12 @@ namespace {
 
 // Portable uniform in [0,1) from a 64-bit engine (std distributions are not portable).
 double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+std::string fmt(double v) {  // shortest round-trip text, as in config messages
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
 
 }  // namespace
 
@@ -43,8 +51,7 @@ Particles<2> make_particles(const Config& cfg) {
   }
   const int cols = static_cast<int>(std::floor(width / spacing));
   if (cols < 1)
-    throw InputError(cfg.source + ": key 'box.width' = " + std::to_string(width) + ": narrower than one grain spacing " +
-                     std::to_string(spacing));
+    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": narrower than one grain spacing " + fmt(spacing));
   const double x_margin = 0.5 * (width - cols * spacing);
   const double jitter = pc.layout == "random" ? 0.5 * (spacing - 2.0 * r_max) : 0.0;
   std::vector<Vec<2>> sites;
@@ -52,7 +59,7 @@ Particles<2> make_particles(const Config& cfg) {
     const double y = (static_cast<double>(row) + 0.5) * spacing;
     if (top && y + 0.5 * spacing > height)
       throw InputError(cfg.source + ": key 'particles.count' = " + std::to_string(pc.count) + ": only " +
-                       std::to_string(sites.size()) + " grains fit in the box (box.height = " + std::to_string(height) + ")");
+                       std::to_string(sites.size()) + " grains fit in the box (box.height = " + fmt(height) + ", box.top = true)");
     for (int c = 0; c < cols && static_cast<long>(sites.size()) < pc.count; ++c) {
       const Vec<2> s(x_margin + (c + 0.5) * spacing, y);
       if (r_intruder > 0 && (s - c_intruder).norm() < r_intruder + spacing * 0.5 + r_max * pc.gap) continue;
@@ -74,25 +81,37 @@ Particles<2> make_particles(const Config& cfg) {
 }
 
 Particles<2> read_particle_csv(const std::string& path, double density) {
-  std::ifstream in(path);
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path + ": cannot open particle file (key 'particles.file'): is a directory");
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open particle file (key 'particles.file')");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
+  return read_particle_csv_text(text.str(), path, density);
+}
+
+Particles<2> read_particle_csv_text(const std::string& text, const std::string& path, double density) {
+  std::istringstream in(text);
   std::string line;
   if (!std::getline(in, line) || line.find_first_not_of(" \t\r") == std::string::npos)
     throw InputError(path + ":1: empty particle file (expected a header x,y,radius)");
   std::map<std::string, int> col;
+  std::size_t ncol = 0;
   {
     std::stringstream ss(line);
     std::string name;
-    int k = 0;
     while (std::getline(ss, name, ',')) {
       name.erase(std::remove_if(name.begin(), name.end(), [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }),
                  name.end());
-      col[name] = k++;
+      if (!col.emplace(name, static_cast<int>(ncol)).second)
+        throw InputError(path + ":1: column '" + name + "' appears twice in the header");
+      ++ncol;
     }
   }
   for (const char* need : {"x", "y", "radius"})
     if (!col.count(need)) throw InputError(path + ":1: header lacks column '" + std::string(need) + "'");
-  const std::size_t ncol = col.size();
   Particles<2> p;
   long lineno = 1;
   while (std::getline(in, line)) {
@@ -113,13 +132,14 @@ Particles<2> read_particle_csv(const std::string& path, double density) {
       errno = 0;
       const double v = std::strtod(s.c_str(), &end);
       while (end && *end && std::isspace(static_cast<unsigned char>(*end))) ++end;
-      if (s.empty() || end == s.c_str() || (end && *end) || errno == ERANGE || !std::isfinite(v))
+      if (s.empty() || end == s.c_str() || end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v))
         throw InputError(path + ":" + std::to_string(lineno) + ": column '" + name + "' has bad value '" + s + "'");
       return v;
     };
     const double x = get("x", 0), y = get("y", 0), r = get("radius", 0);
     if (!(r > 0))
-      throw InputError(path + ":" + std::to_string(lineno) + ": column 'radius' has bad value '" + std::to_string(r) +
+      throw InputError(path + ":" + std::to_string(lineno) + ": column 'radius' has bad value '" +
+                       cells[static_cast<std::size_t>(col.at("radius"))] +
                        "' (must be > 0)");
     p.add(Vec<2>(x, y), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, density, ParticleType::grain);
   }
@@ -141,6 +161,13 @@ void validate_particles(const Particles<2>& p, const Config& cfg) {
   const std::string where = cfg.particles.file.empty() ? cfg.source : cfg.particles.file;
   for (std::size_t i = 0; i < p.size(); ++i) {
     const double x = p.x[i].x(), y = p.x[i].y(), r = p.radius[i];
+    if (!(p.mass[i] > 0 && std::isfinite(p.mass[i]) && std::isfinite(p.inv_mass[i]) && std::isfinite(p.inv_inertia[i]) &&
+          p.inertia[i] > 0 && std::isfinite(p.inertia[i]))) {
+      std::ostringstream os;
+      os << where << ": particle " << i << " radius " << r << " with particles.density = " << cfg.particles.density
+         << " gives mass " << p.mass[i] << ", not a positive finite number";
+      throw InputError(os.str());
+    }
     const double tol = cfg.particles.max_start_overlap * r;
     const bool out = (b.walls[0] && y - r < -tol) || (b.walls[1] && y + r > b.height + tol) ||
                      (b.walls[2] && x - r < -tol) || (b.walls[3] && x + r > b.width + tol);

@@ -67,7 +67,8 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
   d_.collision_time = collision_time(cfg_.material.grain.kn, 0.5 * m_min);
   d_.collision_time_wall = collision_time(cfg_.material.wall.kn, m_min);
   const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
-  d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * d_.collision_time;
+  // The stiffest contact sets the step: the lightest pair, or the lightest grain on a stiffer wall.
+  d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
   if (d_.dt > 0.2 * tc_min && !cfg_.simulation.allow_large_dt) {
     std::ostringstream os;
     os << cfg_.source << ": key 'simulation.dt' = " << d_.dt << ": above the stability limit t_c/5 = " << 0.2 * tc_min

@@ -1,5 +1,17 @@
-# Catch2 v2 tests; physics against formulas, detector and backend equivalence, I/O, CLI.
+# Catch2 v2 tests. Labels: `unit` (default suite), `long` (long physics runs; CI runs them in a
+# short form with GRAINFLOW_SHORT=1), `tsan` (the subset run under ThreadSanitizer).
 add_library(grainflow_catch_main STATIC catch_main.cpp)
-target_include_directories(grainflow_catch_main PUBLIC /usr/include)
+target_compile_features(grainflow_catch_main PUBLIC cxx_std_20)
+
+# Test helpers shared by the C++ tests (build configs in memory, run N steps).
+add_library(grainflow_testkit INTERFACE)
+target_include_directories(grainflow_testkit INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(grainflow_testkit INTERFACE grainflow::core grainflow_catch_main)
 
 add_subdirectory(vtk)
+add_subdirectory(engine)
+add_subdirectory(physics)
+add_subdirectory(parallel)
+add_subdirectory(reliability)
+add_subdirectory(bne)
+add_subdirectory(bench)

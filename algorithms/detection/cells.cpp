@@ -10,6 +10,17 @@
 
 namespace grainflow {
 
+namespace {
+// Cell coordinate in [0, n): a non-finite position (a run about to be stopped by the guards)
+// lands in cell 0 instead of overflowing.
+int clamp_cell(double c, int n) {
+  if (!(c >= 0.0)) return 0;
+  if (!(c < static_cast<double>(n))) return n - 1;
+  return static_cast<int>(c);
+}
+int clamp_index(double c, int n) { return clamp_cell(std::floor(c), n); }
+}  // namespace
+
 struct CellGrid::ConcurrentCells {
   std::vector<tbb::concurrent_vector<std::uint32_t>> cells;
 };
@@ -40,10 +51,8 @@ void CellGrid::bin(const Particles<2>& p, CellInsertion insertion, Executor& exe
   exec.for_blocks(n, grain, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       if (is_large_[i]) continue;
-      int cx = static_cast<int>(std::floor((p.x[i].x() - x0_) / h_));
-      int cy = static_cast<int>(std::floor((p.x[i].y() - y0_) / h_));
-      cx = std::clamp(cx, 0, nx_ - 1);
-      cy = std::clamp(cy, 0, ny_ - 1);
+      const int cx = clamp_cell((p.x[i].x() - x0_) / h_, nx_);
+      const int cy = clamp_cell((p.x[i].y() - y0_) / h_, ny_);
       cell_of_[i] = static_cast<std::uint32_t>(cy) * static_cast<std::uint32_t>(nx_) + static_cast<std::uint32_t>(cx);
     }
   });
@@ -88,7 +97,7 @@ void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion ins
   double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
   std::size_t n_small = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (is_large_[i]) continue;
+    if (is_large_[i] || !std::isfinite(p.x[i].x()) || !std::isfinite(p.x[i].y())) continue;
     ++n_small;
     xmin = std::min(xmin, p.x[i].x());
     xmax = std::max(xmax, p.x[i].x());
@@ -106,6 +115,7 @@ void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion ins
   y0_ = ymin;
   nx_ = static_cast<int>(std::floor((xmax - xmin) / h_)) + 1;
   ny_ = static_cast<int>(std::floor((ymax - ymin) / h_)) + 1;
+  if (!(nx_ >= 1 && ny_ >= 1)) nx_ = ny_ = 1;
   bin(p, insertion, exec, grain);
 
   // Visits candidates j > i of row i, in no particular order.
@@ -119,10 +129,10 @@ void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion ins
       cx0 = cx - 1; cx1 = cx + 1; cy0 = cy - 1; cy1 = cy + 1;
     } else {
       const double reach = ri + r_small_max_ + skin;
-      cx0 = static_cast<int>(std::floor((xi.x() - reach - x0_) / h_));
-      cx1 = static_cast<int>(std::floor((xi.x() + reach - x0_) / h_));
-      cy0 = static_cast<int>(std::floor((xi.y() - reach - y0_) / h_));
-      cy1 = static_cast<int>(std::floor((xi.y() + reach - y0_) / h_));
+      cx0 = clamp_index((xi.x() - reach - x0_) / h_, nx_);
+      cx1 = clamp_index((xi.x() + reach - x0_) / h_, nx_);
+      cy0 = clamp_index((xi.y() - reach - y0_) / h_, ny_);
+      cy1 = clamp_index((xi.y() + reach - y0_) / h_, ny_);
     }
     cx0 = std::max(cx0, 0); cy0 = std::max(cy0, 0);
     cx1 = std::min(cx1, nx_ - 1); cy1 = std::min(cy1, ny_ - 1);

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -66,14 +67,15 @@ class In {
   void vec(std::vector<T>& v, std::size_t expect = static_cast<std::size_t>(-1)) {
     const auto n = pod<std::uint64_t>();
     if (expect != static_cast<std::size_t>(-1) && n != expect) throw CheckpointError(path_ + ": inconsistent array length");
-    need(n * sizeof(T));
+    if (n > (buf_.size() - at_) / sizeof(T)) throw CheckpointError(path_ + ": truncated checkpoint payload");
     v.resize(n);
-    std::memcpy(v.data(), buf_.data() + at_, n * sizeof(T));
+    std::memcpy(static_cast<void*>(v.data()), buf_.data() + at_, n * sizeof(T));
     at_ += n * sizeof(T);
   }
+  bool done() const { return at_ == buf_.size(); }
   std::string str() {
     const auto n = pod<std::uint64_t>();
-    need(n);
+    if (n > buf_.size() - at_) throw CheckpointError(path_ + ": truncated checkpoint payload");
     std::string s = buf_.substr(at_, n);
     at_ += n;
     return s;
@@ -222,21 +224,53 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) r.vec(*a, n);
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) r.vec(*a, n);
   r.vec(p.type, n);
+  // Read everything before building the simulation, and check what would be unsafe to run on.
+  std::vector<std::uint32_t> row, partner;
+  r.vec(row, n + 1);
+  r.vec(partner);
+  std::vector<Vec<2>> springs, wall_springs, x_ref;
+  r.vec(springs, partner.size());
+  r.vec(wall_springs, 4 * n);
+  r.vec(x_ref, n);
+  std::vector<double> fvx, fvy, fcount;
+  r.vec(fvx);
+  r.vec(fvy);
+  r.vec(fcount);
+  if (!r.done()) throw CheckpointError(path + ": unexpected data after the payload");
+  if (n == 0 || row[0] != 0 || row[n] != partner.size()) throw CheckpointError(path + ": inconsistent pair list");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (row[i + 1] < row[i]) throw CheckpointError(path + ": inconsistent pair list");
+    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k)
+      if (partner[k] <= i || partner[k] >= n || (k > row[i] && partner[k] <= partner[k - 1]))
+        throw CheckpointError(path + ": inconsistent pair list");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const bool finite = std::isfinite(p.x[i].x()) && std::isfinite(p.x[i].y()) && std::isfinite(p.v[i].x()) &&
+                        std::isfinite(p.v[i].y()) && std::isfinite(p.q[i]) && std::isfinite(p.w[i]);
+    if (!finite)
+      throw CheckpointError(path + ": particle " + std::to_string(i) + " has a non-finite state (the last state of a failed run?)");
+    if (!(p.radius[i] > 0) || static_cast<unsigned>(p.type[i]) > 1) throw CheckpointError(path + ": bad particle properties");
+  }
+  const std::size_t cells = static_cast<std::size_t>(cfg.observe.convection_nx > 0 && cfg.observe.convection_ny > 0
+                                                          ? cfg.observe.convection_nx * cfg.observe.convection_ny
+                                                          : 0);
+  if (fvx.size() != fcount.size() || fvy.size() != fcount.size()) throw CheckpointError(path + ": inconsistent convection field");
+  if (fcount.size() != cells)
+    throw InputError(cfg.source + ": key 'observe.convection_nx' = " + std::to_string(cfg.observe.convection_nx) +
+                     ": the convection grid cannot change on resume (" + path + " holds " + std::to_string(fcount.size()) +
+                     " cells, the configuration asks for " + std::to_string(cells) + ")");
   auto sim = std::make_unique<Simulation>(cfg, std::move(p));
   PairList& l = sim->pair_list_mut();
-  r.vec(l.row, n + 1);
-  r.vec(l.partner);
-  const bool energy = cfg.simulation.energy_budget;
-  std::vector<Vec<2>> springs;
-  r.vec(springs, l.partner.size());
-  l.size_slots(energy);
+  l.row = std::move(row);
+  l.partner = std::move(partner);
+  l.size_slots(cfg.simulation.energy_budget);
   l.spring_old = std::move(springs);
-  r.vec(sim->wall_springs(), 4 * n);
-  r.vec(sim->reference_positions(), n);
+  sim->wall_springs() = std::move(wall_springs);
+  sim->reference_positions() = std::move(x_ref);
   auto& f = sim->convection_mut();
-  r.vec(f.vx);
-  r.vec(f.vy);
-  r.vec(f.count);
+  f.vx = std::move(fvx);
+  f.vy = std::move(fvy);
+  f.count = std::move(fcount);
   sim->dynamic_state() = st;
   sim->after_restore();
   return sim;

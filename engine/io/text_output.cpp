@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -31,6 +32,27 @@ void write_all(int fd, const char* data, std::size_t n, const std::string& path)
     data += w;
     n -= static_cast<std::size_t>(w);
   }
+}
+
+// A failed run can hold NaN / inf observables, which JSON has no numbers for: write null.
+std::string json_non_finite_as_null(const std::string& text) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t k = 0; k < text.size();) {
+    if (k >= 2 && text[k - 2] == ':' && text[k - 1] == ' ') {
+      std::size_t e = k + (text[k] == '-' ? 1 : 0);
+      const std::size_t b = e;
+      while (e < text.size() && std::isalpha(static_cast<unsigned char>(text[e]))) ++e;
+      const std::string word = text.substr(b, e - b);
+      if ((word == "nan" || word == "inf") && e < text.size() && (text[e] == ',' || text[e] == '}' || text[e] == '\n')) {
+        out += "null";
+        k = e;
+        continue;
+      }
+    }
+    out += text[k++];
+  }
+  return out;
 }
 
 }  // namespace
@@ -174,7 +196,7 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   os << "},\n";
   os << "  \"state_hash\": " << str(hex64(sim.state_hash())) << "\n";
   os << "}\n";
-  write_atomically(path, os.str());
+  write_atomically(path, json_non_finite_as_null(os.str()));
 }
 
 }  // namespace grainflow::io

@@ -5,19 +5,22 @@ set -u
 [ $# -eq 3 ] || { echo "usage: $0 PVSCRIPT RUN_DIR OUT_DIR" >&2; exit 2; }
 script=$1 run_dir=$2 out_dir=$3
 PVBATCH=${PVBATCH:-pvbatch}
+pv=/opt/grainflow-pvpy/usr/lib/python3/dist-packages
+[ -d "$pv" ] && export PYTHONPATH="$pv${PYTHONPATH:+:$PYTHONPATH}"
 
-command -v "$PVBATCH" >/dev/null 2>&1 || { echo "SKIP: $PVBATCH not installed"; exit 77; }
+# CI sets GRAINFLOW_REQUIRE_RENDER=1: there a missing ParaView is a failure, not a skip.
+skip() { echo "SKIP: $1"; [ "${GRAINFLOW_REQUIRE_RENDER:-0}" = 1 ] && exit 1; exit 77; }
+command -v "$PVBATCH" >/dev/null 2>&1 || skip "$PVBATCH not installed"
 run=""
 if [ -z "${DISPLAY:-}" ]; then
-  command -v xvfb-run >/dev/null 2>&1 || { echo "SKIP: no DISPLAY and no xvfb-run"; exit 77; }
+  command -v xvfb-run >/dev/null 2>&1 || skip "no DISPLAY and no xvfb-run"
   run="xvfb-run -a"
 fi
 probe=$(mktemp /tmp/pvprobe.XXXXXX.py)
 echo "import paraview.simple" >"$probe"
 if ! $run "$PVBATCH" "$probe" >/dev/null 2>&1; then
   rm -f "$probe"
-  echo "SKIP: $PVBATCH cannot import paraview.simple (python3-paraview missing?)"
-  exit 77
+  skip "$PVBATCH cannot import paraview.simple (run tools/setup.sh --with-paraview)"
 fi
 rm -f "$probe"
 

@@ -1,0 +1,96 @@
+// Bit-identical results: the Brazil-nut sample gives one state hash on the serial, TBB and
+// OpenMP backends at 1, 2 and 4 threads, with both force modes, every partitioner/schedule and
+// both cell insertions; and 100 repeated 2-thread runs of a dense system give one hash.
+#include <catch2/catch.hpp>
+
+#include <map>
+
+#include "engine/io/text_output.hpp"
+#include "testkit.hpp"
+
+using namespace grainflow;
+
+namespace {
+
+std::uint64_t run_sample(const std::vector<std::string>& extra, long steps) {
+  std::vector<std::string> ov = {"shaking.start_steps=1000", "output.vtk=false"};
+  ov.insert(ov.end(), extra.begin(), extra.end());
+  const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml", ov);
+  auto sim = testkit::simulation(c);
+  testkit::run(*sim, steps);
+  REQUIRE(sim->check_guards().empty());
+  REQUIRE(sim->observe().sliding > 0);
+  return sim->state_hash();
+}
+
+long sample_steps() { return std::getenv("GRAINFLOW_SHORT") ? 1500 : 5000; }
+
+}  // namespace
+
+TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread count", "[parallel][hash]") {
+  const std::string integrator = GENERATE("verlet", "gear");
+  // The sample's Verlet at t_c/10 for 5000 steps (settling and, from step 1000, shaking); Gear
+  // at t_c/50 for 3000 steps (coarser than its stable t_c/200 in this bed, but deterministic all
+  // the same, and the grains move enough to slide).
+  const std::vector<std::string> base = {"simulation.integrator=\"" + integrator + "\"",
+                                         std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"),
+                                         "simulation.max_overlap=0.95"};
+  const long steps = integrator == "gear" ? 3000 : sample_steps();
+  auto with = [&](std::vector<std::string> v) {
+    v.insert(v.end(), base.begin(), base.end());
+    return v;
+  };
+  const std::uint64_t ref = run_sample(with({}), steps);
+  std::map<std::string, std::uint64_t> got;
+  for (int t : {1, 2, 4}) {
+    got["tbb x" + std::to_string(t)] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=" + std::to_string(t)}), steps);
+    got["openmp x" + std::to_string(t)] =
+        run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=" + std::to_string(t)}), steps);
+  }
+  got["tbb x2 slots"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.force_mode=\"slots\""}), steps);
+  got["openmp x2 dynamic,1"] =
+      run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=2", "parallel.schedule=\"dynamic\"", "parallel.chunk=1"}), steps);
+  got["tbb x2 simple"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"simple\"", "parallel.grain=32"}), steps);
+  got["tbb x2 affinity concurrent"] = run_sample(
+      with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"affinity\"", "neighbours.cell_insertion=\"concurrent\""}),
+      steps);
+  got["serial verlet-list"] = run_sample(with({"simulation.detector=\"verlet-list\""}), steps);
+  for (auto& [name, h] : got) {
+    CAPTURE(integrator, name, io::hex64(ref), io::hex64(h));
+    CHECK(h == ref);
+  }
+}
+
+TEST_CASE("100 repeated 2-thread runs of a dense system give one hash", "[parallel][stress]") {
+  const std::string backend = GENERATE("tbb", "openmp");
+  const Config c = testkit::config(R"(
+[particles]
+count = 200
+polydispersity = 0.2
+layout = "random"
+gap = 0.0
+velocity_spread = 1.0
+intruder_factor = 3.0
+seed = 2
+[box]
+width = 20.0
+[simulation]
+integrator = "verlet"
+[shaking]
+gamma = 2.0
+period = 3.0
+[parallel]
+grain = 16
+partitioner = "simple"
+schedule = "dynamic"
+chunk = 1
+)", testkit::backend_overrides(backend, 2));
+  std::map<std::uint64_t, int> hashes;
+  for (int r = 0; r < 100; ++r) {
+    auto sim = testkit::simulation(c);
+    testkit::run(*sim, 200);
+    ++hashes[sim->state_hash()];
+  }
+  CAPTURE(backend);
+  CHECK(hashes.size() == 1);
+}

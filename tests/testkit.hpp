@@ -1,0 +1,39 @@
+// Helpers for the C++ tests: a config from TOML text, a simulation from a config, and running
+// it for a number of steps.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/config.hpp"
+#include "engine/setup.hpp"
+#include "engine/simulation.hpp"
+
+namespace grainflow::testkit {
+
+inline Config config(const std::string& toml, const std::vector<std::string>& overrides = {}) {
+  return parse_config(toml, "test.toml", overrides);
+}
+
+inline std::unique_ptr<Simulation> simulation(const Config& c) {
+  Particles<2> p = make_particles(c);
+  validate_particles(p, c);
+  return std::make_unique<Simulation>(c, std::move(p));
+}
+
+inline std::unique_ptr<Simulation> simulation(const Config& c, Particles<2> p) {
+  return std::make_unique<Simulation>(c, std::move(p));
+}
+
+inline void run(Simulation& s, long steps) {
+  for (long i = 0; i < steps; ++i) s.step();
+}
+
+// "serial", "tbb", "openmp" -> the override that selects it, with 2 threads for the parallel ones.
+inline std::vector<std::string> backend_overrides(const std::string& b, int threads = 2) {
+  if (b == "serial") return {"parallel.backend=\"serial\""};
+  return {"parallel.backend=\"" + b + "\"", "parallel.threads=" + std::to_string(threads)};
+}
+
+}  // namespace grainflow::testkit

@@ -1,0 +1,29 @@
+#!/bin/sh
+# Installs grainflow's Debian build and test dependencies, only those still missing (a second
+# run does nothing). --with-paraview also installs ParaView for the rendering test and the
+# viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
+# unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
+set -eu
+pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib"
+with_pv=0
+[ "${1:-}" = "--with-paraview" ] && { with_pv=1; pkgs="$pkgs paraview xvfb"; }
+missing=""
+for p in $pkgs; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
+done
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+if [ -n "$missing" ]; then
+  echo "setup: installing$missing"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends $missing >/dev/null
+fi
+if [ $with_pv -eq 1 ] && [ ! -d /opt/grainflow-pvpy/usr/lib/python3/dist-packages/paraview ]; then
+  echo "setup: unpacking python3-paraview into /opt/grainflow-pvpy"
+  tmp=$(mktemp -d)
+  (cd "$tmp" && apt-get download python3-paraview >/dev/null 2>&1 || { $SUDO apt-get update -qq && apt-get download python3-paraview >/dev/null; })
+  $SUDO mkdir -p /opt/grainflow-pvpy
+  $SUDO dpkg -x "$tmp"/python3-paraview_*.deb /opt/grainflow-pvpy
+  rm -rf "$tmp"
+fi
+exit 0
