@@ -2,7 +2,9 @@
 // it for a number of steps.
 #pragma once
 
+#include <cstdlib>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -28,6 +30,20 @@ inline std::unique_ptr<Simulation> simulation(const Config& c, Particles<2> p) {
 
 inline void run(Simulation& s, long steps) {
   for (long i = 0; i < steps; ++i) s.step();
+}
+
+// The backends the tests generate over: GRAINFLOW_TEST_BACKENDS (comma-separated) or all
+// three. The ThreadSanitizer run uses "serial,tbb" (libgomp is not instrumented).
+inline std::vector<std::string> backends(std::vector<std::string> all = {"serial", "tbb", "openmp"}) {
+  const char* env = std::getenv("GRAINFLOW_TEST_BACKENDS");
+  if (!env || !*env) return all;
+  std::vector<std::string> keep;
+  std::stringstream ss(env);
+  std::string b;
+  while (std::getline(ss, b, ','))
+    for (auto& a : all)
+      if (a == b) keep.push_back(b);
+  return keep;
 }
 
 // "serial", "tbb", "openmp" -> the override that selects it, with 2 threads for the parallel ones.

@@ -45,7 +45,7 @@ Particles<2> random_cloud(std::size_t n, double box, std::uint64_t seed) {
 }  // namespace
 
 TEST_CASE("all-pairs and cell searches give the brute-force candidate set", "[detect]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   ParallelConfig pc;
   pc.backend = backend == "serial" ? BackendKind::serial : backend == "tbb" ? BackendKind::tbb : BackendKind::openmp;
   pc.threads = 2;
@@ -73,7 +73,7 @@ TEST_CASE("all-pairs and cell searches give the brute-force candidate set", "[de
 }
 
 TEST_CASE("the three detectors give identical contacts and states on a packing with an intruder", "[detect]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const char* toml = R"(
 [particles]
 count = 300

@@ -62,7 +62,7 @@ TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread 
 }
 
 TEST_CASE("100 repeated 2-thread runs of a dense system give one hash", "[parallel][stress]") {
-  const std::string backend = GENERATE("tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends({"tbb", "openmp"})));
   const Config c = testkit::config(R"(
 [particles]
 count = 200

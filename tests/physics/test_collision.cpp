@@ -63,7 +63,7 @@ friction = 0.5
 }  // namespace
 
 TEST_CASE("restitution and duration match the clamped linear dashpot", "[physics][collision]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   const double zeta = GENERATE(0.1, 0.5, 1.0);
   // Fine step: t_c / 1000 (t_c = pi / omega0 for the pair, m_eff = 1/2).
@@ -75,7 +75,7 @@ TEST_CASE("restitution and duration match the clamped linear dashpot", "[physics
 }
 
 TEST_CASE("an undamped collision conserves energy within 1e-3", "[physics][collision]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   // At the default step of each integrator.
   const Collision c = collide(0.0, integrator, integrator == "gear" ? 0.005 : 0.1, backend);

@@ -23,7 +23,7 @@ double energy(const Particles<2>& p) {
 }  // namespace
 
 TEST_CASE("momentum of a free cluster is conserved to rounding", "[physics][conservation]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   auto ov = testkit::backend_overrides(backend);
   ov.push_back("simulation.integrator=\"" + integrator + "\"");
@@ -61,7 +61,7 @@ damping = 0.3
 }
 
 TEST_CASE("an undamped frictionless gas conserves energy", "[physics][conservation]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   auto ov = testkit::backend_overrides(backend);
   ov.push_back("simulation.integrator=\"" + integrator + "\"");

@@ -47,7 +47,7 @@ right = false
 }  // namespace
 
 TEST_CASE("a disk rolls without slipping below tan(theta) = 3 mu", "[physics][incline]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   const double theta = 20.0, mu = 0.5;  // tan 20 = 0.36 < 1.5
   const Motion m = roll(theta, mu, backend, integrator);
@@ -57,7 +57,7 @@ TEST_CASE("a disk rolls without slipping below tan(theta) = 3 mu", "[physics][in
 }
 
 TEST_CASE("a disk slides above tan(theta) = 3 mu", "[physics][incline]") {
-  const std::string backend = GENERATE("serial", "tbb", "openmp");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");
   const double theta = 30.0, mu = 0.1;  // tan 30 = 0.577 > 0.3
   const double th = theta * M_PI / 180.0;
