@@ -1,5 +1,6 @@
 # test_vtk (ctest vtk_roundtrip): grainflow_vtk round trips; vtk_render: headless ParaView
-# check of tools/paraview/view_run.py on a demo run written by test_vtk (skips without pvbatch).
+# check of tools/paraview/view_run.py on a short grainflow run (skips without pvbatch, fails
+# without it when GRAINFLOW_REQUIRE_RENDER=1, as in CI).
 find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOXML IOXMLParser)
 
 add_executable(test_vtk test_vtk_series.cpp)
@@ -7,13 +8,14 @@ target_link_libraries(test_vtk PRIVATE
   grainflow::vtk grainflow_catch_main
   VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOXMLParser)
 add_test(NAME vtk_roundtrip COMMAND test_vtk)
+set_tests_properties(vtk_roundtrip PROPERTIES LABELS "unit;tsan")
 
-add_test(NAME vtk_demo_run COMMAND test_vtk "[demo]")
-set_tests_properties(vtk_demo_run PROPERTIES
-  ENVIRONMENT "GRAINFLOW_DEMO_DIR=${CMAKE_CURRENT_BINARY_DIR}/demo_run"
-  FIXTURES_SETUP vtk_demo_run)
+# The rendering test draws a real (short) grainflow run.
+add_test(NAME vtk_demo_run
+  COMMAND grainflow run ${CMAKE_CURRENT_SOURCE_DIR}/render_run.toml --out ${CMAKE_CURRENT_BINARY_DIR}/demo_run --quiet)
+set_tests_properties(vtk_demo_run PROPERTIES FIXTURES_SETUP vtk_demo_run LABELS "unit")
 add_test(NAME vtk_render
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_render.sh
           ${PROJECT_SOURCE_DIR}/tools/paraview/view_run.py
           ${CMAKE_CURRENT_BINARY_DIR}/demo_run ${CMAKE_CURRENT_BINARY_DIR}/render_out)
-set_tests_properties(vtk_render PROPERTIES FIXTURES_REQUIRED vtk_demo_run SKIP_RETURN_CODE 77)
+set_tests_properties(vtk_render PROPERTIES FIXTURES_REQUIRED vtk_demo_run SKIP_RETURN_CODE 77 LABELS "unit")

@@ -1,5 +1,5 @@
 // Tests of grainflow_vtk: .vtp/.vti round trips through the VTK readers, .pvd collections,
-// the async writer and its error reporting. "[demo]" (hidden) writes a run for test_render.sh.
+// the async writer and its error reporting.
 #include <catch2/catch.hpp>
 #include <unistd.h>
 
@@ -318,47 +318,4 @@ TEST_CASE("velocity field .vti reads back with its dimensions and values", "[vtk
   REQUIRE_THROWS_AS(write_velocity_field_vti(p.string(), nx, ny, 0, 0, 1, 1, vx, vy, {}),
                     std::invalid_argument);
   fs::remove_all(dir);
-}
-
-// Hidden: a few frames of a square lattice of touching grains (radius 0.5, spacing 1) in a
-// shaken box, for the ParaView script. GRAINFLOW_DEMO_DIR, GRAINFLOW_DEMO_NX (grains per row).
-TEST_CASE("write a demo run", "[.][demo]") {
-  const char* env_dir = std::getenv("GRAINFLOW_DEMO_DIR");
-  const char* env_nx = std::getenv("GRAINFLOW_DEMO_NX");
-  const std::string dir = env_dir ? env_dir : "/tmp/grainflow_demo_run";
-  const int nx = env_nx ? std::atoi(env_nx) : 12, ny = nx;
-  fs::remove_all(dir);
-  SeriesWriter w(dir);
-  for (int s = 0; s < 4; ++s) {
-    Frame f;
-    f.step = 1000 * s;
-    f.time = 0.01 * s;
-    const double shake = 0.3 * std::sin(1.7 * s);
-    for (int iy = 0; iy < ny; ++iy)
-      for (int ix = 0; ix < nx; ++ix) {
-        const int k = ix + nx * iy;
-        f.grains.id.push_back(k);
-        f.grains.position.push_back({ix + 0.5, iy + 0.5 + shake, 0.0});
-        f.grains.radius.push_back(0.5);
-        f.grains.velocity.push_back({std::cos(0.3 * iy + s), 0.2 * ix, 0.0});
-        f.grains.angular_velocity.push_back({0, 0, 0});
-        f.grains.force.push_back({0, -1, 0});
-        f.grains.coordination.push_back((ix > 0) + (ix < nx - 1) + (iy > 0) + (iy < ny - 1));
-        f.grains.type.push_back(0);
-        if (ix > 0) {
-          f.contacts.i.push_back(k - 1);
-          f.contacts.j.push_back(k);
-          f.contacts.normal_force.push_back(1.0 + iy);
-          f.contacts.tangential_force.push_back(0.1);
-          f.contacts.overlap.push_back(0.0);
-          f.contacts.sliding.push_back(0);
-        }
-      }
-    const double w0 = nx, h0 = ny + 2.0, y0 = shake;
-    f.box.a = {{0, y0, 0}, {0, y0 + h0, 0}, {0, y0, 0}, {w0, y0, 0}};
-    f.box.b = {{w0, y0, 0}, {w0, y0 + h0, 0}, {0, y0 + h0, 0}, {w0, y0 + h0, 0}};
-    f.box.wall = {0, 1, 2, 3};
-    w.write(f);
-  }
-  REQUIRE(w.grains().size() == 4);
 }
