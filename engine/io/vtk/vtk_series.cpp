@@ -75,7 +75,7 @@ void write_xml(vtkXMLWriter* writer, vtkDataObject* data, const std::string& pat
   writer->SetFileName(tmp.c_str());
   writer->SetDataModeToAppended();
   writer->EncodeAppendedDataOff();
-  writer->SetCompressorTypeToZLib();
+  writer->SetCompressorTypeToLZ4();  // ~5x faster than zlib for ~1.3x the bytes; ParaView reads it
   writer->SetHeaderTypeToUInt64();
   const int ok = writer->Write();
   const unsigned long code = writer->GetErrorCode();
