@@ -3,7 +3,7 @@
 
 namespace grainflow {
 
-void PairList::size_slots(bool energy) {
+void PairList::size_slots(bool energy, bool slot_results) {
   const std::size_t m = partner.size();
   active.assign(m, 0);
   sliding.assign(m, 0);
@@ -11,9 +11,11 @@ void PairList::size_slots(bool energy) {
   spring_new.resize(m);
   fn.resize(m);
   ft.resize(m);
-  force.resize(m);
-  tau_lo.resize(m);
-  tau_hi.resize(m);
+  if (slot_results) {
+    force.resize(m);
+    tau_lo.resize(m);
+    tau_hi.resize(m);
+  }
   if (energy) {
     p_normal.assign(m, 0.0);
     p_tdamp.assign(m, 0.0);

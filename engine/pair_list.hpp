@@ -34,8 +34,9 @@ struct PairList {
   std::vector<std::uint32_t>& adj_fill_scratch() { return adj_fill_; }
   std::size_t rows() const { return row.empty() ? 0 : row.size() - 1; }
 
-  // Sizes the per-slot arrays after row/partner were filled.
-  void size_slots(bool energy);
+  // Sizes the per-slot arrays after row/partner were filled; the slots-mode results and the
+  // energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
+  void size_slots(bool energy, bool slot_results);
 
  private:
   std::vector<std::uint32_t> adj_fill_;

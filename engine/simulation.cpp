@@ -179,7 +179,7 @@ void Simulation::rebuild(double skin) {
   auto& next = *next_;
   if (grid_) grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
   else build_all_pairs(p_, skin, *exec_, grain_, next);
-  next.size_slots(cfg_.simulation.energy_budget);
+  next.size_slots(cfg_.simulation.energy_budget, cfg_.parallel.force_mode == ForceMode::slots);
   merge_history(*list_, next, *exec_, grain_);
   build_adjacency(next, *exec_, grain_);
   std::swap(list_, next_);

@@ -40,7 +40,7 @@ class Out {
   template <class T>
   void vec(const std::vector<T>& v) {
     pod<std::uint64_t>(v.size());
-    buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
   void str(const std::string& s) {
     pod<std::uint64_t>(s.size());
@@ -69,7 +69,7 @@ class In {
     if (expect != static_cast<std::size_t>(-1) && n != expect) throw CheckpointError(path_ + ": inconsistent array length");
     if (n > (buf_.size() - at_) / sizeof(T)) throw CheckpointError(path_ + ": truncated checkpoint payload");
     v.resize(n);
-    std::memcpy(static_cast<void*>(v.data()), buf_.data() + at_, n * sizeof(T));
+    if (n > 0) std::memcpy(static_cast<void*>(v.data()), buf_.data() + at_, n * sizeof(T));
     at_ += n * sizeof(T);
   }
   bool done() const { return at_ == buf_.size(); }
@@ -263,7 +263,7 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   PairList& l = sim->pair_list_mut();
   l.row = std::move(row);
   l.partner = std::move(partner);
-  l.size_slots(cfg.simulation.energy_budget);
+  l.size_slots(cfg.simulation.energy_budget, cfg.parallel.force_mode == ForceMode::slots);
   l.spring_old = std::move(springs);
   sim->wall_springs() = std::move(wall_springs);
   sim->reference_positions() = std::move(x_ref);
