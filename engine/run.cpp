@@ -71,7 +71,8 @@ class FrameClock {
   double cycles(double t) const {
     const auto& sh = sim_.box().shaking;
     if (sh.omega == 0.0 || t < sh.start_time) return -1.0;
-    return sh.omega * (t - sh.start_time) / (2.0 * 3.14159265358979323846);
+    // In cycles of the sine, so strobe_phase means the same as trace.csv's phase column.
+    return (sh.omega * (t - sh.start_time) + sh.start_angle) / (2.0 * 3.14159265358979323846);
   }
   const OutputConfig& o_;
   const Simulation& sim_;

@@ -19,3 +19,7 @@ add_test(NAME vtk_render
           ${PROJECT_SOURCE_DIR}/tools/paraview/view_run.py
           ${CMAKE_CURRENT_BINARY_DIR}/demo_run ${CMAKE_CURRENT_BINARY_DIR}/render_out)
 set_tests_properties(vtk_render PROPERTIES FIXTURES_REQUIRED vtk_demo_run SKIP_RETURN_CODE 77 LABELS "unit")
+
+add_test(NAME vtk_cadence
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cadence.py $<TARGET_FILE:grainflow> ${CMAKE_CURRENT_BINARY_DIR}/cadence)
+set_tests_properties(vtk_cadence PROPERTIES LABELS "unit")
