@@ -80,7 +80,7 @@ struct ParallelConfig {
   int chunk = 0;                    // OpenMP chunk in blocks (0: default)
   std::string partitioner = "auto"; // TBB: auto | simple | static | affinity
   long grain = 256;                 // particles (or slots) per block
-  ForceMode force_mode = ForceMode::pair_twice;
+  ForceMode force_mode = ForceMode::slots;  // measured ~25 % faster than pair-twice (README)
 };
 
 struct OutputConfig {
