@@ -47,7 +47,9 @@ TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread 
     got["openmp x" + std::to_string(t)] =
         run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=" + std::to_string(t)}), steps);
   }
-  got["tbb x2 slots"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.force_mode=\"slots\""}), steps);
+  got["tbb x2 pair-twice"] =
+      run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.force_mode=\"pair-twice\""}), steps);
+  got["serial pair-twice"] = run_sample(with({"parallel.force_mode=\"pair-twice\""}), steps);
   got["openmp x2 dynamic,1"] =
       run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=2", "parallel.schedule=\"dynamic\"", "parallel.chunk=1"}), steps);
   got["tbb x2 simple"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"simple\"", "parallel.grain=32"}), steps);
