@@ -29,17 +29,19 @@ struct ContactOut {
   double e_slide;    // energy removed by the Coulomb rescale this step
 };
 
+// gamma_n = 2 zeta sqrt(kn m_eff): the normal damping coefficient of this pair (callers cache it).
+inline double normal_damping(const ContactParams& p, double m_eff) { return 2.0 * p.zeta * std::sqrt(p.kn * m_eff); }
+
 // n: unit normal pointing from j (or the wall) to i; delta > 0: overlap;
 // v_rel: velocity of i's contact point relative to j's; spring_old: elongation carried from
 // the previous step (any orientation; projected onto the current tangent plane here).
 template <int D>
-inline ContactOut<D> evaluate_contact(const ContactParams& p, double m_eff, const Vec<D>& n,
+inline ContactOut<D> evaluate_contact(const ContactParams& p, double gamma_n, const Vec<D>& n,
                                       double delta, const Vec<D>& v_rel,
                                       const Vec<D>& spring_old, double dt) {
   ContactOut<D> out;
   const double vn = v_rel.dot(n);
   const double delta_dot = -vn;
-  const double gamma_n = 2.0 * p.zeta * std::sqrt(p.kn * m_eff);
   const double fn_raw = p.kn * delta + gamma_n * delta_dot;
   out.fn = fn_raw > 0.0 ? fn_raw : 0.0;
   out.p_normal = (out.fn - p.kn * delta) * delta_dot;

@@ -9,8 +9,9 @@ void PairList::size_slots(bool energy, bool slot_results) {
   sliding.assign(m, 0);
   spring_old.resize(m);
   spring_new.resize(m);
+  gamma.resize(m);
   fn.resize(m);
-  ft.resize(m);
+  ft2.resize(m);
   if (slot_results) {
     force.resize(m);
     tau_lo.resize(m);

@@ -21,7 +21,8 @@ struct PairList {
   std::vector<std::uint8_t> active;    // written by detect
   std::vector<std::uint8_t> sliding;   // written by forces
   std::vector<V> spring_old, spring_new;
-  std::vector<double> fn, ft;          // force magnitudes of the current step
+  std::vector<double> gamma;           // normal damping coefficient of the pair (set at rebuild)
+  std::vector<double> fn, ft2;         // normal force and squared tangential force of the step
   // Per slot results of the slots force mode.
   std::vector<V> force;                // on the lower id
   std::vector<double> tau_lo, tau_hi;

@@ -140,6 +140,14 @@ int run(const RunRequest& req) {
   const bool quiet = req.quiet || cfg.simulation.quiet;
   long target = cfg.simulation.steps;
   if (req.resume && req.extra_steps >= 0) target = sim->step_count() + req.extra_steps;
+  if (req.resume && sim->step_count() >= target) {
+    // Nothing to run: leave the directory as it is (rewriting the summary from a restored state
+    // would lose the contact counts of the last step).
+    if (!quiet)
+      std::cerr << "grainflow: " << dir << " is at step " << sim->step_count() << " (target " << target
+                << "): nothing to run; to go on: grainflow resume " << dir << " --steps N\n";
+    return exit_ok;
+  }
 
   prepare_out_dir(dir);
   if (!quiet) std::cerr << sim->describe() << "\n";

@@ -30,17 +30,16 @@ struct PairEval {
 
 // Contact of the pair (lo, hi), lo < hi: both sides of the pair call this with the same
 // arguments, so action and reaction are bit-for-bit opposite.
-inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, std::size_t lo, std::size_t hi,
-                          const Vec<2>& spring_old, double dt) {
+inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, double gamma_n, std::size_t lo,
+                          std::size_t hi, const Vec<2>& spring_old, double dt) {
   const Vec<2> d = p.x[lo] - p.x[hi];
   const double dist = std::sqrt(d.squaredNorm());
-  const Vec<2> n = d / dist;
+  const Vec<2> n = d * (1.0 / dist);
   const double rl = p.radius[lo], rh = p.radius[hi];
   const double delta = rl + rh - dist;
   const Vec<2> v_rel = p.v[lo] - p.v[hi] + spin_cross(p.w[lo], Vec<2>(-rl * n)) - spin_cross(p.w[hi], Vec<2>(rh * n));
-  const double m_eff = p.mass[lo] * p.mass[hi] / (p.mass[lo] + p.mass[hi]);
   PairEval e;
-  e.c = evaluate_contact<2>(law, m_eff, n, delta, v_rel, spring_old, dt);
+  e.c = evaluate_contact<2>(law, gamma_n, n, delta, v_rel, spring_old, dt);
   e.tau_lo = torque_of(Vec<2>(-rl * n), e.c.ft);
   e.tau_hi = torque_of(Vec<2>(rh * n), Vec<2>(-e.c.ft));
   return e;
@@ -98,6 +97,8 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
   tau_wall_.assign(n, 0.0);
   wall_power_.assign(n, 0.0);
   wall_active_.assign(n, 0);
+  gamma_wall_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) gamma_wall_[i] = normal_damping(cfg_.material.wall, p_.mass[i]);
   list_ = std::make_unique<PairList>();
   next_ = std::make_unique<PairList>();
   list_->row.assign(n + 1, 0);
@@ -181,6 +182,7 @@ void Simulation::rebuild(double skin) {
   else build_all_pairs(p_, skin, *exec_, grain_, next);
   next.size_slots(cfg_.simulation.energy_budget, cfg_.parallel.force_mode == ForceMode::slots);
   merge_history(*list_, next, *exec_, grain_);
+  set_damping(next);
   build_adjacency(next, *exec_, grain_);
   std::swap(list_, next_);
   if (skin > 0) {
@@ -190,6 +192,17 @@ void Simulation::rebuild(double skin) {
     st_.steps_since_rebuild = 0;
     ++st_.rebuilds;
   }
+}
+
+void Simulation::set_damping(PairList& l) {
+  const ContactParams& law = cfg_.material.grain;
+  exec_->for_blocks(p_.size(), grain_, site_merge, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+        const double mi = p_.mass[i], mj = p_.mass[l.partner[k]];
+        l.gamma[k] = normal_damping(law, mi * mj / (mi + mj));
+      }
+  });
 }
 
 void Simulation::stage_neighbours() {
@@ -233,7 +246,7 @@ void Simulation::stage_forces() {
     l.spring_new[k] = e.c.spring;
     l.sliding[k] = e.c.sliding;
     l.fn[k] = e.c.fn;
-    l.ft[k] = std::sqrt(e.c.ft.squaredNorm());
+    l.ft2[k] = e.c.ft.squaredNorm();
     if (energy) {
       l.p_normal[k] = e.c.p_normal;
       l.p_tdamp[k] = e.c.p_tdamp;
@@ -255,7 +268,8 @@ void Simulation::stage_forces() {
             if (lower) l.spring_new[k] = Vec<2>::Zero();
             continue;
           }
-          const PairEval pe = lower ? eval_pair(p_, law, i, j, l.spring_old[k], dt) : eval_pair(p_, law, j, i, l.spring_old[k], dt);
+          const PairEval pe = lower ? eval_pair(p_, law, l.gamma[k], i, j, l.spring_old[k], dt)
+                                    : eval_pair(p_, law, l.gamma[k], j, i, l.spring_old[k], dt);
           if (lower) {
             f += pe.c.force;
             tau += pe.tau_lo;
@@ -279,7 +293,7 @@ void Simulation::stage_forces() {
           l.spring_new[k] = Vec<2>::Zero();
           continue;
         }
-        const PairEval pe = eval_pair(p_, law, i, l.partner[k], l.spring_old[k], dt);
+        const PairEval pe = eval_pair(p_, law, l.gamma[k], i, l.partner[k], l.spring_old[k], dt);
         l.force[k] = pe.c.force;
         l.tau_lo[k] = pe.tau_lo;
         l.tau_hi[k] = pe.tau_hi;
@@ -335,7 +349,7 @@ void Simulation::stage_wall_forces() {
         if (delta > max_overlap * r) flags |= dist < 0 ? guard_escape : guard_overlap;
         const Vec<2> arm = -r * wall.normal;
         const Vec<2> v_rel = p_.v[i] + spin_cross(p_.w[i], arm) - wall.velocity;
-        const ContactOut<2> c = evaluate_contact<2>(law, p_.mass[i], wall.normal, delta, v_rel, spring, dt);
+        const ContactOut<2> c = evaluate_contact<2>(law, gamma_wall_[i], wall.normal, delta, v_rel, spring, dt);
         spring = c.spring;
         f += c.force;
         tau += torque_of(arm, c.ft);
@@ -511,6 +525,7 @@ void Simulation::sample_convection() {
 }
 
 void Simulation::after_restore() {
+  set_damping(*list_);
   build_adjacency(*list_, *exec_, grain_);
   list_->spring_new.resize(list_->slots());
   st_.time = static_cast<double>(st_.step) * d_.dt;
@@ -550,7 +565,7 @@ io::Frame Simulation::frame() {
       fr.contacts.i.push_back(static_cast<std::int32_t>(i));
       fr.contacts.j.push_back(static_cast<std::int32_t>(j));
       fr.contacts.normal_force.push_back(l.fn[k]);
-      fr.contacts.tangential_force.push_back(l.ft[k]);
+      fr.contacts.tangential_force.push_back(std::sqrt(l.ft2[k]));
       fr.contacts.overlap.push_back(p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm()));
       fr.contacts.sliding.push_back(l.sliding[k]);
     }

@@ -122,6 +122,7 @@ class Simulation {
   void stage_wall_forces();
   void stage_correct();
   void rebuild(double skin);
+  void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
 
   Config cfg_;
   Derived d_;
@@ -137,6 +138,7 @@ class Simulation {
   std::vector<double> tau_wall_;
   std::vector<double> wall_power_;    // per particle: F_wall . v_wall (energy budget)
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
+  std::vector<double> gamma_wall_;    // per particle: gamma_n against a wall
   std::vector<double> block_max_;     // per block partial maxima (displacement)
   std::array<Wall<2>, 4> walls_{};
   std::array<double, static_cast<int>(Stage::count)> stage_seconds_{};
