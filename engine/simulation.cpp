@@ -31,9 +31,7 @@ struct PairEval {
 // Contact of the pair (lo, hi), lo < hi: both sides of the pair call this with the same
 // arguments, so action and reaction are bit-for-bit opposite.
 inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, double gamma_n, std::size_t lo,
-                          std::size_t hi, const Vec<2>& spring_old, double dt) {
-  const Vec<2> d = p.x[lo] - p.x[hi];
-  const double dist = std::sqrt(d.squaredNorm());
+                          std::size_t hi, const Vec<2>& d, double dist, const Vec<2>& spring_old, double dt) {
   const Vec<2> n = d * (1.0 / dist);
   const double rl = p.radius[lo], rh = p.radius[hi];
   const double delta = rl + rh - dist;
@@ -43,6 +41,12 @@ inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, doubl
   e.tau_lo = torque_of(Vec<2>(-rl * n), e.c.ft);
   e.tau_hi = torque_of(Vec<2>(rh * n), Vec<2>(-e.c.ft));
   return e;
+}
+
+inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, double gamma_n, std::size_t lo,
+                          std::size_t hi, const Vec<2>& spring_old, double dt) {
+  const Vec<2> d = p.x[lo] - p.x[hi];
+  return eval_pair(p, law, gamma_n, lo, hi, d, std::sqrt(d.squaredNorm()), spring_old, dt);
 }
 
 }  // namespace
@@ -221,6 +225,9 @@ void Simulation::stage_neighbours() {
 void Simulation::stage_detect() {
   // The simplest search: all pairs, every step, no skin; history merged like any rebuild.
   if (cfg_.simulation.detector == DetectorKind::all_pairs) rebuild(0.0);
+  // In the slots force mode the contact test is fused into the force loop (one pass over the
+  // candidates instead of two); the paper's pair-twice mode keeps it here.
+  if (cfg_.parallel.force_mode == ForceMode::slots) return;
   auto& l = *list_;
   const double max_overlap = cfg_.simulation.max_overlap;
   exec_->for_blocks(p_.size(), grain_, site_detect, [&](std::size_t b, std::size_t e) {
@@ -286,19 +293,29 @@ void Simulation::stage_forces() {
     return;
   }
   // Slots: each contact evaluated once into its slot, then a fixed-order gather per particle.
+  const double max_overlap = cfg_.simulation.max_overlap;
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+    bool bad = false;
     for (std::size_t i = b; i < e; ++i)
       for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
-        if (!l.active[k]) {
+        const std::uint32_t j = l.partner[k];
+        const Vec<2> d = p_.x[i] - p_.x[j];
+        const double dist = std::sqrt(d.squaredNorm());
+        const double reach = p_.radius[i] + p_.radius[j];
+        const bool touching = dist < reach;  // the same test as stage_detect
+        l.active[k] = touching;
+        if (!touching) {
           l.spring_new[k] = Vec<2>::Zero();
           continue;
         }
-        const PairEval pe = eval_pair(p_, law, l.gamma[k], i, l.partner[k], l.spring_old[k], dt);
+        bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
+        const PairEval pe = eval_pair(p_, law, l.gamma[k], i, j, d, dist, l.spring_old[k], dt);
         l.force[k] = pe.c.force;
         l.tau_lo[k] = pe.tau_lo;
         l.tau_hi[k] = pe.tau_hi;
         store(k, pe);
       }
+    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
   });
   exec_->for_blocks(p_.size(), grain_, site_gather, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
