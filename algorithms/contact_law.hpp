@@ -23,10 +23,6 @@ struct ContactOut {
   Vec<D> spring;  // tangential spring elongation after this step
   double fn;      // normal force magnitude (>= 0)
   bool sliding;   // Coulomb cap active
-  // Energy accounting (only read when the energy budget is on).
-  double p_normal;   // power dissipated by normal damping (incl. the repulsion clamp)
-  double p_tdamp;    // power dissipated by tangential viscous damping
-  double e_slide;    // energy removed by the Coulomb rescale this step
 };
 
 // gamma_n = 2 zeta sqrt(kn m_eff): the normal damping coefficient of this pair (callers cache it).
@@ -44,7 +40,6 @@ inline ContactOut<D> evaluate_contact(const ContactParams& p, double gamma_n, co
   const double delta_dot = -vn;
   const double fn_raw = p.kn * delta + gamma_n * delta_dot;
   out.fn = fn_raw > 0.0 ? fn_raw : 0.0;
-  out.p_normal = (out.fn - p.kn * delta) * delta_dot;
 
   const Vec<D> vt = v_rel - vn * n;
   Vec<D> s = spring_old - spring_old.dot(n) * n;  // rotate history into the tangent plane
@@ -54,15 +49,9 @@ inline ContactOut<D> evaluate_contact(const ContactParams& p, double gamma_n, co
   const double ft2 = ft.squaredNorm();
   out.sliding = ft2 > cap * cap;
   if (out.sliding) {
-    const double e_before = 0.5 * p.kt * s.squaredNorm();
     ft *= cap / std::sqrt(ft2);
     // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
     s = p.kt > 0.0 ? Vec<D>((-ft - p.gamma_t * vt) / p.kt) : Vec<D>(Vec<D>::Zero());
-    out.e_slide = e_before - 0.5 * p.kt * s.squaredNorm();
-    out.p_tdamp = 0.0;
-  } else {
-    out.e_slide = 0.0;
-    out.p_tdamp = p.gamma_t * vt.squaredNorm();
   }
   out.spring = s;
   out.ft = ft;

@@ -141,6 +141,68 @@ struct Check {
   }
 };
 
+// toml++ 3.3 (Debian 12) reaches __builtin_unreachable() when it asks whether some non-ASCII
+// characters (U+00A1..U+0499, U+FC26..U+FEFE) are whitespace, which it does outside strings,
+// in quoted keys and after a line-ending backslash (upstream issues 190, 295). TOML allows
+// non-ASCII only in comments and strings, and no grainflow key is non-ASCII, so before parsing
+// we accept it only in comments and single-line string values, and reject it elsewhere.
+void reject_unsafe_non_ascii(const std::string& text, const std::string& source) {
+  enum { normal, comment, basic, literal, ml_basic, ml_literal } state = normal;
+  bool value = false;  // after '=' on this line: a string here is a value, not a key
+  int braces = 0;      // inside an inline table, keys follow '{' and ','
+  int brackets = 0;    // inside an array value (which may span lines)
+  long line = 1, col = 0;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const char ch = text[k];
+    ++col;
+    if (ch == '\n') {
+      ++line;
+      col = 0;
+      if (state == comment || state == basic || state == literal) state = normal;
+      if (state == normal) value = brackets > 0 && braces == 0;
+      continue;
+    }
+    const bool high = static_cast<unsigned char>(ch) >= 0x80;
+    auto starts = [&](const char* three) { return text.compare(k, 3, three) == 0; };
+    switch (state) {
+      case normal:
+        if (high)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character outside a comment or a string value");
+        if (ch == '#') state = comment;
+        else if (ch == '=') value = true;
+        else if (ch == '{') ++braces, value = false;
+        else if (ch == '}') braces -= braces > 0;
+        else if (ch == '[' && value) ++brackets;
+        else if (ch == ']' && brackets > 0) --brackets;
+        else if (ch == ',' && braces > 0) value = false;
+        else if (starts("\"\"\"")) state = ml_basic, k += 2, col += 2;
+        else if (starts("'''")) state = ml_literal, k += 2, col += 2;
+        else if (ch == '"') state = basic;
+        else if (ch == '\'') state = literal;
+        break;
+      case comment: break;
+      case basic:
+      case literal:
+        if (high && !value)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character in a quoted key");
+        if (state == basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n') ++k, ++col;  // escaped
+        else if ((state == basic && ch == '"') || (state == literal && ch == '\'')) state = normal;
+        break;
+      case ml_basic:
+      case ml_literal:
+        if (high)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character in a multi-line string (use a single-line string)");
+        if (state == ml_basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n') ++k, ++col;
+        else if ((state == ml_basic && starts("\"\"\"")) || (state == ml_literal && starts("'''")))
+          state = normal, k += 2, col += 2;
+        break;
+    }
+  }
+}
+
 void apply_override(toml::table& root, const std::string& item, const std::string& source) {
   const auto eq = item.find('=');
   const auto dot = item.find('.');
@@ -150,6 +212,7 @@ void apply_override(toml::table& root, const std::string& item, const std::strin
                     value = item.substr(eq + 1);
   if (section.empty() || key.empty()) throw InputError("--set '" + item + "': expected section.key=value");
   toml::table parsed;
+  reject_unsafe_non_ascii("v = " + value, "--set '" + item + "'");
   try {
     parsed = toml::parse("v = " + value);
   } catch (const toml::parse_error&) {
@@ -168,6 +231,7 @@ void apply_override(toml::table& root, const std::string& item, const std::strin
 
 Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
   toml::table root;
+  reject_unsafe_non_ascii(text, source);
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {

@@ -18,9 +18,10 @@ void PairList::size_slots(bool energy, bool slot_results) {
     tau_hi.resize(m);
   }
   if (energy) {
-    p_normal.assign(m, 0.0);
-    p_tdamp.assign(m, 0.0);
-    e_slide.assign(m, 0.0);
+    bud_dn.assign(m, 0.0);
+    bud_ds.assign(m, 0.0);
+    bud_ft.assign(m, V::Zero());
+    bud_n.assign(m, V::Zero());
   }
 }
 

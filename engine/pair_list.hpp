@@ -26,8 +26,10 @@ struct PairList {
   // Per slot results of the slots force mode.
   std::vector<V> force;                // on the lower id
   std::vector<double> tau_lo, tau_hi;
-  // Energy accounting per slot (only when the budget is on).
-  std::vector<double> p_normal, p_tdamp, e_slide;
+  // Energy budget per slot (only when it is on): the dissipative part of the normal force
+  // fn - kn delta, the tangential force, the normal, and the change of spring energy.
+  std::vector<double> bud_dn, bud_ds;
+  std::vector<V> bud_ft, bud_n;
   // Full adjacency.
   std::vector<std::uint32_t> adj_row, adj_partner, adj_slot;
 

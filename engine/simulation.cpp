@@ -26,6 +26,8 @@ void atomic_max(std::atomic<double>& a, double v) {
 struct PairEval {
   ContactOut<2> c;
   double tau_lo, tau_hi;
+  Vec<2> n;      // unit normal, hi to lo
+  double delta;  // overlap
 };
 
 // Contact of the pair (lo, hi), lo < hi: both sides of the pair call this with the same
@@ -37,6 +39,8 @@ inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, doubl
   const double delta = rl + rh - dist;
   const Vec<2> v_rel = p.v[lo] - p.v[hi] + spin_cross(p.w[lo], Vec<2>(-rl * n)) - spin_cross(p.w[hi], Vec<2>(rh * n));
   PairEval e;
+  e.n = n;
+  e.delta = delta;
   e.c = evaluate_contact<2>(law, gamma_n, n, delta, v_rel, spring_old, dt);
   e.tau_lo = torque_of(Vec<2>(-rl * n), e.c.ft);
   e.tau_hi = torque_of(Vec<2>(rh * n), Vec<2>(-e.c.ft));
@@ -102,6 +106,12 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
   wall_power_.assign(n, 0.0);
   wall_active_.assign(n, 0);
   gamma_wall_.resize(n);
+  if (cfg_.simulation.energy_budget) {
+    wall_bud_dn_.assign(4 * n, 0.0);
+    wall_bud_ds_.assign(4 * n, 0.0);
+    wall_bud_ft_.assign(4 * n, Vec<2>::Zero());
+    wall_sliding_.assign(n, 0);
+  }
   for (std::size_t i = 0; i < n; ++i) gamma_wall_[i] = normal_damping(cfg_.material.wall, p_.mass[i]);
   list_ = std::make_unique<PairList>();
   next_ = std::make_unique<PairList>();
@@ -131,26 +141,53 @@ Simulation::~Simulation() = default;
 
 void Simulation::step() {
   runner_->run_step();
+  if (cfg_.simulation.energy_budget) accumulate_budget();
   std::swap(list_->spring_old, list_->spring_new);
   ++st_.step;
   ++st_.steps_since_rebuild;
   st_.time = static_cast<double>(st_.step) * d_.dt;
-  if (cfg_.simulation.energy_budget) {
-    // Fixed-order sums: the budget is reproducible too.
-    const auto& l = *list_;
-    double pn = 0, pt = 0, es = 0, pw = 0;
-    for (std::size_t k = 0; k < l.slots(); ++k)
-      if (l.active[k]) {
-        pn += l.p_normal[k];
-        pt += l.p_tdamp[k];
-        es += l.e_slide[k];
-      }
-    for (double w : wall_power_) pw += w;
-    st_.energy.normal_damping += pn * d_.dt;
-    st_.energy.tangential_damping += pt * d_.dt;
-    st_.energy.sliding += es;
-    st_.energy.wall_work += pw * d_.dt;
+}
+
+// The energy budget, consistent with velocity Verlet: a force F of step n+1 changes the kinetic
+// energy over its two half kicks by exactly F . v_{n+1} dt, with v_{n+1} the corrected velocity.
+// So each contact's dissipation is the work of its force on the relative motion at v_{n+1} minus
+// the change of its stored elastic energy:
+//   normal:     (fn - kn delta) (-v_rel . n) dt                  (damping and the repulsion clamp)
+//   tangential: -ft . v_rel dt - kt/2 (|s_{n+1}|^2 - |s_n|^2)   (sliding when capped, else
+//               tangential; includes the spring lost to re-projection and to opening contacts)
+// and the wall work is F_wall . v_wall(t_{n+1}) dt. Serial, fixed order: reproducible. For Gear
+// it is exact only to the order of the scheme. (Found and derived by the Brazil-nut study: the
+// first version counted power at the predicted velocity and missed wall contacts.)
+void Simulation::accumulate_budget() {
+  const double dt = d_.dt;
+  const auto& l = *list_;
+  double pn = 0, pt = 0, es = 0, pw = 0;
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      const std::uint32_t j = l.partner[k];
+      const Vec<2>& n = l.bud_n[k];
+      const Vec<2> vr = p_.v[i] - p_.v[j] + spin_cross(p_.w[i], Vec<2>(-p_.radius[i] * n)) -
+                        spin_cross(p_.w[j], Vec<2>(p_.radius[j] * n));
+      pn += l.bud_dn[k] * (-vr.dot(n)) * dt;
+      const double t = -l.bud_ft[k].dot(vr) * dt - l.bud_ds[k];
+      (l.active[k] && l.sliding[k] ? es : pt) += t;
+    }
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    pw += wall_power_[i] * dt;
+    for (int w = 0; w < wall_count; ++w) {
+      if (!box_.enabled[w]) continue;
+      const std::size_t a = 4 * i + static_cast<std::size_t>(w);
+      const Wall<2>& wall = walls_[w];
+      const Vec<2> vr = p_.v[i] + spin_cross(p_.w[i], Vec<2>(-p_.radius[i] * wall.normal)) - wall.velocity;
+      pn += wall_bud_dn_[a] * (-vr.dot(wall.normal)) * dt;
+      const double t = -wall_bud_ft_[a].dot(vr) * dt - wall_bud_ds_[a];
+      ((wall_sliding_[i] >> w & 1) ? es : pt) += t;
+    }
   }
+  st_.energy.normal_damping += pn;
+  st_.energy.tangential_damping += pt;
+  st_.energy.sliding += es;
+  st_.energy.wall_work += pw;
 }
 
 void Simulation::run_stage(Stage s) {
@@ -249,15 +286,25 @@ void Simulation::stage_forces() {
   const ContactParams& law = cfg_.material.grain;
   const double dt = d_.dt;
   const bool energy = cfg_.simulation.energy_budget;
+  // A candidate not in contact: its spring is gone (energy: all of it dissipated).
+  auto open_slot = [&](std::uint32_t k) {
+    l.spring_new[k] = Vec<2>::Zero();
+    if (energy) {
+      l.bud_dn[k] = 0.0;
+      l.bud_ft[k] = Vec<2>::Zero();
+      l.bud_ds[k] = -0.5 * law.kt * l.spring_old[k].squaredNorm();
+    }
+  };
   auto store = [&](std::uint32_t k, const PairEval& e) {
     l.spring_new[k] = e.c.spring;
     l.sliding[k] = e.c.sliding;
     l.fn[k] = e.c.fn;
     l.ft2[k] = e.c.ft.squaredNorm();
     if (energy) {
-      l.p_normal[k] = e.c.p_normal;
-      l.p_tdamp[k] = e.c.p_tdamp;
-      l.e_slide[k] = e.c.e_slide;
+      l.bud_dn[k] = e.c.fn - law.kn * e.delta;
+      l.bud_ft[k] = e.c.ft;
+      l.bud_n[k] = e.n;
+      l.bud_ds[k] = 0.5 * law.kt * (e.c.spring.squaredNorm() - l.spring_old[k].squaredNorm());
     }
   };
   if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
@@ -272,7 +319,7 @@ void Simulation::stage_forces() {
           const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
           const bool lower = i < j;
           if (!l.active[k]) {
-            if (lower) l.spring_new[k] = Vec<2>::Zero();
+            if (lower) open_slot(k);
             continue;
           }
           const PairEval pe = lower ? eval_pair(p_, law, l.gamma[k], i, j, l.spring_old[k], dt)
@@ -305,7 +352,7 @@ void Simulation::stage_forces() {
         const bool touching = dist < reach;  // the same test as stage_detect
         l.active[k] = touching;
         if (!touching) {
-          l.spring_new[k] = Vec<2>::Zero();
+          open_slot(k);
           continue;
         }
         bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
@@ -342,6 +389,7 @@ void Simulation::stage_wall_forces() {
   const ContactParams& law = cfg_.material.wall;
   const double dt = d_.dt;
   const double max_overlap = cfg_.simulation.max_overlap;
+  const bool energy = cfg_.simulation.energy_budget;
   int enabled[wall_count];
   int nw = 0;
   for (int w = 0; w < wall_count; ++w)
@@ -351,7 +399,7 @@ void Simulation::stage_wall_forces() {
     for (std::size_t i = b; i < e; ++i) {
       Vec<2> f = Vec<2>::Zero();
       double tau = 0.0, power = 0.0;
-      std::uint8_t touching = 0;
+      std::uint8_t touching = 0, slides = 0;
       const double r = p_.radius[i];
       for (int a = 0; a < nw; ++a) {
         const int w = enabled[a];
@@ -359,7 +407,13 @@ void Simulation::stage_wall_forces() {
         Vec<2>& spring = wall_spring_[4 * i + static_cast<std::size_t>(w)];
         const double dist = (p_.x[i] - wall.point).dot(wall.normal);
         const double delta = r - dist;
+        const std::size_t slot = 4 * i + static_cast<std::size_t>(w);
         if (!(delta > 0.0)) {
+          if (energy) {
+            wall_bud_dn_[slot] = 0.0;
+            wall_bud_ft_[slot] = Vec<2>::Zero();
+            wall_bud_ds_[slot] = -0.5 * law.kt * spring.squaredNorm();
+          }
           spring = Vec<2>::Zero();
           continue;
         }
@@ -367,6 +421,12 @@ void Simulation::stage_wall_forces() {
         const Vec<2> arm = -r * wall.normal;
         const Vec<2> v_rel = p_.v[i] + spin_cross(p_.w[i], arm) - wall.velocity;
         const ContactOut<2> c = evaluate_contact<2>(law, gamma_wall_[i], wall.normal, delta, v_rel, spring, dt);
+        if (energy) {
+          wall_bud_dn_[slot] = c.fn - law.kn * delta;
+          wall_bud_ft_[slot] = c.ft;
+          wall_bud_ds_[slot] = 0.5 * law.kt * (c.spring.squaredNorm() - spring.squaredNorm());
+          if (c.sliding) slides |= static_cast<std::uint8_t>(1u << w);
+        }
         spring = c.spring;
         f += c.force;
         tau += torque_of(arm, c.ft);
@@ -377,6 +437,7 @@ void Simulation::stage_wall_forces() {
       tau_wall_[i] = tau;
       wall_power_[i] = power;
       wall_active_[i] = touching;
+      if (energy) wall_sliding_[i] = slides;
     }
     if (flags) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
   });

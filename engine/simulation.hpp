@@ -123,6 +123,7 @@ class Simulation {
   void stage_correct();
   void rebuild(double skin);
   void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
+  void accumulate_budget();       // after correct: the step's wall work and dissipation
 
   Config cfg_;
   Derived d_;
@@ -139,6 +140,10 @@ class Simulation {
   std::vector<double> wall_power_;    // per particle: F_wall . v_wall (energy budget)
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   std::vector<double> gamma_wall_;    // per particle: gamma_n against a wall
+  // Energy budget of the wall contacts (4 per particle), as PairList::bud_* for pairs.
+  std::vector<double> wall_bud_dn_, wall_bud_ds_;
+  std::vector<Vec<2>> wall_bud_ft_;
+  std::vector<std::uint8_t> wall_sliding_;
   std::vector<double> block_max_;     // per block partial maxima (displacement)
   std::array<Wall<2>, 4> walls_{};
   std::array<double, static_cast<int>(Stage::count)> stage_seconds_{};
