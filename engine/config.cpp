@@ -151,6 +151,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
   bool value = false;  // after '=' on this line: a string here is a value, not a key
   int braces = 0;      // inside an inline table, keys follow '{' and ','
   int brackets = 0;    // inside an array value (which may span lines)
+  char last = 0;       // the last non-blank character on this line outside strings (0: none)
   long line = 1, col = 0;
   for (std::size_t k = 0; k < text.size(); ++k) {
     const char ch = text[k];
@@ -160,16 +161,22 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
       col = 0;
       if (state == comment || state == basic || state == literal) state = normal;
       if (state == normal) value = brackets > 0 && braces == 0;
+      last = 0;
       continue;
     }
     const bool high = static_cast<unsigned char>(ch) >= 0x80;
     auto starts = [&](const char* three) { return text.compare(k, 3, three) == 0; };
     switch (state) {
-      case normal:
+      case normal: {
         if (high)
           throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
                            ": non-ASCII character outside a comment or a string value");
+        // A quote opens a string only where TOML has one (toml++ reads on through malformed
+        // values such as 1"x", so such a quote must not open a "string" here).
+        const bool string_here = last == 0 || last == '=' || last == '[' || last == ',' || last == '{' || last == '.';
+        if (ch != ' ' && ch != '\t' && ch != '\r') last = ch;
         if (ch == '#') state = comment;
+        else if ((ch == '"' || ch == '\'') && !string_here) break;
         else if (ch == '=') value = true;
         else if (ch == '{') ++braces, value = false;
         else if (ch == '}') braces -= braces > 0;
@@ -181,6 +188,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
         else if (ch == '"') state = basic;
         else if (ch == '\'') state = literal;
         break;
+      }
       case comment: break;
       case basic:
       case literal:
@@ -188,7 +196,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
           throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
                            ": non-ASCII character in a quoted key");
         if (state == basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n') ++k, ++col;  // escaped
-        else if ((state == basic && ch == '"') || (state == literal && ch == '\'')) state = normal;
+        else if ((state == basic && ch == '"') || (state == literal && ch == '\'')) state = normal, last = ch;
         break;
       case ml_basic:
       case ml_literal:
@@ -197,7 +205,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
                            ": non-ASCII character in a multi-line string (use a single-line string)");
         if (state == ml_basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n') ++k, ++col;
         else if ((state == ml_basic && starts("\"\"\"")) || (state == ml_literal && starts("'''")))
-          state = normal, k += 2, col += 2;
+          state = normal, last = ch, k += 2, col += 2;
         break;
     }
   }

@@ -17,6 +17,14 @@ namespace {
 constexpr double pi = 3.14159265358979323846;
 enum GuardBits : int { guard_nan = 1, guard_overlap = 2, guard_escape = 4 };
 
+// Failure path only: keeps the lowest flagged particle (and its wall) for the message.
+void atomic_min(std::atomic<std::uint64_t>& a, std::uint32_t particle, int wall) {
+  const std::uint64_t v = (static_cast<std::uint64_t>(particle) << 8) | static_cast<std::uint64_t>(wall);
+  std::uint64_t cur = a.load(std::memory_order_relaxed);
+  while (v < cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
 void atomic_max(std::atomic<double>& a, double v) {
   double cur = a.load(std::memory_order_relaxed);
   while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
@@ -417,7 +425,10 @@ void Simulation::stage_wall_forces() {
           spring = Vec<2>::Zero();
           continue;
         }
-        if (delta > max_overlap * r) flags |= dist < 0 ? guard_escape : guard_overlap;
+        if (delta > max_overlap * r) {
+          flags |= dist < 0 ? guard_escape : guard_overlap;
+          if (dist < 0) atomic_min(guard_escaped_, static_cast<std::uint32_t>(i), w);
+        }
         const Vec<2> arm = -r * wall.normal;
         const Vec<2> v_rel = p_.v[i] + spin_cross(p_.w[i], arm) - wall.velocity;
         const ContactOut<2> c = evaluate_contact<2>(law, gamma_wall_[i], wall.normal, delta, v_rel, spring, dt);
@@ -476,6 +487,15 @@ std::string Simulation::check_guards() {
       }
   }
   if (flags & guard_escape) {
+    // The particle the wall kernel flagged at its predicted position (the corrector may have
+    // moved it back since).
+    const std::uint64_t e = guard_escaped_.load();
+    if (e != ~std::uint64_t{0}) {
+      const std::size_t i = static_cast<std::size_t>(e >> 8);
+      os << "particle " << i << " escaped the box through wall " << (e & 0xff) << " at (" << p_.x[i].x() << ", "
+         << p_.x[i].y() << ") (likely cause: time step too large or walls too soft)";
+      return os.str();
+    }
     for (std::size_t i = 0; i < n; ++i)
       for (int w = 0; w < wall_count; ++w)
         if (box_.enabled[w] && (p_.x[i] - walls_[w].point).dot(walls_[w].normal) < 0) {

@@ -150,6 +150,7 @@ class Simulation {
   DynamicState st_;
   std::size_t grain_ = 256;
   std::atomic<int> guard_flag_{0};  // set (relaxed) by kernels on NaN / overlap / escape
+  std::atomic<std::uint64_t> guard_escaped_{~std::uint64_t{0}};  // (particle << 8 | wall) escaped
   std::int32_t intruder_ = -1;
   Field field_;
 };

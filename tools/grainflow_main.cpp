@@ -19,6 +19,18 @@ const char* usage =
     "       grainflow resume DIR [--steps N] [--set ...] [--backend B] [--threads N] [--quiet]\n"
     "       grainflow --version\n";
 
+// Messages quote user input (TOML strings, CSV cells) that may hold line breaks: keep one line.
+std::string one_line(const std::string& s) {
+  std::string out;
+  for (char ch : s) {
+    if (ch == '\n') out += "\\n";
+    else if (ch == '\r') out += "\\r";
+    else if (static_cast<unsigned char>(ch) < 0x20 && ch != '\t') out += '?';
+    else out += ch;
+  }
+  return out;
+}
+
 struct Args {
   std::string command, target, out;
   std::vector<std::string> overrides;
@@ -28,7 +40,7 @@ struct Args {
 
 Args parse(int argc, char** argv) {
   Args a;
-  if (argc < 2) throw grainflow::InputError(std::string("missing command\n") + usage);
+  if (argc < 2) throw grainflow::InputError("missing command (see grainflow --help)");
   a.command = argv[1];
   // Options that are shorthands for a config key.
   const std::vector<std::pair<const char*, const char*>> keyed = {
@@ -60,11 +72,11 @@ Args parse(int argc, char** argv) {
       a.steps = std::strtol(v.c_str(), &end, 10);
       if (v.empty() || *end || a.steps < 0) throw grainflow::InputError("option --steps: bad value '" + v + "'");
     } else if (s == "--quiet") a.quiet = true;
-    else if (!s.empty() && s[0] == '-') throw grainflow::InputError("unknown option '" + s + "'\n" + usage);
+    else if (!s.empty() && s[0] == '-') throw grainflow::InputError("unknown option '" + s + "' (see grainflow --help)");
     else if (a.target.empty()) a.target = s;
     else throw grainflow::InputError("unexpected argument '" + s + "'");
   }
-  if (a.target.empty()) throw grainflow::InputError(std::string("missing ") + (a.command == "resume" ? "DIR" : "CONFIG") + "\n" + usage);
+  if (a.target.empty()) throw grainflow::InputError(std::string("missing ") + (a.command == "resume" ? "DIR" : "CONFIG") + " (see grainflow --help)");
   return a;
 }
 
@@ -94,14 +106,14 @@ int main(int argc, char** argv) {
       req.overrides = a.overrides;
       req.extra_steps = a.steps;
     } else {
-      throw grainflow::InputError("unknown command '" + a.command + "'\n" + usage);
+      throw grainflow::InputError("unknown command '" + a.command + "' (see grainflow --help)");
     }
     return grainflow::run(req);
   } catch (const grainflow::Error& e) {
-    std::cerr << "grainflow: " << e.what() << "\n";
+    std::cerr << "grainflow: " << one_line(e.what()) << "\n";
     return e.code;
   } catch (const std::exception& e) {
-    std::cerr << "grainflow: internal error: " << e.what() << "\n";
+    std::cerr << "grainflow: internal error: " << one_line(e.what()) << "\n";
     return 1;
   }
 }
