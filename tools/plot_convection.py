@@ -32,43 +32,15 @@ import math
 import os
 import sys
 
-try:
-    import tomllib
-except ImportError:  # pragma: no cover
-    tomllib = None
-
-
-def read_json(path):
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
-
-
-def typed(v):
-    try:
-        return float(v)
-    except ValueError:
-        return v.strip("\"'")
+from run_files import load_config, overrides_dict, read_json
 
 
 def run_info(d):
     """Gamma, wall friction, cycles, mean diameter, intruder (x, height, r) of a run directory."""
     summary = read_json(os.path.join(d, "summary.json")) or {}
     params = read_json(os.path.join(d, "sweep_params.json")) or {}
-    over = {}
-    for o in params.get("overrides", []):
-        k, _, v = o.partition("=")
-        over[k.strip()] = typed(v)
-    cfg = {}
-    cfg_path = params.get("config") or summary.get("config")
-    if cfg_path and tomllib is not None:
-        try:
-            with open(cfg_path, "rb") as f:
-                cfg = tomllib.load(f)
-        except (OSError, ValueError):
-            cfg = {}
+    over = overrides_dict(params.get("overrides", []))
+    cfg = load_config(params.get("config") or summary.get("config"))
 
     def get(key, default=None):
         if key in over:

@@ -32,45 +32,12 @@ import math
 import os
 import sys
 
-try:
-    import tomllib
-except ImportError:  # pragma: no cover
-    tomllib = None
-
-
-def read_json(path):
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
-
-
-def typed(v):
-    if isinstance(v, str):
-        try:
-            return float(v)
-        except ValueError:
-            return v.strip("\"'")
-    return v
-
-
-def load_config(path):
-    if not path or tomllib is None:
-        return {}
-    try:
-        with open(path, "rb") as f:
-            return tomllib.load(f)
-    except (OSError, ValueError):
-        return {}
+from run_files import load_config, overrides_dict, read_json
 
 
 def run_settings(run, sweep_dir, manifest):
     """Effective gamma, wall friction, shaking start (steps, time, phase) of a run."""
-    over = {}
-    for o in run.get("overrides", []):
-        k, _, v = o.partition("=")
-        over[k.strip()] = typed(v)
+    over = overrides_dict(run.get("overrides", []))
     cfg = load_config((manifest.get("sweep") or {}).get("config"))
 
     def get(key, default=None):
