@@ -27,7 +27,11 @@ if(GRAINFLOW_WITH_NATIVE)
   target_compile_options(grainflow_flags INTERFACE -march=native)
 endif()
 if(GRAINFLOW_WITH_ASAN)
-  target_compile_options(grainflow_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # -fno-sanitize=vptr: oneTBB 2021.8's flow graph downcasts its task objects in a way the vptr
+  # check flags ("downcast ... does not point to an object of type 'apply_body_task_bypass'",
+  # _flow_graph_impl.h:368) in code we do not own; every other UB check stays on.
+  target_compile_options(grainflow_flags INTERFACE -fsanitize=address,undefined -fno-sanitize=vptr -fno-omit-frame-pointer
+                                                   -fno-sanitize-recover=undefined)
   target_link_options(grainflow_flags INTERFACE -fsanitize=address,undefined)
 endif()
 if(GRAINFLOW_WITH_TSAN)

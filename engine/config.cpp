@@ -152,6 +152,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
   int braces = 0;      // inside an inline table, keys follow '{' and ','
   int brackets = 0;    // inside an array value (which may span lines)
   char last = 0;       // the last non-blank character on this line outside strings (0: none)
+  bool bare = false;   // inside a bare value (number, boolean, date), which toml++ scans to a terminator
   long line = 1, col = 0;
   for (std::size_t k = 0; k < text.size(); ++k) {
     const char ch = text[k];
@@ -162,6 +163,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
       if (state == comment || state == basic || state == literal) state = normal;
       if (state == normal) value = brackets > 0 && braces == 0;
       last = 0;
+      bare = false;
       continue;
     }
     const bool high = static_cast<unsigned char>(ch) >= 0x80;
@@ -171,10 +173,19 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
         if (high)
           throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
                            ": non-ASCII character outside a comment or a string value");
-        // A quote opens a string only where TOML has one (toml++ reads on through malformed
-        // values such as 1"x", so such a quote must not open a "string" here).
+        // A quote opens a string only where TOML has one: toml++ scans a bare value such as
+        // 1"x" or 0.0['x' up to a terminator, so no string starts inside it.
+        const bool blank = ch == ' ' || ch == '\t' || ch == '\r';
+        if (bare) {
+          if (!(blank || ch == ']' || ch == '}' || ch == ',' || ch == '#')) {
+            last = ch;
+            break;
+          }
+          bare = false;
+        }
+        const bool value_start = value && (last == '=' || last == '[' || last == ',');
         const bool string_here = last == 0 || last == '=' || last == '[' || last == ',' || last == '{' || last == '.';
-        if (ch != ' ' && ch != '\t' && ch != '\r') last = ch;
+        if (!blank) last = ch;
         if (ch == '#') state = comment;
         else if ((ch == '"' || ch == '\'') && !string_here) break;
         else if (ch == '=') value = true;
@@ -187,6 +198,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
         else if (starts("'''")) state = ml_literal, k += 2, col += 2;
         else if (ch == '"') state = basic;
         else if (ch == '\'') state = literal;
+        else if (value_start && !blank && ch != '[' && ch != ']') bare = true;
         break;
       }
       case comment: break;

@@ -195,7 +195,6 @@ int run(const RunRequest& req) {
   std::string failure;
   while (sim->step_count() < target) {
     sim->step();
-    if (cfg.observe.convection_nx > 0) sim->sample_convection();
     const long s = sim->step_count();
     std::string guard = sim->check_guards();
     if (!guard.empty()) {
@@ -203,6 +202,8 @@ int run(const RunRequest& req) {
       exit_code = exit_runtime;
       break;
     }
+    // After the guards: binning a non-finite position would convert it to int.
+    if (cfg.observe.convection_nx > 0) sim->sample_convection();
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
     if (frame_out && frames.due()) frame_out->submit(sim->frame());
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();

@@ -49,9 +49,13 @@ Particles<2> make_particles(const Config& cfg) {
     r_intruder = pc.intruder_factor * r_max;
     c_intruder = Vec<2>(0.5 * width, r_intruder * (1.0 + pc.gap));
   }
-  const int cols = static_cast<int>(std::floor(width / spacing));
-  if (cols < 1)
+  const double columns = std::floor(width / spacing);
+  if (!(columns >= 1))
     throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": narrower than one grain spacing " + fmt(spacing));
+  if (!(columns <= 1e8))  // also keeps the conversion to int defined
+    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": more than 1e8 grain spacings " + fmt(spacing) +
+                     " wide");
+  const int cols = static_cast<int>(columns);
   const double x_margin = 0.5 * (width - cols * spacing);
   const double jitter = pc.layout == "random" ? 0.5 * (spacing - 2.0 * r_max) : 0.0;
   std::vector<Vec<2>> sites;

@@ -52,6 +52,7 @@ void small_run(const std::string& text) {
   for (int k = 0; k < 3; ++k) {
     sim.step();
     if (!sim.check_guards().empty()) break;
+    sim.sample_convection();  // as the run loop does: after the guards
   }
   sim.observe();
 }

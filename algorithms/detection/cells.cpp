@@ -111,10 +111,14 @@ void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion ins
   const double area = (xmax - xmin + h_) * (ymax - ymin + h_);
   const double max_cells = 4.0 * static_cast<double>(n_small) + 64.0;
   if (area / (h_ * h_) > max_cells) h_ = std::sqrt(area / max_cells);
+  // And no axis longer than 2^20 cells (a grain flung far away in an open box), so the counts
+  // stay far inside int.
+  constexpr double max_axis = 1 << 20;
+  h_ = std::max({h_, (xmax - xmin) / (max_axis - 1), (ymax - ymin) / (max_axis - 1)});
   x0_ = xmin;
   y0_ = ymin;
-  nx_ = static_cast<int>(std::floor((xmax - xmin) / h_)) + 1;
-  ny_ = static_cast<int>(std::floor((ymax - ymin) / h_)) + 1;
+  nx_ = static_cast<int>(std::min(std::floor((xmax - xmin) / h_) + 1, max_axis));
+  ny_ = static_cast<int>(std::min(std::floor((ymax - ymin) / h_) + 1, max_axis));
   if (!(nx_ >= 1 && ny_ >= 1)) nx_ = ny_ = 1;
   bin(p, insertion, exec, grain);
 

@@ -84,8 +84,9 @@ friction = 0.0
 )", ov);
   auto sim = testkit::simulation(c);
   const double e0 = energy(sim->particles());
-  // 20 time units: every grain collides many times.
-  const long steps = static_cast<long>(20.0 / sim->derived().dt);
+  // 20 time units: every grain collides many times (5 in the short form CI runs under ASan).
+  const double span = std::getenv("GRAINFLOW_SHORT") ? 5.0 : 20.0;
+  const long steps = static_cast<long>(span / sim->derived().dt);
   testkit::run(*sim, steps);
   const double e1 = energy(sim->particles()) + sim->observe().elastic;
   // Bounds over 20 time units at each integrator's default step: Gear (t_c/200) 2e-4; velocity

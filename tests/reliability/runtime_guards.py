@@ -5,9 +5,9 @@ DIR/failed/checkpoint-<step>.gfc. The good checkpoints are kept: `resume` starts
 good one (and, with the same settings, fails at the same step again), while the failed state
 itself is refused by `resume` when it is not finite.
 
---integrator selects the integrator (default verlet). With gear the overlap and escape cases
-currently fail: the kernels flag the condition on the predicted positions, the corrector then
-moves the grain, and check_guards no longer finds the particle to name (see the issue 7 report)."""
+--integrator selects the integrator (default verlet). Under gear the kernels see the predicted
+positions and the corrector moves the grain before the guard reports, so the particle to name
+must be recorded by the kernel (it once was not)."""
 import os
 import re
 import sys

@@ -31,6 +31,7 @@ TEST_CASE("inputs that made toml++ 3.3 reach unreachable code are rejected clean
       "s = \"\"\"\\\n\xc2\xa7\"\"\"\n",
       "\xcc\xaa",
       "0r =9999999999999999999999999999999999999999999999999999999999999\"\xcd\x9a\\\"\"\\ar =\"*e\\\"\"\\a",
+      "[Gb3les]\nt =0.0['\xef\xbb\xbbs",
       "[\"\xc3\xad\"]\n",
       "x = { \"\xc3\xad\" = 1 }\n",
       "x = \"a\"\xc3\xad\n",
@@ -58,4 +59,15 @@ TEST_CASE("non-ASCII text is still accepted in comments and string values", "[in
         "in.toml:3:1: non-ASCII character outside a comment or a string value");
   CHECK(error_of("[particles]\nfile = \"\"\"b\xc3\xa9ton.csv\"\"\"\n") ==
         "in.toml:2:12: non-ASCII character in a multi-line string (use a single-line string)");
+}
+
+TEST_CASE("the particle generator refuses a box too wide to lay out", "[inputs]") {
+  // Found by the fuzzer: the column count was converted to int without a range check.
+  const Config c = parse_config("[particles]\ncount = 86\n[box]\nwidth = 4.6e69\ntop = true\n", "in.toml");
+  try {
+    make_particles(c);
+    FAIL("no error");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("in.toml: key 'box.width' = 4.6e+69: more than 1e8 grain spacings") == 0);
+  }
 }
