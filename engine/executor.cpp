@@ -1,6 +1,8 @@
 // The three backends behind Executor.
 #include "engine/executor.hpp"
 
+#include "engine/tsan_annotations.hpp"
+
 #include <array>
 
 #include <omp.h>
@@ -12,6 +14,9 @@
 
 namespace grainflow {
 namespace {
+
+// ThreadSanitizer sync addresses of parallel_for's fork and join (engine/tsan_annotations.hpp).
+char tsan_fork = 0, tsan_join = 0;
 
 class SerialExecutor final : public Executor {
  public:
@@ -39,13 +44,19 @@ class TbbExecutor final : public Executor {
     if (n == 0) return;
     if (n <= grain) return body(0, n);
     const tbb::blocked_range<std::size_t> range(0, n, grain);
-    auto f = [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); };
+    hb_release(&tsan_fork);
+    auto f = [&](const tbb::blocked_range<std::size_t>& r) {
+      hb_acquire(&tsan_fork);  // a global: acquiring reads nothing that the fork published
+      body(r.begin(), r.end());
+      hb_release(&tsan_join);
+    };
     switch (kind_) {
       case Part::simple: tbb::parallel_for(range, f, tbb::simple_partitioner()); break;
       case Part::stat: tbb::parallel_for(range, f, tbb::static_partitioner()); break;
       case Part::affinity: tbb::parallel_for(range, f, affinity_[site]); break;
       default: tbb::parallel_for(range, f, tbb::auto_partitioner()); break;
     }
+    hb_acquire(&tsan_join);
   }
   void execute(FunctionRef<void()> f) override { arena_.execute([&] { f(); }); }
   BackendKind kind() const override { return BackendKind::tbb; }

@@ -9,9 +9,13 @@
 
 #include "engine/executor.hpp"
 #include "engine/simulation.hpp"
+#include "engine/tsan_annotations.hpp"
 
 namespace grainflow {
 namespace {
+
+// ThreadSanitizer sync address of the graph's edges (a global: acquiring it reads no node state).
+char tsan_graph = 0;
 
 class SequentialRunner final : public StepRunner {
  public:
@@ -36,14 +40,20 @@ class FlowGraphRunner final : public StepRunner {
   }
   void run_step() override {
     exec_.execute([&] {
+      hb_release(&tsan_graph);
       start_->try_put(Msg{});
       graph_->wait_for_all();
+      hb_acquire(&tsan_graph);
     });
   }
 
  private:
   std::unique_ptr<Node> node(Stage s) {
-    return std::make_unique<Node>(*graph_, [this, s](const Msg&) { sim_.run_stage(s); });
+    return std::make_unique<Node>(*graph_, [this, s](const Msg&) {
+      hb_acquire(&tsan_graph);  // after the predecessors (TBB orders them; TSan cannot see it)
+      sim_.run_stage(s);
+      hb_release(&tsan_graph);
+    });
   }
   void build() {
     graph_ = std::make_unique<tbb::flow::graph>();
