@@ -802,8 +802,9 @@ MODEL_DIFFERENCES = [
     "sort default), grainflow never reorders" % (SKIN, SKIN),
     "parallelism: grainflow threads in one process (TBB or OpenMP); LAMMPS MPI ranks with spatial decomposition "
     "(this Debian LAMMPS has no OPENMP package)",
-    "work per contact: grainflow's default force mode pair-twice evaluates each contact twice (once per side) to "
-    "avoid write conflicts; LAMMPS newton off on one rank evaluates each pair once",
+    "work per contact: grainflow's default force mode slots evaluates each contact once into a slot and gathers "
+    "per particle (the paper's pair-twice evaluates it from both sides); LAMMPS newton off on one rank evaluates "
+    "each pair once",
 ]
 
 
