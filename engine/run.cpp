@@ -184,7 +184,7 @@ int run(const RunRequest& req) {
   const long trace_every = cfg.simulation.trace_every;
   if (!req.resume) {
     trace.write(sim->observe());
-    if (frame_out && frames.enabled()) frame_out->submit(sim->frame());
+    if (frame_out) frame_out->submit(sim->frame());
   }
 
   io::RunTiming timing;

@@ -472,6 +472,15 @@ def bench_config(ctx, bed, steps):
 
 
 # --------------------------------------------------------------------------------------------
+def finish_run(job, ctx, r, out, keep):
+    """Records a measured run (unless it was the warm-up) and removes its directory."""
+    if keep:
+        job.results.append(r)
+    if not ctx.args.keep_runs:
+        shutil.rmtree(out, ignore_errors=True)
+    return r
+
+
 # One grainflow configuration, measured.
 
 class Job:
@@ -517,11 +526,7 @@ class Job:
             r["mean_contacts"] = sum(tr[1:]) / len(tr[1:]) if len(tr) > 1 else (tr[0] if tr else 0.0)
         except (OSError, KeyError, ValueError):
             r["mean_contacts"] = 0.0
-        if keep:
-            self.results.append(r)
-        if not ctx.args.keep_runs:
-            shutil.rmtree(out, ignore_errors=True)
-        return r
+        return finish_run(self, ctx, r, out, keep)
 
     def summary(self):
         rs = self.results
@@ -904,11 +909,7 @@ class LammpsJob:
         contacts = re.findall(r"^\s*%d\s+([0-9.eE+-]+)\s+([0-9.eE+-]+)" % steps, text, re.M)
         r["contacts"] = float(contacts[-1][0]) / 2.0 if contacts else -1
         r["kinetic"] = float(contacts[-1][1]) if contacts else -1
-        if keep:
-            self.results.append(r)
-        if not ctx.args.keep_runs:
-            shutil.rmtree(out, ignore_errors=True)
-        return r
+        return finish_run(self, ctx, r, out, keep)
 
     def summary(self):
         rs = self.results
