@@ -78,25 +78,32 @@ void predict_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t 
   }
 }
 
+// One particle's corrector; p.f[i] / p.tau[i] hold the total force and torque of this step.
+template <int D>
+inline void gear_correct_particle(Particles<D>& p, std::size_t i, const GearFactors& g) {
+  const Vec<D> a = p.f[i] * p.inv_mass[i];
+  const Spin<D> alpha = p.tau[i] * p.inv_inertia[i];
+  gear_correct_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], a, g);
+  gear_correct_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], alpha, g);
+}
+
+// Velocity Verlet's second half kick; h = dt / 2.
+template <int D>
+inline void verlet_correct_particle(Particles<D>& p, std::size_t i, double h) {
+  p.d2[i] = p.f[i] * p.inv_mass[i];
+  p.v[i] += p.d2[i] * h;
+  p.q2[i] = p.tau[i] * p.inv_inertia[i];
+  p.w[i] += p.q2[i] * h;
+}
+
 // Requires p.f / p.tau to hold the total force and torque of this step.
 template <int D>
 void correct_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
   if (kind == IntegratorKind::gear) {
     const GearFactors g(dt);
-    for (std::size_t i = begin; i < end; ++i) {
-      const Vec<D> a = p.f[i] * p.inv_mass[i];
-      const Spin<D> alpha = p.tau[i] * p.inv_inertia[i];
-      gear_correct_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], a, g);
-      gear_correct_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], alpha, g);
-    }
+    for (std::size_t i = begin; i < end; ++i) gear_correct_particle(p, i, g);
   } else {
-    const double h = 0.5 * dt;
-    for (std::size_t i = begin; i < end; ++i) {
-      p.d2[i] = p.f[i] * p.inv_mass[i];
-      p.v[i] += p.d2[i] * h;
-      p.q2[i] = p.tau[i] * p.inv_inertia[i];
-      p.w[i] += p.q2[i] * h;
-    }
+    for (std::size_t i = begin; i < end; ++i) verlet_correct_particle(p, i, 0.5 * dt);
   }
 }
 

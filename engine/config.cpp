@@ -375,6 +375,7 @@ Config parse_config(const std::string& text, const std::string& source, const st
   if (r.find("neighbours", "skin")) ck.non_negative("neighbours.skin", nb.skin);
   nb.rebuild_every = r.integer("neighbours", "rebuild_every", nb.rebuild_every);
   if (nb.rebuild_every < 0) r.fail("neighbours.rebuild_every", std::to_string(nb.rebuild_every), "must be >= 0");
+  nb.wall_list = r.boolean("neighbours", "wall_list", nb.wall_list);
   nb.insertion = r.choice("neighbours", "cell_insertion", nb.insertion,
                           std::array{std::pair{"counting", CellInsertion::counting}, std::pair{"concurrent", CellInsertion::concurrent}});
 

@@ -71,6 +71,7 @@ struct NeighbourConfig {
   double skin = -1.0;      // < 0: 0.2 * mean radius
   long rebuild_every = 0;  // 0: only when the largest displacement exceeds skin / 2
   CellInsertion insertion = CellInsertion::counting;
+  bool wall_list = true;   // test only the grains near a wall (false: every grain, every step)
 };
 
 struct ParallelConfig {

@@ -14,7 +14,6 @@ void PairList::size_slots(bool energy, bool slot_results) {
   ft2.resize(m);
   if (slot_results) {
     force.resize(m);
-    tau_lo.resize(m);
     tau_hi.resize(m);
   }
   if (energy) {
@@ -43,26 +42,37 @@ void merge_history(const PairList& old_list, PairList& new_list, Executor& exec,
   });
 }
 
-void build_adjacency(PairList& list, Executor& exec, std::size_t grain) {
+void build_adjacency(PairList& list, Executor& exec, std::size_t grain, bool full) {
   const std::size_t n = list.rows();
-  // Degree = partners below (incoming) + partners above (own row). Counted serially: O(slots).
-  list.adj_row.assign(n + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    list.adj_row[i + 1] += list.row[i + 1] - list.row[i];
-    for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) list.adj_row[list.partner[k] + 1] += 1;
+  // Transpose: scanning rows i ascending appends slot k to its partner's list, so every list
+  // comes out in ascending lower id. Counted and filled serially: O(slots), at rebuilds only.
+  list.in_row.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) list.in_row[list.partner[k] + 1] += 1;
+  for (std::size_t i = 0; i < n; ++i) list.in_row[i + 1] += list.in_row[i];
+  list.in_slot.resize(list.in_row[n]);
+  std::vector<std::uint32_t>& fill = list.adj_fill_scratch();
+  fill.assign(list.in_row.begin(), list.in_row.end() - 1);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) list.in_slot[fill[list.partner[k]]++] = k;
+  if (!full) {
+    list.adj_row.clear();
+    list.adj_partner.clear();
+    list.adj_slot.clear();
+    return;
   }
-  for (std::size_t i = 0; i < n; ++i) list.adj_row[i + 1] += list.adj_row[i];
+  // Full adjacency: lower partners first (the transpose, with the row that holds each slot),
+  // then the particle's own row.
+  list.adj_row.assign(n + 1, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    list.adj_row[i + 1] = list.adj_row[i] + (list.in_row[i + 1] - list.in_row[i]) + (list.row[i + 1] - list.row[i]);
   const std::size_t total = list.adj_row[n];
   list.adj_partner.resize(total);
   list.adj_slot.resize(total);
-  // Lower partners first: scanning rows i ascending appends i to each partner's list, so every
-  // list's lower part comes out ascending. The upper part is the particle's own row.
-  std::vector<std::uint32_t>& fill = list.adj_fill_scratch();
   fill.assign(list.adj_row.begin(), list.adj_row.end() - 1);
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) {
-      const std::uint32_t j = list.partner[k];
-      const std::uint32_t at = fill[j]++;
+      const std::uint32_t at = fill[list.partner[k]]++;
       list.adj_partner[at] = static_cast<std::uint32_t>(i);
       list.adj_slot[at] = k;
     }

@@ -1,6 +1,7 @@
 // Candidate pairs as a half CSR list (row i holds partners j > i, ascending) with the
-// tangential spring history of each pair, plus the full per-particle adjacency (partners in
-// ascending id, with the slot of the pair) used to gather forces in a fixed order.
+// tangential spring history of each pair, plus its transpose (for each particle the slots of
+// the pairs in which it is the higher id, in ascending partner id) used to gather forces in a
+// fixed order, and for the pair-twice force mode the full per-particle adjacency.
 #pragma once
 
 #include <cstdint>
@@ -23,14 +24,18 @@ struct PairList {
   std::vector<V> spring_old, spring_new;
   std::vector<double> gamma;           // normal damping coefficient of the pair (set at rebuild)
   std::vector<double> fn, ft2;         // normal force and squared tangential force of the step
-  // Per slot results of the slots force mode.
-  std::vector<V> force;                // on the lower id
-  std::vector<double> tau_lo, tau_hi;
+  // Per slot results of the slots force mode, for the higher id's gather: the force on the
+  // lower id (+0 when not touching) and the torque on the higher id (-0 when not touching), so
+  // that adding -force and tau_hi of an open slot leaves a sum bit-for-bit unchanged.
+  std::vector<V> force;
+  std::vector<double> tau_hi;
   // Energy budget per slot (only when it is on): the dissipative part of the normal force
   // fn - kn delta, the tangential force, the normal, and the change of spring energy.
   std::vector<double> bud_dn, bud_ds;
   std::vector<V> bud_ft, bud_n;
-  // Full adjacency.
+  // Transpose of the half list: slots whose partner is this particle, ascending lower id.
+  std::vector<std::uint32_t> in_row, in_slot;
+  // Full adjacency (pair-twice force mode only).
   std::vector<std::uint32_t> adj_row, adj_partner, adj_slot;
 
   std::size_t slots() const { return partner.size(); }
@@ -49,7 +54,7 @@ struct PairList {
 // merge of the two ascending rows); new pairs start with a zero spring.
 void merge_history(const PairList& old_list, PairList& new_list, Executor& exec, std::size_t grain);
 
-// Fills adj_row / adj_partner / adj_slot from the half list.
-void build_adjacency(PairList& list, Executor& exec, std::size_t grain);
+// Fills in_row / in_slot from the half list, and adj_row / adj_partner / adj_slot when full.
+void build_adjacency(PairList& list, Executor& exec, std::size_t grain, bool full);
 
 }  // namespace grainflow

@@ -121,6 +121,9 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
     wall_sliding_.assign(n, 0);
   }
   for (std::size_t i = 0; i < n; ++i) gamma_wall_[i] = normal_damping(cfg_.material.wall, p_.mass[i]);
+  // All pairs keeps no reference positions, so it has no displacement bound for the list.
+  wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
+  if (!wall_list_all_) wall_list_.reserve(n);
   list_ = std::make_unique<PairList>();
   next_ = std::make_unique<PairList>();
   list_->row.assign(n + 1, 0);
@@ -232,7 +235,7 @@ void Simulation::rebuild(double skin) {
   next.size_slots(cfg_.simulation.energy_budget, cfg_.parallel.force_mode == ForceMode::slots);
   merge_history(*list_, next, *exec_, grain_);
   set_damping(next);
-  build_adjacency(next, *exec_, grain_);
+  build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
   std::swap(list_, next_);
   if (skin > 0) {
     exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
@@ -241,6 +244,7 @@ void Simulation::rebuild(double skin) {
     st_.steps_since_rebuild = 0;
     ++st_.rebuilds;
   }
+  wall_list_stale_ = true;
 }
 
 void Simulation::set_damping(PairList& l) {
@@ -265,6 +269,48 @@ void Simulation::stage_neighbours() {
   const double max_disp = std::sqrt(max_d2.load());
   const long every = cfg_.neighbours.rebuild_every;
   if (2.0 * max_disp >= d_.skin || (every > 0 && st_.steps_since_rebuild >= every)) rebuild(d_.skin);
+  update_wall_list();
+}
+
+// Grains that may touch a wall. Between neighbour rebuilds every grain stays within skin/2 of
+// x_ref, so it moves less than one skin between two builds of this list; the list is also
+// rebuilt when a wall has moved skin/2 along its normal (shaking). A grain whose gap to every
+// wall was >= 1.5 skin at the build therefore cannot touch one before the next build; grains
+// touching a wall at the previous step always stay in (so their springs are released by the
+// wall kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on
+// when the list was built. Serial: O(N) at builds only.
+void Simulation::update_wall_list() {
+  if (wall_list_all_) return;
+  const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
+  std::array<Wall<2>, wall_count> wl{};
+  std::array<double, wall_count> off{};
+  bool need = wall_list_stale_;
+  for (int w = 0; w < wall_count; ++w) {
+    if (!box_.enabled[w]) continue;
+    wl[w] = box_.wall(w, t_next);
+    off[w] = wl[w].point.dot(wl[w].normal);
+    need |= !(std::abs(off[w] - wall_ref_offset_[w]) < 0.5 * d_.skin);
+  }
+  if (!need) return;
+  const double margin = 1.5 * d_.skin;
+  const bool energy = cfg_.simulation.energy_budget;
+  wall_list_.clear();
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    bool near = wall_active_[i] != 0;
+    for (int w = 0; w < wall_count && !near; ++w)
+      near = box_.enabled[w] && !((p_.x[i] - wl[w].point).dot(wl[w].normal) - p_.radius[i] >= margin);
+    if (near) wall_list_.push_back(static_cast<std::uint32_t>(i));
+    else if (energy) {
+      // Its last evaluation released any spring (and booked it); from now on it books nothing.
+      for (std::size_t a = 4 * i; a < 4 * i + 4; ++a) {
+        wall_bud_dn_[a] = 0.0;
+        wall_bud_ds_[a] = 0.0;
+        wall_bud_ft_[a] = Vec<2>::Zero();
+      }
+    }
+  }
+  wall_ref_offset_ = off;
+  wall_list_stale_ = false;
 }
 
 void Simulation::stage_detect() {
@@ -315,14 +361,17 @@ void Simulation::stage_forces() {
       l.bud_ds[k] = 0.5 * law.kt * (e.c.spring.squaredNorm() - l.spring_old[k].squaredNorm());
     }
   };
+  // A particle's contact force is U + L: U sums the pairs in which it is the higher id, L those
+  // in which it is the lower id, each in ascending partner id. Both force modes form exactly
+  // these sums, so they agree bit for bit whatever the backend and thread count.
   if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
     // The paper's way: each particle's loop computes its own action and reaction, so every
     // contact is evaluated twice and no two tasks write the same particle. The lower id owns
     // the pair's history.
     exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
-        Vec<2> f = Vec<2>::Zero();
-        double tau = 0.0;
+        Vec<2> fu = Vec<2>::Zero(), fl = Vec<2>::Zero();
+        double tu = 0.0, tl = 0.0;
         for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
           const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
           const bool lower = i < j;
@@ -333,25 +382,29 @@ void Simulation::stage_forces() {
           const PairEval pe = lower ? eval_pair(p_, law, l.gamma[k], i, j, l.spring_old[k], dt)
                                     : eval_pair(p_, law, l.gamma[k], j, i, l.spring_old[k], dt);
           if (lower) {
-            f += pe.c.force;
-            tau += pe.tau_lo;
+            fl += pe.c.force;
+            tl += pe.tau_lo;
             store(k, pe);
           } else {
-            f += -pe.c.force;
-            tau += pe.tau_hi;
+            fu += -pe.c.force;
+            tu += pe.tau_hi;
           }
         }
-        p_.f[i] = f;
-        p_.tau[i] = tau;
+        p_.f[i] = fu + fl;
+        p_.tau[i] = tu + tl;
       }
     });
     return;
   }
-  // Slots: each contact evaluated once into its slot, then a fixed-order gather per particle.
+  // Slots: each contact evaluated once; the lower id sums it at once (L, into p.f), the higher
+  // id gathers it from the slot in stage_correct (U). An open slot holds +0 force and -0 torque,
+  // which leave the gather's sums unchanged, so the gather needs no branch.
   const double max_overlap = cfg_.simulation.max_overlap;
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     bool bad = false;
-    for (std::size_t i = b; i < e; ++i)
+    for (std::size_t i = b; i < e; ++i) {
+      Vec<2> fl = Vec<2>::Zero();
+      double tl = 0.0;
       for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
         const std::uint32_t j = l.partner[k];
         const Vec<2> d = p_.x[i] - p_.x[j];
@@ -361,35 +414,22 @@ void Simulation::stage_forces() {
         l.active[k] = touching;
         if (!touching) {
           open_slot(k);
+          l.force[k] = Vec<2>::Zero();
+          l.tau_hi[k] = -0.0;
           continue;
         }
         bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
         const PairEval pe = eval_pair(p_, law, l.gamma[k], i, j, d, dist, l.spring_old[k], dt);
+        fl += pe.c.force;
+        tl += pe.tau_lo;
         l.force[k] = pe.c.force;
-        l.tau_lo[k] = pe.tau_lo;
         l.tau_hi[k] = pe.tau_hi;
         store(k, pe);
       }
-    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
-  });
-  exec_->for_blocks(p_.size(), grain_, site_gather, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      Vec<2> f = Vec<2>::Zero();
-      double tau = 0.0;
-      for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
-        const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
-        if (!l.active[k]) continue;
-        if (i < j) {
-          f += l.force[k];
-          tau += l.tau_lo[k];
-        } else {
-          f += -l.force[k];
-          tau += l.tau_hi[k];
-        }
-      }
-      p_.f[i] = f;
-      p_.tau[i] = tau;
+      p_.f[i] = fl;
+      p_.tau[i] = tl;
     }
+    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
   });
 }
 
@@ -402,9 +442,12 @@ void Simulation::stage_wall_forces() {
   int nw = 0;
   for (int w = 0; w < wall_count; ++w)
     if (box_.enabled[w]) enabled[nw++] = w;
-  exec_->for_blocks(p_.size(), grain_, site_wall_forces, [&](std::size_t b, std::size_t e) {
+  const bool all = wall_list_all_;
+  const std::size_t count = all ? p_.size() : wall_list_.size();
+  exec_->for_blocks(count, grain_, site_wall_forces, [&](std::size_t b, std::size_t e) {
     int flags = 0;
-    for (std::size_t i = b; i < e; ++i) {
+    for (std::size_t c = b; c < e; ++c) {
+      const std::size_t i = all ? c : wall_list_[c];
       Vec<2> f = Vec<2>::Zero();
       double tau = 0.0, power = 0.0;
       std::uint8_t touching = 0, slides = 0;
@@ -458,16 +501,33 @@ void Simulation::stage_correct() {
   const auto kind = cfg_.simulation.integrator;
   const double dt = d_.dt;
   const Vec<2> g(cfg_.gravity[0], cfg_.gravity[1]);
+  const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
+  const auto& l = *list_;
+  const GearFactors gear(dt);
+  // One pass per particle: gather U (slots mode), add walls and gravity, correct, check.
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      p_.f[i] = p_.f[i] + f_wall_[i] + p_.mass[i] * g;
-      p_.tau[i] = p_.tau[i] + tau_wall_[i];
-    }
-    correct_range(p_, kind, dt, b, e);
     bool bad = false;
-    for (std::size_t i = b; i < e; ++i)
+    for (std::size_t i = b; i < e; ++i) {
+      Vec<2> f = p_.f[i];
+      double tau = p_.tau[i];
+      if (gather) {
+        Vec<2> fu = Vec<2>::Zero();
+        double tu = 0.0;
+        for (std::uint32_t s = l.in_row[i]; s < l.in_row[i + 1]; ++s) {
+          const std::uint32_t k = l.in_slot[s];
+          fu += -l.force[k];
+          tu += l.tau_hi[k];
+        }
+        f = fu + f;
+        tau = tu + tau;
+      }
+      p_.f[i] = f + f_wall_[i] + p_.mass[i] * g;
+      p_.tau[i] = tau + tau_wall_[i];
+      if (kind == IntegratorKind::gear) gear_correct_particle(p_, i, gear);
+      else verlet_correct_particle(p_, i, 0.5 * dt);
       bad |= !(std::isfinite(p_.x[i].x()) && std::isfinite(p_.x[i].y()) && std::isfinite(p_.v[i].x()) &&
                std::isfinite(p_.v[i].y()) && std::isfinite(p_.w[i]));
+    }
     if (bad) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
   });
 }
@@ -624,7 +684,8 @@ void Simulation::sample_convection() {
 
 void Simulation::after_restore() {
   set_damping(*list_);
-  build_adjacency(*list_, *exec_, grain_);
+  build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
+  wall_list_stale_ = true;
   list_->spring_new.resize(list_->slots());
   st_.time = static_cast<double>(st_.step) * d_.dt;
   for (int w = 0; w < wall_count; ++w) walls_[w] = box_.wall(w, st_.time);

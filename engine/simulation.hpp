@@ -124,6 +124,7 @@ class Simulation {
   void rebuild(double skin);
   void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
   void accumulate_budget();       // after correct: the step's wall work and dissipation
+  void update_wall_list();        // in stage_neighbours: grains that may touch a wall
 
   Config cfg_;
   Derived d_;
@@ -140,6 +141,11 @@ class Simulation {
   std::vector<double> wall_power_;    // per particle: F_wall . v_wall (energy budget)
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   std::vector<double> gamma_wall_;    // per particle: gamma_n against a wall
+  // Wall candidates (ascending id): every grain that may touch a wall before the list is
+  // rebuilt; see update_wall_list. wall_list_all_: no list, every grain is tested.
+  std::vector<std::uint32_t> wall_list_;
+  bool wall_list_all_ = false, wall_list_stale_ = true;
+  std::array<double, 4> wall_ref_offset_{};  // each wall's offset along its normal at the build
   // Energy budget of the wall contacts (4 per particle), as PairList::bud_* for pairs.
   std::vector<double> wall_bud_dn_, wall_bud_ds_;
   std::vector<Vec<2>> wall_bud_ft_;

@@ -1,8 +1,8 @@
 // Serial/OpenMP stage sequence and the TBB flow graph of one timestep:
 //
 //   start -+- predict -- neighbours -- detect -- forces --+- correct
-//          +- walls -------------------- wall_forces -----+
-//                 (wall_forces also waits for predict)
+//          +- walls ------------------- wall_forces ------+
+//             (wall_forces also waits for neighbours, which keeps its candidate list)
 #include "engine/step_runner.hpp"
 
 #include <oneapi/tbb/flow_graph.h>
@@ -70,7 +70,7 @@ class FlowGraphRunner final : public StepRunner {
     tbb::flow::make_edge(*predict_, *neighbours_);
     tbb::flow::make_edge(*neighbours_, *detect_);
     tbb::flow::make_edge(*detect_, *forces_);
-    tbb::flow::make_edge(*predict_, *wall_forces_);
+    tbb::flow::make_edge(*neighbours_, *wall_forces_);
     tbb::flow::make_edge(*walls_, *wall_forces_);
     tbb::flow::make_edge(*forces_, *correct_);
     tbb::flow::make_edge(*wall_forces_, *correct_);

@@ -96,3 +96,31 @@ chunk = 1
   CAPTURE(backend);
   CHECK(hashes.size() == 1);
 }
+
+TEST_CASE("the wall candidate list changes no result", "[parallel][walls]") {
+  // The shaken sample (Gamma 1.5: the floor travels ~20 radii per cycle, so the list is rebuilt
+  // every few steps), with the energy budget on, tested against every grain every step.
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends({"serial", "tbb"})));
+  const long steps = sample_steps();
+  auto run = [&](bool list) {
+    std::vector<std::string> ov = {"shaking.start_steps=1000", "output.vtk=false", "shaking.gamma=1.5",
+                                   "simulation.energy_budget=true",
+                                   std::string("neighbours.wall_list=") + (list ? "true" : "false")};
+    for (auto& o : testkit::backend_overrides(backend)) ov.push_back(o);
+    const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml", ov);
+    auto sim = testkit::simulation(c);
+    testkit::run(*sim, steps);
+    REQUIRE(sim->check_guards().empty());
+    return std::pair{sim->state_hash(), sim->observe()};
+  };
+  const auto [h_list, o_list] = run(true);
+  const auto [h_all, o_all] = run(false);
+  CAPTURE(backend, io::hex64(h_list), io::hex64(h_all));
+  CHECK(o_list.wall_contacts > 0);
+  CHECK(h_list == h_all);
+  CHECK(o_list.energy.wall_work == o_all.energy.wall_work);
+  CHECK(o_list.energy.normal_damping == o_all.energy.normal_damping);
+  CHECK(o_list.energy.tangential_damping == o_all.energy.tangential_damping);
+  CHECK(o_list.energy.sliding == o_all.energy.sliding);
+  CHECK(o_list.wall_contacts == o_all.wall_contacts);
+}
