@@ -22,7 +22,9 @@ find_package(Threads REQUIRED)
 
 # Bit-identical results across backends and force modes: no FMA contraction, no fast-math.
 add_library(grainflow_flags INTERFACE)
-target_compile_options(grainflow_flags INTERFACE -ffp-contract=off -Wall -Wextra)
+# -ffp-contract=off: no FMA contraction, so every build rounds alike (bit-identical results).
+# -fno-math-errno: sqrt becomes one instruction (no errno branch); grainflow never reads errno.
+target_compile_options(grainflow_flags INTERFACE -ffp-contract=off -fno-math-errno -Wall -Wextra)
 if(GRAINFLOW_WITH_NATIVE)
   target_compile_options(grainflow_flags INTERFACE -march=native)
 endif()

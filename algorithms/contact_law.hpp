@@ -4,8 +4,6 @@
 
 #include <cmath>
 
-#include "engine/vec.hpp"
-
 namespace grainflow {
 
 struct ContactParams {
@@ -16,48 +14,58 @@ struct ContactParams {
   double mu = 0.5;       // Coulomb friction coefficient
 };
 
-template <int D>
-struct ContactOut {
-  Vec<D> force;   // force on side i (the lower id, or the grain for a wall contact)
-  Vec<D> ft;      // tangential part of force
-  Vec<D> spring;  // tangential spring elongation after this step
-  double fn;      // normal force magnitude (>= 0)
-  bool sliding;   // Coulomb cap active
+// Result of one contact in 2D, in scalars (the hot loop's form: no packing, no aliasing).
+struct Contact2 {
+  double fx, fy;    // force on side i (the lower id, or the grain for a wall contact)
+  double ftx, fty;  // its tangential part
+  double sx, sy;    // tangential spring elongation after this step
+  double fn;        // normal force magnitude (>= 0)
+  bool sliding;     // Coulomb cap active
 };
 
 // gamma_n = 2 zeta sqrt(kn m_eff): the normal damping coefficient of this pair (callers cache it).
 inline double normal_damping(const ContactParams& p, double m_eff) { return 2.0 * p.zeta * std::sqrt(p.kn * m_eff); }
 
-// n: unit normal pointing from j (or the wall) to i; delta > 0: overlap;
-// v_rel: velocity of i's contact point relative to j's; spring_old: elongation carried from
-// the previous step (any orientation; projected onto the current tangent plane here).
-template <int D>
-inline ContactOut<D> evaluate_contact(const ContactParams& p, double gamma_n, const Vec<D>& n,
-                                      double delta, const Vec<D>& v_rel,
-                                      const Vec<D>& spring_old, double dt) {
-  ContactOut<D> out;
-  const double vn = v_rel.dot(n);
-  const double delta_dot = -vn;
-  const double fn_raw = p.kn * delta + gamma_n * delta_dot;
-  out.fn = fn_raw > 0.0 ? fn_raw : 0.0;
-
-  const Vec<D> vt = v_rel - vn * n;
-  Vec<D> s = spring_old - spring_old.dot(n) * n;  // rotate history into the tangent plane
-  s += vt * dt;
-  Vec<D> ft = -p.kt * s - p.gamma_t * vt;
-  const double cap = p.mu * out.fn;
-  const double ft2 = ft.squaredNorm();
-  out.sliding = ft2 > cap * cap;
-  if (out.sliding) {
-    ft *= cap / std::sqrt(ft2);
+// One contact of side i with side j (a grain, or a wall: r_j = w_j = 0).
+// (nx, ny): unit normal pointing from j to i; delta > 0: overlap; (dvx, dvy) = v_i - v_j;
+// spin = w_i r_i + w_j r_j, so that the velocity of i's contact point relative to j's is
+// dv + spin (n_y, -n_x) (rotation has no normal component); (sox, soy): the spring carried from
+// the previous step (any orientation; projected onto the current tangent line here).
+inline Contact2 contact_2d(const ContactParams& p, double gamma_n, double nx, double ny, double delta, double dvx,
+                           double dvy, double spin, double sox, double soy, double dt) {
+  Contact2 o;
+  const double vn = dvx * nx + dvy * ny;
+  const double fn_raw = p.kn * delta - gamma_n * vn;  // delta grows at -vn
+  o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
+  const double vtx = dvx + spin * ny - vn * nx;
+  const double vty = dvy - spin * nx - vn * ny;
+  const double sn = sox * nx + soy * ny;  // rotate the history into the tangent line
+  double sx = (sox - sn * nx) + vtx * dt;
+  double sy = (soy - sn * ny) + vty * dt;
+  double ftx = -p.kt * sx - p.gamma_t * vtx;
+  double fty = -p.kt * sy - p.gamma_t * vty;
+  const double cap = p.mu * o.fn;
+  const double ft2 = ftx * ftx + fty * fty;
+  o.sliding = ft2 > cap * cap;
+  if (o.sliding) {
+    const double scale = cap / std::sqrt(ft2);
+    ftx *= scale;
+    fty *= scale;
     // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
-    s = p.kt > 0.0 ? Vec<D>((-ft - p.gamma_t * vt) / p.kt) : Vec<D>(Vec<D>::Zero());
+    sx = p.kt > 0.0 ? (-ftx - p.gamma_t * vtx) / p.kt : 0.0;
+    sy = p.kt > 0.0 ? (-fty - p.gamma_t * vty) / p.kt : 0.0;
   }
-  out.spring = s;
-  out.ft = ft;
-  out.force = out.fn * n + ft;
-  return out;
+  o.sx = sx;
+  o.sy = sy;
+  o.ftx = ftx;
+  o.fty = fty;
+  o.fx = o.fn * nx + ftx;
+  o.fy = o.fn * ny + fty;
+  return o;
 }
+
+// n x f_t for the torque: side i (radius r_i) gets -(r_i c), side j gets -(r_j c).
+inline double contact_torque_factor(double nx, double ny, const Contact2& c) { return nx * c.fty - ny * c.ftx; }
 
 // Collision time of the undamped linear spring for an effective mass: pi / omega_0.
 inline double collision_time(double kn, double m_eff) { return 3.14159265358979323846 / std::sqrt(kn / m_eff); }

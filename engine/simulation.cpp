@@ -31,34 +31,67 @@ void atomic_max(std::atomic<double>& a, double v) {
   }
 }
 
-struct PairEval {
-  ContactOut<2> c;
-  double tau_lo, tau_hi;
-  Vec<2> n;      // unit normal, hi to lo
-  double delta;  // overlap
+// Raw views of the arrays the pair kernel reads (restrict: the slot arrays it writes alias none).
+struct PairInputs {
+  const double* __restrict x;  // x0, y0, x1, y1, ...
+  const double* __restrict v;
+  const double* __restrict w;
+  const double* __restrict r;
+  explicit PairInputs(const Particles<2>& p)
+      : x(p.x.data()->data()), v(p.v.data()->data()), w(p.w.data()), r(p.radius.data()) {}
 };
 
-// Contact of the pair (lo, hi), lo < hi: both sides of the pair call this with the same
-// arguments, so action and reaction are bit-for-bit opposite.
-inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, double gamma_n, std::size_t lo,
-                          std::size_t hi, const Vec<2>& d, double dist, const Vec<2>& spring_old, double dt) {
-  const Vec<2> n = d * (1.0 / dist);
-  const double rl = p.radius[lo], rh = p.radius[hi];
-  const double delta = rl + rh - dist;
-  const Vec<2> v_rel = p.v[lo] - p.v[hi] + spin_cross(p.w[lo], Vec<2>(-rl * n)) - spin_cross(p.w[hi], Vec<2>(rh * n));
-  PairEval e;
-  e.n = n;
-  e.delta = delta;
-  e.c = evaluate_contact<2>(law, gamma_n, n, delta, v_rel, spring_old, dt);
-  e.tau_lo = torque_of(Vec<2>(-rl * n), e.c.ft);
-  e.tau_hi = torque_of(Vec<2>(rh * n), Vec<2>(-e.c.ft));
+struct PairResult {
+  Contact2 c;
+  double nx, ny;          // unit normal, hi to lo
+  double delta;           // overlap
+  double tau_lo, tau_hi;  // torques on the two sides
+};
+
+// Contact of the pair (lo, hi), lo < hi, at separation (dx, dy) = x_lo - x_hi, |d| = dist. Both
+// force modes call this with the same arguments, so action and reaction are bit-for-bit opposite.
+inline PairResult pair_contact(const PairInputs& in, const ContactParams& law, double gamma_n, std::size_t lo,
+                               std::size_t hi, double dx, double dy, double dist, double sox, double soy, double dt) {
+  PairResult e;
+  const double inv = 1.0 / dist;
+  e.nx = dx * inv;
+  e.ny = dy * inv;
+  const double rl = in.r[lo], rh = in.r[hi];
+  e.delta = (rl + rh) - dist;
+  const double dvx = in.v[2 * lo] - in.v[2 * hi], dvy = in.v[2 * lo + 1] - in.v[2 * hi + 1];
+  const double spin = in.w[lo] * rl + in.w[hi] * rh;
+  e.c = contact_2d(law, gamma_n, e.nx, e.ny, e.delta, dvx, dvy, spin, sox, soy, dt);
+  const double t = contact_torque_factor(e.nx, e.ny, e.c);
+  e.tau_lo = -(rl * t);
+  e.tau_hi = -(rh * t);
   return e;
 }
 
-inline PairEval eval_pair(const Particles<2>& p, const ContactParams& law, double gamma_n, std::size_t lo,
-                          std::size_t hi, const Vec<2>& spring_old, double dt) {
-  const Vec<2> d = p.x[lo] - p.x[hi];
-  return eval_pair(p, law, gamma_n, lo, hi, d, std::sqrt(d.squaredNorm()), spring_old, dt);
+// What the forces stage keeps of a slot: its spring and contact state, and with the energy
+// budget the terms of Simulation::accumulate_budget.
+template <bool Energy>
+inline void store_slot(PairList& l, const ContactParams& law, std::uint32_t k, const PairResult& e) {
+  l.spring_new[k] = Vec<2>(e.c.sx, e.c.sy);
+  l.sliding[k] = e.c.sliding;
+  l.fn[k] = e.c.fn;
+  l.ft2[k] = e.c.ftx * e.c.ftx + e.c.fty * e.c.fty;
+  if constexpr (Energy) {
+    l.bud_dn[k] = e.c.fn - law.kn * e.delta;
+    l.bud_ft[k] = Vec<2>(e.c.ftx, e.c.fty);
+    l.bud_n[k] = Vec<2>(e.nx, e.ny);
+    l.bud_ds[k] = 0.5 * law.kt * ((e.c.sx * e.c.sx + e.c.sy * e.c.sy) - l.spring_old[k].squaredNorm());
+  }
+}
+
+// A candidate not in contact: its spring is gone (energy: all of it dissipated).
+template <bool Energy>
+inline void open_slot(PairList& l, const ContactParams& law, std::uint32_t k) {
+  l.spring_new[k] = Vec<2>::Zero();
+  if constexpr (Energy) {
+    l.bud_dn[k] = 0.0;
+    l.bud_ft[k] = Vec<2>::Zero();
+    l.bud_ds[k] = -0.5 * law.kt * l.spring_old[k].squaredNorm();
+  }
 }
 
 }  // namespace
@@ -336,98 +369,127 @@ void Simulation::stage_detect() {
 }
 
 void Simulation::stage_forces() {
+  if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
+    if (cfg_.simulation.energy_budget) forces_pair_twice<true>();
+    else forces_pair_twice<false>();
+  } else {
+    if (cfg_.simulation.energy_budget) forces_slots<true>();
+    else forces_slots<false>();
+  }
+}
+
+// A particle's contact force is U + L: U sums the pairs in which it is the higher id, L those in
+// which it is the lower id, each in ascending partner id. Both force modes form exactly these
+// sums, so they agree bit for bit whatever the backend and thread count.
+
+// The paper's way: each particle's loop computes its own action and reaction, so every contact
+// is evaluated twice and no two tasks write the same particle. The lower id owns the history.
+template <bool Energy>
+void Simulation::forces_pair_twice() {
   auto& l = *list_;
   const ContactParams& law = cfg_.material.grain;
   const double dt = d_.dt;
-  const bool energy = cfg_.simulation.energy_budget;
-  // A candidate not in contact: its spring is gone (energy: all of it dissipated).
-  auto open_slot = [&](std::uint32_t k) {
-    l.spring_new[k] = Vec<2>::Zero();
-    if (energy) {
-      l.bud_dn[k] = 0.0;
-      l.bud_ft[k] = Vec<2>::Zero();
-      l.bud_ds[k] = -0.5 * law.kt * l.spring_old[k].squaredNorm();
-    }
-  };
-  auto store = [&](std::uint32_t k, const PairEval& e) {
-    l.spring_new[k] = e.c.spring;
-    l.sliding[k] = e.c.sliding;
-    l.fn[k] = e.c.fn;
-    l.ft2[k] = e.c.ft.squaredNorm();
-    if (energy) {
-      l.bud_dn[k] = e.c.fn - law.kn * e.delta;
-      l.bud_ft[k] = e.c.ft;
-      l.bud_n[k] = e.n;
-      l.bud_ds[k] = 0.5 * law.kt * (e.c.spring.squaredNorm() - l.spring_old[k].squaredNorm());
-    }
-  };
-  // A particle's contact force is U + L: U sums the pairs in which it is the higher id, L those
-  // in which it is the lower id, each in ascending partner id. Both force modes form exactly
-  // these sums, so they agree bit for bit whatever the backend and thread count.
-  if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
-    // The paper's way: each particle's loop computes its own action and reaction, so every
-    // contact is evaluated twice and no two tasks write the same particle. The lower id owns
-    // the pair's history.
-    exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
-      for (std::size_t i = b; i < e; ++i) {
-        Vec<2> fu = Vec<2>::Zero(), fl = Vec<2>::Zero();
-        double tu = 0.0, tl = 0.0;
-        for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
-          const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
-          const bool lower = i < j;
-          if (!l.active[k]) {
-            if (lower) open_slot(k);
-            continue;
-          }
-          const PairEval pe = lower ? eval_pair(p_, law, l.gamma[k], i, j, l.spring_old[k], dt)
-                                    : eval_pair(p_, law, l.gamma[k], j, i, l.spring_old[k], dt);
-          if (lower) {
-            fl += pe.c.force;
-            tl += pe.tau_lo;
-            store(k, pe);
-          } else {
-            fu += -pe.c.force;
-            tu += pe.tau_hi;
-          }
-        }
-        p_.f[i] = fu + fl;
-        p_.tau[i] = tu + tl;
-      }
-    });
-    return;
-  }
-  // Slots: each contact evaluated once; the lower id sums it at once (L, into p.f), the higher
-  // id gathers it from the slot in stage_correct (U). An open slot holds +0 force and -0 torque,
-  // which leave the gather's sums unchanged, so the gather needs no branch.
-  const double max_overlap = cfg_.simulation.max_overlap;
+  const PairInputs in(p_);
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
-    bool bad = false;
     for (std::size_t i = b; i < e; ++i) {
-      Vec<2> fl = Vec<2>::Zero();
-      double tl = 0.0;
-      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
-        const std::uint32_t j = l.partner[k];
-        const Vec<2> d = p_.x[i] - p_.x[j];
-        const double dist = std::sqrt(d.squaredNorm());
-        const double reach = p_.radius[i] + p_.radius[j];
-        const bool touching = dist < reach;  // the same test as stage_detect
-        l.active[k] = touching;
-        if (!touching) {
-          open_slot(k);
-          l.force[k] = Vec<2>::Zero();
-          l.tau_hi[k] = -0.0;
+      double fux = 0.0, fuy = 0.0, flx = 0.0, fly = 0.0, tu = 0.0, tl = 0.0;
+      for (std::uint32_t a = l.adj_row[i]; a < l.adj_row[i + 1]; ++a) {
+        const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
+        const bool lower = i < j;
+        if (!l.active[k]) {
+          if (lower) open_slot<Energy>(l, law, k);
           continue;
         }
-        bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
-        const PairEval pe = eval_pair(p_, law, l.gamma[k], i, j, d, dist, l.spring_old[k], dt);
-        fl += pe.c.force;
-        tl += pe.tau_lo;
-        l.force[k] = pe.c.force;
-        l.tau_hi[k] = pe.tau_hi;
-        store(k, pe);
+        const std::size_t lo = lower ? i : j, hi = lower ? j : i;
+        const double dx = in.x[2 * lo] - in.x[2 * hi], dy = in.x[2 * lo + 1] - in.x[2 * hi + 1];
+        const double dist = std::sqrt(dx * dx + dy * dy);
+        const PairResult pe =
+            pair_contact(in, law, l.gamma[k], lo, hi, dx, dy, dist, l.spring_old[k].x(), l.spring_old[k].y(), dt);
+        if (lower) {
+          flx += pe.c.fx;
+          fly += pe.c.fy;
+          tl += pe.tau_lo;
+          store_slot<Energy>(l, law, k, pe);
+        } else {
+          fux += -pe.c.fx;
+          fuy += -pe.c.fy;
+          tu += pe.tau_hi;
+        }
       }
-      p_.f[i] = fl;
-      p_.tau[i] = tl;
+      p_.f[i] = Vec<2>(fux + flx, fuy + fly);
+      p_.tau[i] = tu + tl;
+    }
+  });
+}
+
+// Slots: each contact evaluated once; the lower id sums it at once (L, into p.f), the higher id
+// gathers it from the slot in stage_correct (U). An open slot holds +0 force and -0 torque,
+// which leave the gather's sums bit-for-bit unchanged, so the gather needs no branch. The
+// contact test is fused in (the pair-twice mode has it in stage_detect; same test).
+template <bool Energy>
+void Simulation::forces_slots() {
+  auto& l = *list_;
+  const ContactParams& law = cfg_.material.grain;
+  const double dt = d_.dt;
+  const double max_overlap = cfg_.simulation.max_overlap;
+  const PairInputs inputs(p_);
+  exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+    // Locals, not captures: the byte stores below (active, sliding) may alias any memory, and
+    // pointers held in the closure would be reloaded after each of them.
+    const PairInputs in = inputs;
+    const std::uint32_t* __restrict row = l.row.data();
+    const std::uint32_t* __restrict partner = l.partner.data();
+    const double* __restrict gamma = l.gamma.data();
+    const double* __restrict s_old = l.spring_old.data()->data();
+    double* __restrict s_new = l.spring_new.data()->data();
+    double* __restrict force = l.force.data()->data();
+    double* __restrict tau_hi = l.tau_hi.data();
+    double* __restrict fn = l.fn.data();
+    double* __restrict ft2 = l.ft2.data();
+    std::uint8_t* __restrict active = l.active.data();
+    std::uint8_t* __restrict sliding = l.sliding.data();
+    double* __restrict pf = p_.f.data()->data();
+    double* __restrict pt = p_.tau.data();
+    const ContactParams law_local = law;
+    const double h = dt, overlap_limit = max_overlap;
+    bool bad = false;
+    for (std::size_t i = b; i < e; ++i) {
+      const double xi = in.x[2 * i], yi = in.x[2 * i + 1], ri = in.r[i];
+      double flx = 0.0, fly = 0.0, tl = 0.0;
+      for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+        const std::uint32_t j = partner[k];
+        const double dx = xi - in.x[2 * j], dy = yi - in.x[2 * j + 1];
+        const double dist = std::sqrt(dx * dx + dy * dy);
+        const double reach = ri + in.r[j];
+        const bool touching = dist < reach;  // the same test as stage_detect
+        active[k] = touching;
+        if (!touching) {
+          s_new[2 * k] = 0.0;
+          s_new[2 * k + 1] = 0.0;
+          force[2 * k] = 0.0;
+          force[2 * k + 1] = 0.0;
+          tau_hi[k] = -0.0;
+          if constexpr (Energy) open_slot<true>(l, law, k);
+          continue;
+        }
+        bad |= reach - dist > overlap_limit * std::min(ri, in.r[j]);
+        const PairResult pe = pair_contact(in, law_local, gamma[k], i, j, dx, dy, dist, s_old[2 * k], s_old[2 * k + 1], h);
+        flx += pe.c.fx;
+        fly += pe.c.fy;
+        tl += pe.tau_lo;
+        force[2 * k] = pe.c.fx;
+        force[2 * k + 1] = pe.c.fy;
+        tau_hi[k] = pe.tau_hi;
+        s_new[2 * k] = pe.c.sx;
+        s_new[2 * k + 1] = pe.c.sy;
+        sliding[k] = pe.c.sliding;
+        fn[k] = pe.c.fn;
+        ft2[k] = pe.c.ftx * pe.c.ftx + pe.c.fty * pe.c.fty;
+        if constexpr (Energy) store_slot<true>(l, law, k, pe);
+      }
+      pf[2 * i] = flx;
+      pf[2 * i + 1] = fly;
+      pt[i] = tl;
     }
     if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
   });
@@ -472,19 +534,20 @@ void Simulation::stage_wall_forces() {
           flags |= dist < 0 ? guard_escape : guard_overlap;
           if (dist < 0) atomic_min(guard_escaped_, static_cast<std::uint32_t>(i), w);
         }
-        const Vec<2> arm = -r * wall.normal;
-        const Vec<2> v_rel = p_.v[i] + spin_cross(p_.w[i], arm) - wall.velocity;
-        const ContactOut<2> c = evaluate_contact<2>(law, gamma_wall_[i], wall.normal, delta, v_rel, spring, dt);
+        const double nx = wall.normal.x(), ny = wall.normal.y();
+        const Contact2 c = contact_2d(law, gamma_wall_[i], nx, ny, delta, p_.v[i].x() - wall.velocity.x(),
+                                      p_.v[i].y() - wall.velocity.y(), p_.w[i] * r, spring.x(), spring.y(), dt);
         if (energy) {
           wall_bud_dn_[slot] = c.fn - law.kn * delta;
-          wall_bud_ft_[slot] = c.ft;
-          wall_bud_ds_[slot] = 0.5 * law.kt * (c.spring.squaredNorm() - spring.squaredNorm());
+          wall_bud_ft_[slot] = Vec<2>(c.ftx, c.fty);
+          wall_bud_ds_[slot] = 0.5 * law.kt * ((c.sx * c.sx + c.sy * c.sy) - spring.squaredNorm());
           if (c.sliding) slides |= static_cast<std::uint8_t>(1u << w);
         }
-        spring = c.spring;
-        f += c.force;
-        tau += torque_of(arm, c.ft);
-        power += c.force.dot(wall.velocity);
+        spring = Vec<2>(c.sx, c.sy);
+        const Vec<2> fc(c.fx, c.fy);
+        f += fc;
+        tau += -(r * contact_torque_factor(nx, ny, c));
+        power += fc.dot(wall.velocity);
         touching |= static_cast<std::uint8_t>(1u << w);
       }
       f_wall_[i] = f;

@@ -121,6 +121,8 @@ class Simulation {
   void stage_forces();
   void stage_wall_forces();
   void stage_correct();
+  template <bool Energy> void forces_slots();
+  template <bool Energy> void forces_pair_twice();
   void rebuild(double skin);
   void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
   void accumulate_budget();       // after correct: the step's wall work and dissipation
