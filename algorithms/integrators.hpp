@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <vector>
 
 #include "engine/particles.hpp"
 
@@ -58,23 +59,49 @@ inline void gear_correct_one(T& x, T& v, T& a, T& b, T& c, T& e, const T& a_new,
   e += da * g.k5;
 }
 
+// The flat view of a state array: D doubles per particle (or one for a 2D spin).
+template <int D>
+inline double* flat(std::vector<Vec<D>>& a) { return a.data()->data(); }
+inline double* flat(std::vector<double>& a) { return a.data(); }
+
+// Gear's predictor over m independent components (x, v and four derivatives, each a flat
+// array). Local restrict pointers: the loop keeps everything in registers and vectorises.
+inline void gear_predict_flat(double* __restrict x, double* __restrict v, double* __restrict a, double* __restrict b,
+                              double* __restrict c, const double* __restrict e, std::size_t m, const GearFactors& g) {
+  const double dt = g.dt, h2 = g.h2, h3 = g.h3, h4 = g.h4, h5 = g.h5;
+  for (std::size_t k = 0; k < m; ++k) {
+    x[k] += v[k] * dt + a[k] * h2 + b[k] * h3 + c[k] * h4 + e[k] * h5;
+    v[k] += a[k] * dt + b[k] * h2 + c[k] * h3 + e[k] * h4;
+    a[k] += b[k] * dt + c[k] * h2 + e[k] * h3;
+    b[k] += c[k] * dt + e[k] * h2;
+    c[k] += e[k] * dt;
+  }
+}
+
+// Velocity Verlet's kick-drift over m components; forces then see the half-step velocity (as
+// LAMMPS does).
+inline void verlet_predict_flat(double* __restrict x, double* __restrict v, const double* __restrict a, std::size_t m,
+                                double dt) {
+  const double h = 0.5 * dt;
+  for (std::size_t k = 0; k < m; ++k) {
+    v[k] += a[k] * h;
+    x[k] += v[k] * dt;
+  }
+}
+
 template <int D>
 void predict_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
+  constexpr std::size_t sd = D == 2 ? 1 : 3;  // doubles per spin
+  const std::size_t m = end - begin, o = D * begin, os = sd * begin;
   if (kind == IntegratorKind::gear) {
     const GearFactors g(dt);
-    for (std::size_t i = begin; i < end; ++i) {
-      gear_predict_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], g);
-      gear_predict_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], g);
-    }
+    gear_predict_flat(flat(p.x) + o, flat(p.v) + o, flat(p.d2) + o, flat(p.d3) + o, flat(p.d4) + o, flat(p.d5) + o,
+                      D * m, g);
+    gear_predict_flat(flat(p.q) + os, flat(p.w) + os, flat(p.q2) + os, flat(p.q3) + os, flat(p.q4) + os,
+                      flat(p.q5) + os, sd * m, g);
   } else {
-    // Velocity Verlet, kick-drift; forces then see the half-step velocity (as LAMMPS does).
-    const double h = 0.5 * dt;
-    for (std::size_t i = begin; i < end; ++i) {
-      p.v[i] += p.d2[i] * h;
-      p.x[i] += p.v[i] * dt;
-      p.w[i] += p.q2[i] * h;
-      p.q[i] += p.w[i] * dt;
-    }
+    verlet_predict_flat(flat(p.x) + o, flat(p.v) + o, flat(p.d2) + o, D * m, dt);
+    verlet_predict_flat(flat(p.q) + os, flat(p.w) + os, flat(p.q2) + os, sd * m, dt);
   }
 }
 

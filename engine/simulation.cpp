@@ -257,8 +257,22 @@ void Simulation::stage_walls() {
 void Simulation::stage_predict() {
   const auto kind = cfg_.simulation.integrator;
   const double dt = d_.dt;
-  exec_->for_blocks(p_.size(), grain_, site_predict,
-                    [&](std::size_t b, std::size_t e) { predict_range(p_, kind, dt, b, e); });
+  // The neighbour check's largest displacement since the last rebuild, taken while the
+  // positions are in cache (stage_neighbours reads it).
+  const bool track = cfg_.simulation.detector != DetectorKind::all_pairs;
+  max_d2_.store(0.0, std::memory_order_relaxed);
+  exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
+    predict_range(p_, kind, dt, b, e);
+    if (!track) return;
+    const double* __restrict x = flat(p_.x);
+    const double* __restrict r = flat(x_ref_);
+    double m = 0.0;
+    for (std::size_t i = 2 * b; i < 2 * e; i += 2) {
+      const double dx = x[i] - r[i], dy = x[i + 1] - r[i + 1];
+      m = std::max(m, dx * dx + dy * dy);
+    }
+    atomic_max(max_d2_, m);
+  });
 }
 
 void Simulation::rebuild(double skin) {
@@ -293,13 +307,7 @@ void Simulation::set_damping(PairList& l) {
 
 void Simulation::stage_neighbours() {
   if (cfg_.simulation.detector == DetectorKind::all_pairs) return;
-  std::atomic<double> max_d2{0.0};
-  exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
-    double m = 0.0;
-    for (std::size_t i = b; i < e; ++i) m = std::max(m, (p_.x[i] - x_ref_[i]).squaredNorm());
-    atomic_max(max_d2, m);
-  });
-  const double max_disp = std::sqrt(max_d2.load());
+  const double max_disp = std::sqrt(max_d2_.load());
   const long every = cfg_.neighbours.rebuild_every;
   if (2.0 * max_disp >= d_.skin || (every > 0 && st_.steps_since_rebuild >= every)) rebuild(d_.skin);
   update_wall_list();
@@ -561,35 +569,75 @@ void Simulation::stage_wall_forces() {
 }
 
 void Simulation::stage_correct() {
-  const auto kind = cfg_.simulation.integrator;
-  const double dt = d_.dt;
-  const Vec<2> g(cfg_.gravity[0], cfg_.gravity[1]);
+  const bool gear = cfg_.simulation.integrator == IntegratorKind::gear;
   const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
-  const auto& l = *list_;
-  const GearFactors gear(dt);
-  // One pass per particle: gather U (slots mode), add walls and gravity, correct, check.
+  const double dt = d_.dt, gx = cfg_.gravity[0], gy = cfg_.gravity[1];
+  const GearFactors factors(dt);
+  // One pass per particle: gather U (slots mode), add walls and gravity, correct, check. Local
+  // restrict pointers (Eigen's packet stores may alias anything and would force reloads).
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+    const GearFactors g = factors;
+    const double h = 0.5 * dt, gvx = gx, gvy = gy;
+    const bool use_gear = gear, use_gather = gather;
+    const std::uint32_t* __restrict in_row = list_->in_row.data();
+    const std::uint32_t* __restrict in_slot = list_->in_slot.data();
+    const double* __restrict slot_f = use_gather ? flat(list_->force) : nullptr;
+    const double* __restrict slot_t = use_gather ? list_->tau_hi.data() : nullptr;
+    const double* __restrict fw = flat(f_wall_);
+    const double* __restrict tw = tau_wall_.data();
+    const double* __restrict mass = p_.mass.data();
+    const double* __restrict im = p_.inv_mass.data();
+    const double* __restrict ii = p_.inv_inertia.data();
+    double* __restrict pf = flat(p_.f);
+    double* __restrict pt = p_.tau.data();
+    double* __restrict x = flat(p_.x);
+    double* __restrict v = flat(p_.v);
+    double* __restrict a = flat(p_.d2);
+    double* __restrict d3 = flat(p_.d3);
+    double* __restrict d4 = flat(p_.d4);
+    double* __restrict d5 = flat(p_.d5);
+    double* __restrict q = flat(p_.q);
+    double* __restrict w = flat(p_.w);
+    double* __restrict q2 = flat(p_.q2);
+    double* __restrict q3 = flat(p_.q3);
+    double* __restrict q4 = flat(p_.q4);
+    double* __restrict q5 = flat(p_.q5);
     bool bad = false;
     for (std::size_t i = b; i < e; ++i) {
-      Vec<2> f = p_.f[i];
-      double tau = p_.tau[i];
-      if (gather) {
-        Vec<2> fu = Vec<2>::Zero();
-        double tu = 0.0;
-        for (std::uint32_t s = l.in_row[i]; s < l.in_row[i + 1]; ++s) {
-          const std::uint32_t k = l.in_slot[s];
-          fu += -l.force[k];
-          tu += l.tau_hi[k];
+      const std::size_t cx = 2 * i, cy = 2 * i + 1;
+      double fx = pf[cx], fy = pf[cy], t = pt[i];
+      if (use_gather) {
+        double ux = 0.0, uy = 0.0, ut = 0.0;
+        for (std::uint32_t s = in_row[i]; s < in_row[i + 1]; ++s) {
+          const std::uint32_t k = in_slot[s];
+          ux += -slot_f[2 * k];
+          uy += -slot_f[2 * k + 1];
+          ut += slot_t[k];
         }
-        f = fu + f;
-        tau = tu + tau;
+        fx = ux + fx;
+        fy = uy + fy;
+        t = ut + t;
       }
-      p_.f[i] = f + f_wall_[i] + p_.mass[i] * g;
-      p_.tau[i] = tau + tau_wall_[i];
-      if (kind == IntegratorKind::gear) gear_correct_particle(p_, i, gear);
-      else verlet_correct_particle(p_, i, 0.5 * dt);
-      bad |= !(std::isfinite(p_.x[i].x()) && std::isfinite(p_.x[i].y()) && std::isfinite(p_.v[i].x()) &&
-               std::isfinite(p_.v[i].y()) && std::isfinite(p_.w[i]));
+      fx = (fx + fw[cx]) + mass[i] * gvx;
+      fy = (fy + fw[cy]) + mass[i] * gvy;
+      t = t + tw[i];
+      pf[cx] = fx;
+      pf[cy] = fy;
+      pt[i] = t;
+      if (use_gear) {
+        gear_correct_one(x[cx], v[cx], a[cx], d3[cx], d4[cx], d5[cx], fx * im[i], g);
+        gear_correct_one(x[cy], v[cy], a[cy], d3[cy], d4[cy], d5[cy], fy * im[i], g);
+        gear_correct_one(q[i], w[i], q2[i], q3[i], q4[i], q5[i], t * ii[i], g);
+      } else {
+        a[cx] = fx * im[i];
+        a[cy] = fy * im[i];
+        v[cx] += a[cx] * h;
+        v[cy] += a[cy] * h;
+        q2[i] = t * ii[i];
+        w[i] += q2[i] * h;
+      }
+      bad |= !(std::isfinite(x[cx]) && std::isfinite(x[cy]) && std::isfinite(v[cx]) && std::isfinite(v[cy]) &&
+               std::isfinite(w[i]));
     }
     if (bad) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
   });

@@ -157,6 +157,7 @@ class Simulation {
   std::array<double, static_cast<int>(Stage::count)> stage_seconds_{};
   DynamicState st_;
   std::size_t grain_ = 256;
+  std::atomic<double> max_d2_{0.0};  // largest squared displacement from x_ref (predict)
   std::atomic<int> guard_flag_{0};  // set (relaxed) by kernels on NaN / overlap / escape
   std::atomic<std::uint64_t> guard_escaped_{~std::uint64_t{0}};  // (particle << 8 | wall) escaped
   std::int32_t intruder_ = -1;
