@@ -53,7 +53,7 @@ class TbbExecutor final : public Executor {
     switch (kind_) {
       case Part::simple: tbb::parallel_for(range, f, tbb::simple_partitioner()); break;
       case Part::stat: tbb::parallel_for(range, f, tbb::static_partitioner()); break;
-      case Part::affinity: tbb::parallel_for(range, f, affinity_[site]); break;
+      case Part::affinity: tbb::parallel_for(range, f, affinity_[step_site(site)]); break;
       default: tbb::parallel_for(range, f, tbb::auto_partitioner()); break;
     }
     hb_acquire(&tsan_join);
@@ -64,6 +64,11 @@ class TbbExecutor final : public Executor {
 
  private:
   enum class Part { automatic, simple, stat, affinity };
+  // The per-particle loops of the step (predict, forces, correct) share one affinity state, so
+  // the same particles stay on the same thread (and in its cache) from stage to stage.
+  static LoopSite step_site(LoopSite s) {
+    return s == site_predict || s == site_forces || s == site_correct || s == site_detect ? site_predict : s;
+  }
   tbb::global_control limit_;
   tbb::task_arena arena_;
   int threads_;

@@ -31,7 +31,11 @@ class SequentialRunner final : public StepRunner {
 };
 
 class FlowGraphRunner final : public StepRunner {
-  using Node = tbb::flow::continue_node<tbb::flow::continue_msg>;
+  // lightweight: a node whose predecessors are done runs in the thread that finished them
+  // instead of being spawned as a new task. Every node's body is a parallel_for (or a few
+  // microseconds of serial work), so spawning only added a hand-over; measured at 10^5 grains,
+  // TBB x2: 2.2-2.4e7 particle-steps/s with spawned nodes, 3.2-3.3e7 lightweight.
+  using Node = tbb::flow::continue_node<tbb::flow::continue_msg, tbb::flow::lightweight>;
   using Msg = tbb::flow::continue_msg;
 
  public:
