@@ -46,6 +46,7 @@ add_subdirectory(engine/io/vtk)
 add_library(grainflow_core STATIC
   engine/config.cpp
   engine/executor.cpp
+  engine/kernels.cpp
   engine/pair_list.cpp
   engine/simulation.cpp
   engine/step_runner.cpp

@@ -31,7 +31,7 @@ inline double normal_damping(const ContactParams& p, double m_eff) { return 2.0 
 // spin = w_i r_i + w_j r_j, so that the velocity of i's contact point relative to j's is
 // dv + spin (n_y, -n_x) (rotation has no normal component); (sox, soy): the spring carried from
 // the previous step (any orientation; projected onto the current tangent line here).
-inline Contact2 contact_2d(const ContactParams& p, double gamma_n, double nx, double ny, double delta, double dvx,
+__attribute__((always_inline)) inline Contact2 contact_2d(const ContactParams& p, double gamma_n, double nx, double ny, double delta, double dvx,
                            double dvy, double spin, double sox, double soy, double dt) {
   Contact2 o;
   const double vn = dvx * nx + dvy * ny;

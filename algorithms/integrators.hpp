@@ -49,7 +49,7 @@ inline void gear_predict_one(T& x, T& v, T& a, T& b, T& c, T& e, const GearFacto
 }
 
 template <class T>
-inline void gear_correct_one(T& x, T& v, T& a, T& b, T& c, T& e, const T& a_new, const GearFactors& g) {
+__attribute__((always_inline)) inline void gear_correct_one(T& x, T& v, T& a, T& b, T& c, T& e, const T& a_new, const GearFactors& g) {
   const T da = a_new - a;
   x += da * g.k0;
   v += da * g.k1;
@@ -66,7 +66,7 @@ inline double* flat(std::vector<double>& a) { return a.data(); }
 
 // Gear's predictor over m independent components (x, v and four derivatives, each a flat
 // array). Local restrict pointers: the loop keeps everything in registers and vectorises.
-inline void gear_predict_flat(double* __restrict x, double* __restrict v, double* __restrict a, double* __restrict b,
+__attribute__((always_inline)) inline void gear_predict_flat(double* __restrict x, double* __restrict v, double* __restrict a, double* __restrict b,
                               double* __restrict c, const double* __restrict e, std::size_t m, const GearFactors& g) {
   const double dt = g.dt, h2 = g.h2, h3 = g.h3, h4 = g.h4, h5 = g.h5;
   for (std::size_t k = 0; k < m; ++k) {
@@ -80,7 +80,7 @@ inline void gear_predict_flat(double* __restrict x, double* __restrict v, double
 
 // Velocity Verlet's kick-drift over m components; forces then see the half-step velocity (as
 // LAMMPS does).
-inline void verlet_predict_flat(double* __restrict x, double* __restrict v, const double* __restrict a, std::size_t m,
+__attribute__((always_inline)) inline void verlet_predict_flat(double* __restrict x, double* __restrict v, const double* __restrict a, std::size_t m,
                                 double dt) {
   const double h = 0.5 * dt;
   for (std::size_t k = 0; k < m; ++k) {

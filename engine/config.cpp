@@ -397,6 +397,9 @@ Config parse_config(const std::string& text, const std::string& source, const st
   if (par.grain < 1) r.fail("parallel.grain", std::to_string(par.grain), "must be >= 1");
   par.force_mode = r.choice("parallel", "force_mode", par.force_mode,
                             std::array{std::pair{"pair-twice", ForceMode::pair_twice}, std::pair{"slots", ForceMode::slots}});
+  par.simd = r.choice("parallel", "simd", par.simd,
+                      std::array{std::pair{"auto", std::string("auto")}, std::pair{"avx2", std::string("avx2")},
+                                 std::pair{"sse2", std::string("sse2")}});
 
   auto& o = c.output;
   o.vtk = r.boolean("output", "vtk", o.vtk);

@@ -82,6 +82,7 @@ struct ParallelConfig {
   std::string partitioner = "auto"; // TBB: auto | simple | static | affinity
   long grain = 256;                 // particles (or slots) per block
   ForceMode force_mode = ForceMode::slots;  // measured ~25 % faster than pair-twice (README)
+  std::string simd = "auto";        // hot-loop kernels: auto | avx2 | sse2 (bit-identical)
 };
 
 struct OutputConfig {

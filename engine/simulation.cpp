@@ -8,6 +8,8 @@
 
 #include "algorithms/contact_law.hpp"
 #include "algorithms/integrators.hpp"
+#include "algorithms/pair_contact.hpp"
+#include "engine/kernels.hpp"
 #include "engine/errors.hpp"
 #include "engine/step_runner.hpp"
 
@@ -29,42 +31,6 @@ void atomic_max(std::atomic<double>& a, double v) {
   double cur = a.load(std::memory_order_relaxed);
   while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
   }
-}
-
-// Raw views of the arrays the pair kernel reads (restrict: the slot arrays it writes alias none).
-struct PairInputs {
-  const double* __restrict x;  // x0, y0, x1, y1, ...
-  const double* __restrict v;
-  const double* __restrict w;
-  const double* __restrict r;
-  explicit PairInputs(const Particles<2>& p)
-      : x(p.x.data()->data()), v(p.v.data()->data()), w(p.w.data()), r(p.radius.data()) {}
-};
-
-struct PairResult {
-  Contact2 c;
-  double nx, ny;          // unit normal, hi to lo
-  double delta;           // overlap
-  double tau_lo, tau_hi;  // torques on the two sides
-};
-
-// Contact of the pair (lo, hi), lo < hi, at separation (dx, dy) = x_lo - x_hi, |d| = dist. Both
-// force modes call this with the same arguments, so action and reaction are bit-for-bit opposite.
-inline PairResult pair_contact(const PairInputs& in, const ContactParams& law, double gamma_n, std::size_t lo,
-                               std::size_t hi, double dx, double dy, double dist, double sox, double soy, double dt) {
-  PairResult e;
-  const double inv = 1.0 / dist;
-  e.nx = dx * inv;
-  e.ny = dy * inv;
-  const double rl = in.r[lo], rh = in.r[hi];
-  e.delta = (rl + rh) - dist;
-  const double dvx = in.v[2 * lo] - in.v[2 * hi], dvy = in.v[2 * lo + 1] - in.v[2 * hi + 1];
-  const double spin = in.w[lo] * rl + in.w[hi] * rh;
-  e.c = contact_2d(law, gamma_n, e.nx, e.ny, e.delta, dvx, dvy, spin, sox, soy, dt);
-  const double t = contact_torque_factor(e.nx, e.ny, e.c);
-  e.tau_lo = -(rl * t);
-  e.tau_hi = -(rh * t);
-  return e;
 }
 
 // What the forces stage keeps of a slot: its spring and contact state, and with the energy
@@ -172,6 +138,11 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
     field_.count.assign(cells, 0.0);
   }
 
+  try {
+    kernels_ = &select_kernels(cfg_.parallel.simd);
+  } catch (const std::runtime_error& e) {
+    throw InputError(cfg_.source + ": " + e.what());
+  }
   exec_ = make_executor(cfg_.parallel);
   runner_ = make_step_runner(*this, *exec_);
   if (cfg_.simulation.detector == DetectorKind::cells) grid_ = std::make_unique<CellGrid>(p_);
@@ -254,24 +225,30 @@ void Simulation::stage_walls() {
   for (int w = 0; w < wall_count; ++w) walls_[w] = box_.wall(w, t_next);
 }
 
+// The predictor, and the neighbour check's largest displacement since the last rebuild, taken
+// while the positions are in cache (stage_neighbours reads it).
 void Simulation::stage_predict() {
-  const auto kind = cfg_.simulation.integrator;
-  const double dt = d_.dt;
-  // The neighbour check's largest displacement since the last rebuild, taken while the
-  // positions are in cache (stage_neighbours reads it).
-  const bool track = cfg_.simulation.detector != DetectorKind::all_pairs;
+  PredictArgs a{};
+  a.x = flat(p_.x);
+  a.v = flat(p_.v);
+  a.d2 = flat(p_.d2);
+  a.d3 = flat(p_.d3);
+  a.d4 = flat(p_.d4);
+  a.d5 = flat(p_.d5);
+  a.q = flat(p_.q);
+  a.w = flat(p_.w);
+  a.q2 = flat(p_.q2);
+  a.q3 = flat(p_.q3);
+  a.q4 = flat(p_.q4);
+  a.q5 = flat(p_.q5);
+  a.x_ref = cfg_.simulation.detector != DetectorKind::all_pairs ? flat(x_ref_) : nullptr;
+  a.dt = d_.dt;
+  a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
   max_d2_.store(0.0, std::memory_order_relaxed);
+  const auto kernel = kernels_->predict;
   exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
-    predict_range(p_, kind, dt, b, e);
-    if (!track) return;
-    const double* __restrict x = flat(p_.x);
-    const double* __restrict r = flat(x_ref_);
-    double m = 0.0;
-    for (std::size_t i = 2 * b; i < 2 * e; i += 2) {
-      const double dx = x[i] - r[i], dy = x[i + 1] - r[i + 1];
-      m = std::max(m, dx * dx + dy * dy);
-    }
-    atomic_max(max_d2_, m);
+    const double m = kernel(a, b, e);
+    if (a.x_ref) atomic_max(max_d2_, m);
   });
 }
 
@@ -381,8 +358,7 @@ void Simulation::stage_forces() {
     if (cfg_.simulation.energy_budget) forces_pair_twice<true>();
     else forces_pair_twice<false>();
   } else {
-    if (cfg_.simulation.energy_budget) forces_slots<true>();
-    else forces_slots<false>();
+    forces_slots();
   }
 }
 
@@ -433,73 +409,40 @@ void Simulation::forces_pair_twice() {
 // Slots: each contact evaluated once; the lower id sums it at once (L, into p.f), the higher id
 // gathers it from the slot in stage_correct (U). An open slot holds +0 force and -0 torque,
 // which leave the gather's sums bit-for-bit unchanged, so the gather needs no branch. The
-// contact test is fused in (the pair-twice mode has it in stage_detect; same test).
-template <bool Energy>
+// contact test is fused in (the pair-twice mode has it in stage_detect; same test). The loop
+// itself is kernels_->slot_forces (engine/kernels.cpp).
 void Simulation::forces_slots() {
   auto& l = *list_;
-  const ContactParams& law = cfg_.material.grain;
-  const double dt = d_.dt;
-  const double max_overlap = cfg_.simulation.max_overlap;
-  const PairInputs inputs(p_);
+  SlotForceArgs a{};
+  a.x = flat(p_.x);
+  a.v = flat(p_.v);
+  a.w = p_.w.data();
+  a.r = p_.radius.data();
+  a.row = l.row.data();
+  a.partner = l.partner.data();
+  a.gamma = l.gamma.data();
+  a.s_old = flat(l.spring_old);
+  a.s_new = flat(l.spring_new);
+  a.force = flat(l.force);
+  a.tau_hi = l.tau_hi.data();
+  a.fn = l.fn.data();
+  a.ft2 = l.ft2.data();
+  a.active = l.active.data();
+  a.sliding = l.sliding.data();
+  a.pf = flat(p_.f);
+  a.pt = p_.tau.data();
+  if (cfg_.simulation.energy_budget) {
+    a.bud_dn = l.bud_dn.data();
+    a.bud_ds = l.bud_ds.data();
+    a.bud_ft = flat(l.bud_ft);
+    a.bud_n = flat(l.bud_n);
+  }
+  a.law = cfg_.material.grain;
+  a.dt = d_.dt;
+  a.max_overlap = cfg_.simulation.max_overlap;
+  const auto kernel = kernels_->slot_forces;
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
-    // Locals, not captures: the byte stores below (active, sliding) may alias any memory, and
-    // pointers held in the closure would be reloaded after each of them.
-    const PairInputs in = inputs;
-    const std::uint32_t* __restrict row = l.row.data();
-    const std::uint32_t* __restrict partner = l.partner.data();
-    const double* __restrict gamma = l.gamma.data();
-    const double* __restrict s_old = l.spring_old.data()->data();
-    double* __restrict s_new = l.spring_new.data()->data();
-    double* __restrict force = l.force.data()->data();
-    double* __restrict tau_hi = l.tau_hi.data();
-    double* __restrict fn = l.fn.data();
-    double* __restrict ft2 = l.ft2.data();
-    std::uint8_t* __restrict active = l.active.data();
-    std::uint8_t* __restrict sliding = l.sliding.data();
-    double* __restrict pf = p_.f.data()->data();
-    double* __restrict pt = p_.tau.data();
-    const ContactParams law_local = law;
-    const double h = dt, overlap_limit = max_overlap;
-    bool bad = false;
-    for (std::size_t i = b; i < e; ++i) {
-      const double xi = in.x[2 * i], yi = in.x[2 * i + 1], ri = in.r[i];
-      double flx = 0.0, fly = 0.0, tl = 0.0;
-      for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
-        const std::uint32_t j = partner[k];
-        const double dx = xi - in.x[2 * j], dy = yi - in.x[2 * j + 1];
-        const double dist = std::sqrt(dx * dx + dy * dy);
-        const double reach = ri + in.r[j];
-        const bool touching = dist < reach;  // the same test as stage_detect
-        active[k] = touching;
-        if (!touching) {
-          s_new[2 * k] = 0.0;
-          s_new[2 * k + 1] = 0.0;
-          force[2 * k] = 0.0;
-          force[2 * k + 1] = 0.0;
-          tau_hi[k] = -0.0;
-          if constexpr (Energy) open_slot<true>(l, law, k);
-          continue;
-        }
-        bad |= reach - dist > overlap_limit * std::min(ri, in.r[j]);
-        const PairResult pe = pair_contact(in, law_local, gamma[k], i, j, dx, dy, dist, s_old[2 * k], s_old[2 * k + 1], h);
-        flx += pe.c.fx;
-        fly += pe.c.fy;
-        tl += pe.tau_lo;
-        force[2 * k] = pe.c.fx;
-        force[2 * k + 1] = pe.c.fy;
-        tau_hi[k] = pe.tau_hi;
-        s_new[2 * k] = pe.c.sx;
-        s_new[2 * k + 1] = pe.c.sy;
-        sliding[k] = pe.c.sliding;
-        fn[k] = pe.c.fn;
-        ft2[k] = pe.c.ftx * pe.c.ftx + pe.c.fty * pe.c.fty;
-        if constexpr (Energy) store_slot<true>(l, law, k, pe);
-      }
-      pf[2 * i] = flx;
-      pf[2 * i + 1] = fly;
-      pt[i] = tl;
-    }
-    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+    if (kernel(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
   });
 }
 
@@ -568,80 +511,45 @@ void Simulation::stage_wall_forces() {
   });
 }
 
+// One pass per particle: gather U (slots mode), add walls and gravity, correct, check
+// (kernels_->correct, engine/kernels.cpp).
 void Simulation::stage_correct() {
-  const bool gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  CorrectArgs a{};
   const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
-  const double dt = d_.dt, gx = cfg_.gravity[0], gy = cfg_.gravity[1];
-  const GearFactors factors(dt);
-  // One pass per particle: gather U (slots mode), add walls and gravity, correct, check. Local
-  // restrict pointers (Eigen's packet stores may alias anything and would force reloads).
+  a.in_row = list_->in_row.data();
+  a.in_slot = list_->in_slot.data();
+  a.slot_f = gather ? flat(list_->force) : nullptr;
+  a.slot_t = gather ? list_->tau_hi.data() : nullptr;
+  a.f_wall = flat(f_wall_);
+  a.tau_wall = tau_wall_.data();
+  a.mass = p_.mass.data();
+  a.inv_mass = p_.inv_mass.data();
+  a.inv_inertia = p_.inv_inertia.data();
+  a.pf = flat(p_.f);
+  a.pt = p_.tau.data();
+  a.x = flat(p_.x);
+  a.v = flat(p_.v);
+  a.d2 = flat(p_.d2);
+  a.d3 = flat(p_.d3);
+  a.d4 = flat(p_.d4);
+  a.d5 = flat(p_.d5);
+  a.q = flat(p_.q);
+  a.w = flat(p_.w);
+  a.q2 = flat(p_.q2);
+  a.q3 = flat(p_.q3);
+  a.q4 = flat(p_.q4);
+  a.q5 = flat(p_.q5);
+  a.gx = cfg_.gravity[0];
+  a.gy = cfg_.gravity[1];
+  a.dt = d_.dt;
+  a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  const auto kernel = kernels_->correct;
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
-    const GearFactors g = factors;
-    const double h = 0.5 * dt, gvx = gx, gvy = gy;
-    const bool use_gear = gear, use_gather = gather;
-    const std::uint32_t* __restrict in_row = list_->in_row.data();
-    const std::uint32_t* __restrict in_slot = list_->in_slot.data();
-    const double* __restrict slot_f = use_gather ? flat(list_->force) : nullptr;
-    const double* __restrict slot_t = use_gather ? list_->tau_hi.data() : nullptr;
-    const double* __restrict fw = flat(f_wall_);
-    const double* __restrict tw = tau_wall_.data();
-    const double* __restrict mass = p_.mass.data();
-    const double* __restrict im = p_.inv_mass.data();
-    const double* __restrict ii = p_.inv_inertia.data();
-    double* __restrict pf = flat(p_.f);
-    double* __restrict pt = p_.tau.data();
-    double* __restrict x = flat(p_.x);
-    double* __restrict v = flat(p_.v);
-    double* __restrict a = flat(p_.d2);
-    double* __restrict d3 = flat(p_.d3);
-    double* __restrict d4 = flat(p_.d4);
-    double* __restrict d5 = flat(p_.d5);
-    double* __restrict q = flat(p_.q);
-    double* __restrict w = flat(p_.w);
-    double* __restrict q2 = flat(p_.q2);
-    double* __restrict q3 = flat(p_.q3);
-    double* __restrict q4 = flat(p_.q4);
-    double* __restrict q5 = flat(p_.q5);
-    bool bad = false;
-    for (std::size_t i = b; i < e; ++i) {
-      const std::size_t cx = 2 * i, cy = 2 * i + 1;
-      double fx = pf[cx], fy = pf[cy], t = pt[i];
-      if (use_gather) {
-        double ux = 0.0, uy = 0.0, ut = 0.0;
-        for (std::uint32_t s = in_row[i]; s < in_row[i + 1]; ++s) {
-          const std::uint32_t k = in_slot[s];
-          ux += -slot_f[2 * k];
-          uy += -slot_f[2 * k + 1];
-          ut += slot_t[k];
-        }
-        fx = ux + fx;
-        fy = uy + fy;
-        t = ut + t;
-      }
-      fx = (fx + fw[cx]) + mass[i] * gvx;
-      fy = (fy + fw[cy]) + mass[i] * gvy;
-      t = t + tw[i];
-      pf[cx] = fx;
-      pf[cy] = fy;
-      pt[i] = t;
-      if (use_gear) {
-        gear_correct_one(x[cx], v[cx], a[cx], d3[cx], d4[cx], d5[cx], fx * im[i], g);
-        gear_correct_one(x[cy], v[cy], a[cy], d3[cy], d4[cy], d5[cy], fy * im[i], g);
-        gear_correct_one(q[i], w[i], q2[i], q3[i], q4[i], q5[i], t * ii[i], g);
-      } else {
-        a[cx] = fx * im[i];
-        a[cy] = fy * im[i];
-        v[cx] += a[cx] * h;
-        v[cy] += a[cy] * h;
-        q2[i] = t * ii[i];
-        w[i] += q2[i] * h;
-      }
-      bad |= !(std::isfinite(x[cx]) && std::isfinite(x[cy]) && std::isfinite(v[cx]) && std::isfinite(v[cy]) &&
-               std::isfinite(w[i]));
-    }
-    if (bad) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+    if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
   });
 }
+
+const char* Simulation::kernels_name() const { return kernels_->name; }
 
 std::string Simulation::check_guards() {
   const int flags = guard_flag_.load();
@@ -860,7 +768,7 @@ std::string Simulation::describe() const {
      << ", Gamma=" << d_.gamma << ", g=" << d_.g << ", A/d=" << d_.amplitude / d_.mean_diameter
      << ", period=" << d_.period << " (" << (d_.dt > 0 ? d_.period / d_.dt : 0) << " steps), skin=" << d_.skin
      << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
-     << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads;
+     << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads << ", simd=" << kernels_->name;
   return os.str();
 }
 

@@ -92,6 +92,7 @@ class Simulation {
   std::size_t count_contacts() const;
   io::Frame frame();
   std::string describe() const;  // the start log line
+  const char* kernels_name() const;  // "avx2" or "sse2"
 
   // Checkpoint access (engine/io/checkpoint).
   DynamicState& dynamic_state() { return st_; }
@@ -121,7 +122,7 @@ class Simulation {
   void stage_forces();
   void stage_wall_forces();
   void stage_correct();
-  template <bool Energy> void forces_slots();
+  void forces_slots();
   template <bool Energy> void forces_pair_twice();
   void rebuild(double skin);
   void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
@@ -133,6 +134,7 @@ class Simulation {
   Particles<2> p_;
   Box box_;
   std::unique_ptr<Executor> exec_;
+  const struct Kernels* kernels_ = nullptr;
   std::unique_ptr<StepRunner> runner_;
   std::unique_ptr<PairList> list_, next_;
   std::unique_ptr<CellGrid> grid_;

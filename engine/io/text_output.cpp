@@ -169,6 +169,7 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   os << "  \"partitioner\": " << str(c.parallel.partitioner) << ",\n";
   os << "  \"grain\": " << c.parallel.grain << ",\n";
   os << "  \"force_mode\": " << str(to_string(c.parallel.force_mode)) << ",\n";
+  os << "  \"simd\": " << str(sim.kernels_name()) << ",\n";
   os << "  \"cell_insertion\": " << str(c.neighbours.insertion == CellInsertion::counting ? "counting" : "concurrent") << ",\n";
   os << "  \"detector\": " << str(to_string(c.simulation.detector)) << ",\n";
   os << "  \"integrator\": " << str(to_string(c.simulation.integrator)) << ",\n";

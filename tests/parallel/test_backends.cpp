@@ -6,6 +6,7 @@
 #include <map>
 
 #include "engine/io/text_output.hpp"
+#include "engine/kernels.hpp"
 #include "testkit.hpp"
 
 using namespace grainflow;
@@ -123,4 +124,37 @@ TEST_CASE("the wall candidate list changes no result", "[parallel][walls]") {
   CHECK(o_list.energy.tangential_damping == o_all.energy.tangential_damping);
   CHECK(o_list.energy.sliding == o_all.energy.sliding);
   CHECK(o_list.wall_contacts == o_all.wall_contacts);
+}
+
+TEST_CASE("the AVX2 and the baseline kernels give one hash", "[parallel][simd]") {
+  if (!cpu_has_avx2()) {
+    WARN("this CPU has no AVX2: only the baseline kernels exist here");
+    return;
+  }
+  const std::string integrator = GENERATE("verlet", "gear");
+  const std::string mode = GENERATE("slots", "pair-twice");
+  const std::string energy = GENERATE("true", "false");
+  auto run = [&](const std::string& simd) {
+    const std::vector<std::string> ov = {"simulation.integrator=\"" + integrator + "\"",
+                                         std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"),
+                                         "simulation.max_overlap=0.95", "parallel.force_mode=\"" + mode + "\"",
+                                         "simulation.energy_budget=" + energy, "parallel.simd=\"" + simd + "\""};
+    const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml",
+                                 [&] {
+                                   auto v = ov;
+                                   v.push_back("shaking.start_steps=500");
+                                   v.push_back("output.vtk=false");
+                                   return v;
+                                 }());
+    auto sim = testkit::simulation(c);
+    REQUIRE(std::string(sim->kernels_name()) == simd);
+    testkit::run(*sim, 1500);
+    REQUIRE(sim->check_guards().empty());
+    return std::pair{sim->state_hash(), sim->observe().energy.normal_damping};
+  };
+  const auto a = run("sse2");
+  const auto b = run("avx2");
+  CAPTURE(integrator, mode, energy, io::hex64(a.first), io::hex64(b.first));
+  CHECK(a.first == b.first);
+  CHECK(a.second == b.second);
 }

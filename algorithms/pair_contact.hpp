@@ -1,0 +1,49 @@
+// The contact of one grain pair in 2D from raw arrays, shared by both force modes (and so the
+// same arithmetic whichever evaluates it).
+#pragma once
+
+#include <cstddef>
+
+#include "algorithms/contact_law.hpp"
+#include "engine/particles.hpp"
+
+namespace grainflow {
+
+// Raw views of the arrays the pair kernel reads (restrict: the slot arrays it writes alias none).
+struct PairInputs {
+  const double* __restrict x;  // x0, y0, x1, y1, ...
+  const double* __restrict v;
+  const double* __restrict w;
+  const double* __restrict r;
+  PairInputs(const double* x_, const double* v_, const double* w_, const double* r_) : x(x_), v(v_), w(w_), r(r_) {}
+  explicit PairInputs(const Particles<2>& p)
+      : x(p.x.data()->data()), v(p.v.data()->data()), w(p.w.data()), r(p.radius.data()) {}
+};
+
+struct PairResult {
+  Contact2 c;
+  double nx, ny;          // unit normal, hi to lo
+  double delta;           // overlap
+  double tau_lo, tau_hi;  // torques on the two sides
+};
+
+// Contact of the pair (lo, hi), lo < hi, at separation (dx, dy) = x_lo - x_hi, |d| = dist. Both
+// force modes call this with the same arguments, so action and reaction are bit-for-bit opposite.
+__attribute__((always_inline)) inline PairResult pair_contact(const PairInputs& in, const ContactParams& law, double gamma_n, std::size_t lo,
+                               std::size_t hi, double dx, double dy, double dist, double sox, double soy, double dt) {
+  PairResult e;
+  const double inv = 1.0 / dist;
+  e.nx = dx * inv;
+  e.ny = dy * inv;
+  const double rl = in.r[lo], rh = in.r[hi];
+  e.delta = (rl + rh) - dist;
+  const double dvx = in.v[2 * lo] - in.v[2 * hi], dvy = in.v[2 * lo + 1] - in.v[2 * hi + 1];
+  const double spin = in.w[lo] * rl + in.w[hi] * rh;
+  e.c = contact_2d(law, gamma_n, e.nx, e.ny, e.delta, dvx, dvy, spin, sox, soy, dt);
+  const double t = contact_torque_factor(e.nx, e.ny, e.c);
+  e.tau_lo = -(rl * t);
+  e.tau_hi = -(rh * t);
+  return e;
+}
+
+}  // namespace grainflow

@@ -1,0 +1,231 @@
+// The step's hot loops, once for baseline x86-64 and once for AVX2 (see kernels.hpp).
+#include "engine/kernels.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "algorithms/integrators.hpp"
+#include "algorithms/pair_contact.hpp"
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(GRAINFLOW_NO_AVX2_KERNELS)
+#define GRAINFLOW_AVX2_KERNELS 1
+#define GRAINFLOW_TARGET_AVX2 __attribute__((target("avx2")))
+#else
+#define GRAINFLOW_AVX2_KERNELS 0
+#endif
+
+#define GRAINFLOW_INLINE __attribute__((always_inline)) inline
+
+namespace grainflow {
+namespace {
+
+// Each row's own contacts are summed at once (L); each slot keeps what its higher id gathers.
+GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs& a, std::size_t b, std::size_t e) {
+  const PairInputs in(a.x, a.v, a.w, a.r);
+  const std::uint32_t* __restrict row = a.row;
+  const std::uint32_t* __restrict partner = a.partner;
+  const double* __restrict gamma = a.gamma;
+  const double* __restrict s_old = a.s_old;
+  double* __restrict s_new = a.s_new;
+  double* __restrict force = a.force;
+  double* __restrict tau_hi = a.tau_hi;
+  double* __restrict fn = a.fn;
+  double* __restrict ft2 = a.ft2;
+  std::uint8_t* __restrict active = a.active;
+  std::uint8_t* __restrict sliding = a.sliding;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  double* __restrict bud_dn = a.bud_dn;
+  double* __restrict bud_ds = a.bud_ds;
+  double* __restrict bud_ft = a.bud_ft;
+  double* __restrict bud_n = a.bud_n;
+  const bool energy = bud_dn != nullptr;
+  const ContactParams law = a.law;
+  const double h = a.dt, overlap_limit = a.max_overlap;
+  bool bad = false;
+  for (std::size_t i = b; i < e; ++i) {
+    const double xi = in.x[2 * i], yi = in.x[2 * i + 1], ri = in.r[i];
+    double flx = 0.0, fly = 0.0, tl = 0.0;
+    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      const double dx = xi - in.x[2 * j], dy = yi - in.x[2 * j + 1];
+      const double dist = std::sqrt(dx * dx + dy * dy);
+      const double reach = ri + in.r[j];
+      const bool touching = dist < reach;  // the same test as Simulation::stage_detect
+      active[k] = touching;
+      const double so_x = s_old[2 * k], so_y = s_old[2 * k + 1];
+      if (!touching) {
+        // The spring is gone (energy budget: all of it dissipated).
+        s_new[2 * k] = 0.0;
+        s_new[2 * k + 1] = 0.0;
+        force[2 * k] = 0.0;
+        force[2 * k + 1] = 0.0;
+        tau_hi[k] = -0.0;
+        if (energy) {
+          bud_dn[k] = 0.0;
+          bud_ft[2 * k] = 0.0;
+          bud_ft[2 * k + 1] = 0.0;
+          bud_ds[k] = -0.5 * law.kt * (so_x * so_x + so_y * so_y);
+        }
+        continue;
+      }
+      bad |= reach - dist > overlap_limit * std::min(ri, in.r[j]);
+      const PairResult pe = pair_contact(in, law, gamma[k], i, j, dx, dy, dist, so_x, so_y, h);
+      flx += pe.c.fx;
+      fly += pe.c.fy;
+      tl += pe.tau_lo;
+      force[2 * k] = pe.c.fx;
+      force[2 * k + 1] = pe.c.fy;
+      tau_hi[k] = pe.tau_hi;
+      s_new[2 * k] = pe.c.sx;
+      s_new[2 * k + 1] = pe.c.sy;
+      sliding[k] = pe.c.sliding;
+      fn[k] = pe.c.fn;
+      ft2[k] = pe.c.ftx * pe.c.ftx + pe.c.fty * pe.c.fty;
+      if (energy) {
+        bud_dn[k] = pe.c.fn - law.kn * pe.delta;
+        bud_ft[2 * k] = pe.c.ftx;
+        bud_ft[2 * k + 1] = pe.c.fty;
+        bud_n[2 * k] = pe.nx;
+        bud_n[2 * k + 1] = pe.ny;
+        bud_ds[k] = 0.5 * law.kt * ((pe.c.sx * pe.c.sx + pe.c.sy * pe.c.sy) - (so_x * so_x + so_y * so_y));
+      }
+    }
+    pf[2 * i] = flx;
+    pf[2 * i + 1] = fly;
+    pt[i] = tl;
+  }
+  return bad;
+}
+
+// U (the gather of the slots in which i is the higher id, ascending lower id; open slots add
+// -0, which changes no sum), then contacts + walls + gravity, then the corrector.
+GRAINFLOW_INLINE bool correct_body(const CorrectArgs& a, std::size_t b, std::size_t e) {
+  const GearFactors g(a.dt);
+  const double h = 0.5 * a.dt, gvx = a.gx, gvy = a.gy;
+  const bool use_gear = a.gear, use_gather = a.slot_f != nullptr;
+  const std::uint32_t* __restrict in_row = a.in_row;
+  const std::uint32_t* __restrict in_slot = a.in_slot;
+  const double* __restrict slot_f = a.slot_f;
+  const double* __restrict slot_t = a.slot_t;
+  const double* __restrict fw = a.f_wall;
+  const double* __restrict tw = a.tau_wall;
+  const double* __restrict mass = a.mass;
+  const double* __restrict im = a.inv_mass;
+  const double* __restrict ii = a.inv_inertia;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  double* __restrict x = a.x;
+  double* __restrict v = a.v;
+  double* __restrict d2 = a.d2;
+  double* __restrict d3 = a.d3;
+  double* __restrict d4 = a.d4;
+  double* __restrict d5 = a.d5;
+  double* __restrict q = a.q;
+  double* __restrict w = a.w;
+  double* __restrict q2 = a.q2;
+  double* __restrict q3 = a.q3;
+  double* __restrict q4 = a.q4;
+  double* __restrict q5 = a.q5;
+  bool bad = false;
+  for (std::size_t i = b; i < e; ++i) {
+    const std::size_t cx = 2 * i, cy = 2 * i + 1;
+    double fx = pf[cx], fy = pf[cy], t = pt[i];
+    if (use_gather) {
+      double ux = 0.0, uy = 0.0, ut = 0.0;
+      for (std::uint32_t s = in_row[i]; s < in_row[i + 1]; ++s) {
+        const std::uint32_t k = in_slot[s];
+        ux += -slot_f[2 * k];
+        uy += -slot_f[2 * k + 1];
+        ut += slot_t[k];
+      }
+      fx = ux + fx;
+      fy = uy + fy;
+      t = ut + t;
+    }
+    fx = (fx + fw[cx]) + mass[i] * gvx;
+    fy = (fy + fw[cy]) + mass[i] * gvy;
+    t = t + tw[i];
+    pf[cx] = fx;
+    pf[cy] = fy;
+    pt[i] = t;
+    if (use_gear) {
+      gear_correct_one(x[cx], v[cx], d2[cx], d3[cx], d4[cx], d5[cx], fx * im[i], g);
+      gear_correct_one(x[cy], v[cy], d2[cy], d3[cy], d4[cy], d5[cy], fy * im[i], g);
+      gear_correct_one(q[i], w[i], q2[i], q3[i], q4[i], q5[i], t * ii[i], g);
+    } else {
+      d2[cx] = fx * im[i];
+      d2[cy] = fy * im[i];
+      v[cx] += d2[cx] * h;
+      v[cy] += d2[cy] * h;
+      q2[i] = t * ii[i];
+      w[i] += q2[i] * h;
+    }
+    bad |= !(std::isfinite(x[cx]) && std::isfinite(x[cy]) && std::isfinite(v[cx]) && std::isfinite(v[cy]) &&
+             std::isfinite(w[i]));
+  }
+  return bad;
+}
+
+GRAINFLOW_INLINE double predict_body(const PredictArgs& a, std::size_t b, std::size_t e) {
+  const std::size_t m = e - b, o = 2 * b;
+  if (a.gear) {
+    const GearFactors g(a.dt);
+    gear_predict_flat(a.x + o, a.v + o, a.d2 + o, a.d3 + o, a.d4 + o, a.d5 + o, 2 * m, g);
+    gear_predict_flat(a.q + b, a.w + b, a.q2 + b, a.q3 + b, a.q4 + b, a.q5 + b, m, g);
+  } else {
+    verlet_predict_flat(a.x + o, a.v + o, a.d2 + o, 2 * m, a.dt);
+    verlet_predict_flat(a.q + b, a.w + b, a.q2 + b, m, a.dt);
+  }
+  if (!a.x_ref) return 0.0;
+  const double* __restrict x = a.x;
+  const double* __restrict r = a.x_ref;
+  double mx = 0.0;
+  for (std::size_t c = 2 * b; c < 2 * e; c += 2) {
+    const double dx = x[c] - r[c], dy = x[c + 1] - r[c + 1];
+    mx = std::max(mx, dx * dx + dy * dy);
+  }
+  return mx;
+}
+
+bool slot_forces_base(const SlotForceArgs& a, std::size_t b, std::size_t e) { return slot_forces_body(a, b, e); }
+bool correct_base(const CorrectArgs& a, std::size_t b, std::size_t e) { return correct_body(a, b, e); }
+double predict_base(const PredictArgs& a, std::size_t b, std::size_t e) { return predict_body(a, b, e); }
+const Kernels base_kernels{"sse2", slot_forces_base, correct_base, predict_base};
+
+#if GRAINFLOW_AVX2_KERNELS
+GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs& a, std::size_t b, std::size_t e) {
+  return slot_forces_body(a, b, e);
+}
+GRAINFLOW_TARGET_AVX2 bool correct_avx2(const CorrectArgs& a, std::size_t b, std::size_t e) { return correct_body(a, b, e); }
+GRAINFLOW_TARGET_AVX2 double predict_avx2(const PredictArgs& a, std::size_t b, std::size_t e) {
+  return predict_body(a, b, e);
+}
+const Kernels avx2_kernels{"avx2", slot_forces_avx2, correct_avx2, predict_avx2};
+#endif
+
+}  // namespace
+
+bool cpu_has_avx2() {
+#if GRAINFLOW_AVX2_KERNELS
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2");
+#else
+  return false;
+#endif
+}
+
+const Kernels& select_kernels(const std::string& simd) {
+#if GRAINFLOW_AVX2_KERNELS
+  if (simd == "avx2" || (simd == "auto" && cpu_has_avx2())) {
+    if (!cpu_has_avx2()) throw std::runtime_error("parallel.simd = \"avx2\": this CPU has no AVX2 (use \"auto\" or \"sse2\")");
+    return avx2_kernels;
+  }
+#else
+  if (simd == "avx2") throw std::runtime_error("parallel.simd = \"avx2\": this build has no AVX2 kernels (use \"auto\" or \"sse2\")");
+#endif
+  return base_kernels;
+}
+
+}  // namespace grainflow
