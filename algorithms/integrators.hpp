@@ -60,8 +60,12 @@ __attribute__((always_inline)) inline void gear_correct_one(T& x, T& v, T& a, T&
 }
 
 // The flat view of a state array: D doubles per particle (or one for a 2D spin).
+// (Vec<D> is D contiguous doubles; reinterpret, not data()->data(): the array may be empty.)
 template <int D>
-inline double* flat(std::vector<Vec<D>>& a) { return a.data()->data(); }
+inline double* flat(std::vector<Vec<D>>& a) {
+  static_assert(sizeof(Vec<D>) == D * sizeof(double));
+  return reinterpret_cast<double*>(a.data());
+}
 inline double* flat(std::vector<double>& a) { return a.data(); }
 
 // Gear's predictor over m independent components (x, v and four derivatives, each a flat

@@ -17,7 +17,8 @@ struct PairInputs {
   const double* __restrict r;
   PairInputs(const double* x_, const double* v_, const double* w_, const double* r_) : x(x_), v(v_), w(w_), r(r_) {}
   explicit PairInputs(const Particles<2>& p)
-      : x(p.x.data()->data()), v(p.v.data()->data()), w(p.w.data()), r(p.radius.data()) {}
+      : x(reinterpret_cast<const double*>(p.x.data())), v(reinterpret_cast<const double*>(p.v.data())),
+        w(p.w.data()), r(p.radius.data()) {}
 };
 
 struct PairResult {
