@@ -85,7 +85,12 @@ Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p
   d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
   if (d_.dt > 0.2 * tc_min && !cfg_.simulation.allow_large_dt) {
     std::ostringstream os;
-    os << cfg_.source << ": key 'simulation.dt' = " << d_.dt << ": above the stability limit t_c/5 = " << 0.2 * tc_min
+    // Name the key the user set: dt itself, or the fraction of t_c that gave it.
+    if (cfg_.simulation.dt > 0)
+      os << cfg_.source << ": key 'simulation.dt' = " << d_.dt;
+    else
+      os << cfg_.source << ": key 'simulation.dt_fraction' = " << cfg_.simulation.dt_fraction << " (dt = " << d_.dt << ")";
+    os << ": above the stability limit t_c/5 = " << 0.2 * tc_min
        << " of the stiffest contact (set simulation.allow_large_dt = true to run anyway)";
     throw InputError(os.str());
   }

@@ -79,6 +79,9 @@ def cases():
     add(Case("B20", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.dt' = 0\.02: above the stability limit t_c/5 = 0\.014\d* "
              r"of the stiffest contact \(set simulation\.allow_large_dt = true to run anyway\)$",
              toml=BASE.replace("steps = 20", "steps = 20\ndt = 0.02")))
+    add(Case("B56", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.dt_fraction' = 0\.5 \(dt = 0\.035\d*\): above the stability "
+             r"limit t_c/5 = 0\.014\d* of the stiffest contact \(set simulation\.allow_large_dt = true to run anyway\)$",
+             toml=BASE.replace("steps = 20", "steps = 20\ndt_fraction = 0.5")))
     add(Case("B21", 0, None, toml=BASE.replace("steps = 20", "steps = 20\ndt = 0.02\nallow_large_dt = true"),
              args=["--quiet"], lines=0, out_must_not_exist=False))
     add(Case("B22", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.count' = 1000: only 171 grains fit in the box "
