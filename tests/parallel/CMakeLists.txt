@@ -8,3 +8,13 @@ add_test(NAME parallel COMMAND test_parallel)
 set_tests_properties(parallel PROPERTIES LABELS "unit" ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 add_test(NAME parallel_tsan COMMAND test_parallel "[stress]")
 set_tests_properties(parallel_tsan PROPERTIES LABELS "tsan")
+if(GRAINFLOW_WITH_TSAN)
+  # The canary must be reported (a plain int raced by two threads) and its control must not.
+  add_executable(tsan_canary tsan_canary.cpp)
+  target_link_libraries(tsan_canary PRIVATE grainflow::core)
+  add_test(NAME tsan_canary_race COMMAND tsan_canary race)
+  set_tests_properties(tsan_canary_race PROPERTIES LABELS "tsan" PASS_REGULAR_EXPRESSION "ThreadSanitizer: data race")
+  add_test(NAME tsan_canary_atomic COMMAND tsan_canary atomic)
+  set_tests_properties(tsan_canary_atomic PROPERTIES LABELS "tsan" FAIL_REGULAR_EXPRESSION "ThreadSanitizer"
+                       PASS_REGULAR_EXPRESSION "tsan_canary atomic: 2 threads ran blocks")
+endif()
