@@ -685,16 +685,20 @@ def cmd_scaling(ctx, grains=None, threads=None, steps=None):
     a = ctx.args
     grains = grains or int_list(a.grains)
     threads = threads or int_list(a.threads)
-    steps = steps or a.steps
+    base_steps = steps or a.steps
     detectors = str_list(a.detectors)
     variants = str_list(a.variants)
     rows = []
     for n in grains:
         bed = make_bed(ctx, n)
-        cfg = bench_config(ctx, bed, steps)
         for d in detectors:
             if (d == "all-pairs" and n > a.scaling_all_pairs_max) or (d == "verlet-list" and n > a.scaling_verlet_list_max):
                 continue
+            # Every run long enough to time (a few hundred ms at least): small beds get more
+            # steps, up to --scaling-min-particle-steps particle-steps (all-pairs keeps `steps`,
+            # its cost grows as N^2).
+            steps = base_steps if d == "all-pairs" else max(base_steps, -(-int(a.scaling_min_particle_steps) // n))
+            cfg = bench_config(ctx, bed, steps)
             jobs = [Job("scaling-n%d-%s-serial" % (n, d), n, detector=d, steps=steps, config=cfg)]
             for v in variants:
                 backend, part = v.split(":")
@@ -732,14 +736,17 @@ def cmd_scaling(ctx, grains=None, threads=None, steps=None):
     tmax = max(threads)
     for d in detectors:
         for v, t in [("serial", 1)] + [(v, tmax) for v in variants]:
-            pts = [(r["grains"], r["wall_s"]) for r in rows if r["detector"] == d and r["variant"] == v and r["threads"] == t]
+            pts = [(r["grains"], r["wall_s"] / r["steps"]) for r in rows
+                   if r["detector"] == d and r["variant"] == v and r["threads"] == t]
             s = loglog_slope(pts)
             if s is not None:
                 slopes.append((d, v, t, s, [p[0] for p in pts]))
     md = header_lines(ctx.info, "grainflow scaling: wall time, speedup and efficiency (the paper's Figures 3-4)", [
-        ("runs", "%d steps per run, median of %d repeat(s) after %d warm-up run(s), threads %s, pinned with taskset to "
-                 "the first `threads` CPUs; speedup = T(1 thread) / T(p threads) of the same backend and "
-                 "partitioner/schedule, efficiency = speedup / p" % (steps, a.repeats, a.warmup, ",".join(map(str, threads)))),
+        ("runs", "%d steps per run, more for small beds so that a run has at least %.3g particle-steps (not all-pairs; "
+                 "the steps column has each), median of %d repeat(s) after %d warm-up run(s), threads %s, pinned with "
+                 "taskset to the first `threads` CPUs; speedup = T(1 thread) / T(p threads) of the same backend and "
+                 "partitioner/schedule, efficiency = speedup / p; slopes from the wall time per step" % (
+                     base_steps, a.scaling_min_particle_steps, a.repeats, a.warmup, ",".join(map(str, threads)))),
         ("step", STEP_NOTE),
         ("plots", "fig3_walltime.png, fig4_speedup_efficiency_*.png, fig_variants.png (tools/bench_plot.py)"),
     ])
@@ -753,12 +760,12 @@ def cmd_scaling(ctx, grains=None, threads=None, steps=None):
     for n in grains:
         md.append("## %s grains" % format(n, ","))
         md.append("")
-        md.append("| detector | variant | threads | wall s (min..max) | speedup | efficiency | particle-steps/s |")
-        md.append("|---|---|---:|---:|---:|---:|---:|")
+        md.append("| detector | variant | threads | steps | wall s (min..max) | speedup | efficiency | particle-steps/s |")
+        md.append("|---|---|---:|---:|---:|---:|---:|---:|")
         for r in rows:
             if r["grains"] == n:
-                md.append("| %s | %s | %d | %s (%s..%s) | %s | %s | %s |" % (
-                    r["detector"], r["variant"], r["threads"], fmt(r["wall_s"]), fmt(r["wall_min_s"]), fmt(r["wall_max_s"]),
+                md.append("| %s | %s | %d | %d | %s (%s..%s) | %s | %s | %s |" % (
+                    r["detector"], r["variant"], r["threads"], r["steps"], fmt(r["wall_s"]), fmt(r["wall_min_s"]), fmt(r["wall_max_s"]),
                     fmt(r.get("speedup") or None), fmt(r.get("efficiency") or None), fmt(float(r["particle_steps_per_s"]))))
         md.append("")
     with open(os.path.join(ctx.out, "scaling.md"), "w") as f:
@@ -1309,6 +1316,8 @@ def main(argv=None):
     p.add_argument("--rebuild-every", type=int, default=0, help="force a neighbour rebuild every K steps (0: on skin/2)")
     p.add_argument("--scaling-grains", help="all: grain counts of the scaling part (default 100..100000)")
     p.add_argument("--scaling-steps", type=int, help="all: steps of the scaling runs (default 200)")
+    p.add_argument("--scaling-min-particle-steps", type=float, default=2e7,
+                   help="scaling: at least this many particle-steps per run (more steps for small N; not for all-pairs)")
     p.add_argument("--peer-grains", help="all: grain counts of the peer part (default 10000,100000)")
     p.add_argument("--memory-grains", help="all: grain counts of the memory part (default 1000000)")
     p.add_argument("--memory-steps", type=int, default=100)

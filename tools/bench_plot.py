@@ -51,7 +51,6 @@ def main():
             variants.append(r["variant"])
     threads = sorted({r["threads"] for r in rows})
     grains = sorted({r["grains"] for r in rows})
-    steps = rows[0]["steps"] if rows else "?"
 
     # Figure 3: wall time vs N.
     ncol = min(4, max(1, len(variants)))
@@ -61,7 +60,8 @@ def main():
         ax = axes[k // ncol][k % ncol]
         for d in detectors:
             for ti, t in enumerate(threads):
-                pts = sorted((r["grains"], r["wall_s"]) for r in rows if r["variant"] == v and r["detector"] == d and r["threads"] == t)
+                pts = sorted((r["grains"], r["wall_s"] / float(r["steps"])) for r in rows
+                             if r["variant"] == v and r["detector"] == d and r["threads"] == t)
                 if pts:
                     ax.plot([p[0] for p in pts], [p[1] for p in pts], color=COLOURS[d], linestyle=STYLES[ti % len(STYLES)],
                             marker="o", markersize=3, label="%s, %d thr" % (d, t))
@@ -70,7 +70,7 @@ def main():
         ax.set_title(v, fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         if k % ncol == 0:
-            ax.set_ylabel("wall time [s], %s steps" % steps, fontsize=8)
+            ax.set_ylabel("wall time per step [s]", fontsize=8)
         if k // ncol == nrow - 1:
             ax.set_xlabel("grains", fontsize=8)
         ax.tick_params(labelsize=7)

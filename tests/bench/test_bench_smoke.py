@@ -48,7 +48,8 @@ def main():
     out = os.path.join(work, "out")
     cmd = [sys.executable, BENCH, "all", "--grainflow", grainflow, "--out", out, "--cache", os.path.join(work, "cache"),
            "--grains", "200", "--scaling-grains", "100,200", "--peer-grains", "200", "--memory-grains", "200",
-           "--steps", "50", "--scaling-steps", "50", "--memory-steps", "20", "--brazil-steps", "50",
+           "--steps", "50", "--scaling-steps", "50", "--scaling-min-particle-steps", "0", "--memory-steps", "20",
+           "--brazil-steps", "50",
            "--repeats", "1", "--warmup", "0", "--peer", "none", "--threads", "1,2", "--no-plots",
            "--scaling-all-pairs-max", "0", "--scaling-verlet-list-max", "0"]
     t0 = time.time()
