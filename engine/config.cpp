@@ -376,6 +376,7 @@ Config parse_config(const std::string& text, const std::string& source, const st
   nb.rebuild_every = r.integer("neighbours", "rebuild_every", nb.rebuild_every);
   if (nb.rebuild_every < 0) r.fail("neighbours.rebuild_every", std::to_string(nb.rebuild_every), "must be >= 0");
   nb.wall_list = r.boolean("neighbours", "wall_list", nb.wall_list);
+  nb.drift = r.boolean("neighbours", "drift", nb.drift);
   nb.insertion = r.choice("neighbours", "cell_insertion", nb.insertion,
                           std::array{std::pair{"counting", CellInsertion::counting}, std::pair{"concurrent", CellInsertion::concurrent}});
 

@@ -72,6 +72,7 @@ struct NeighbourConfig {
   long rebuild_every = 0;  // 0: only when the largest displacement exceeds skin / 2
   CellInsertion insertion = CellInsertion::counting;
   bool wall_list = true;   // test only the grains near a wall (false: every grain, every step)
+  bool drift = true;       // rebuild on displacement relative to the grains' common drift
 };
 
 struct ParallelConfig {

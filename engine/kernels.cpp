@@ -168,7 +168,7 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs& a, std::size_t b, std::siz
   return bad;
 }
 
-GRAINFLOW_INLINE double predict_body(const PredictArgs& a, std::size_t b, std::size_t e) {
+GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   const std::size_t m = e - b, o = 2 * b;
   if (a.gear) {
     const GearFactors g(a.dt);
@@ -178,20 +178,28 @@ GRAINFLOW_INLINE double predict_body(const PredictArgs& a, std::size_t b, std::s
     verlet_predict_flat(a.x + o, a.v + o, a.d2 + o, 2 * m, a.dt);
     verlet_predict_flat(a.q + b, a.w + b, a.q2 + b, m, a.dt);
   }
-  if (!a.x_ref) return 0.0;
+  if (!a.x_ref) return;
   const double* __restrict x = a.x;
   const double* __restrict r = a.x_ref;
-  double mx = 0.0;
+  // A non-finite displacement makes the box non-finite (so the neighbour check rebuilds): the
+  // comparisons are written so that NaN propagates instead of being skipped.
+  double lo_x = box[0], hi_x = box[1], lo_y = box[2], hi_y = box[3];
   for (std::size_t c = 2 * b; c < 2 * e; c += 2) {
     const double dx = x[c] - r[c], dy = x[c + 1] - r[c + 1];
-    mx = std::max(mx, dx * dx + dy * dy);
+    lo_x = dx < lo_x ? dx : (dx == dx ? lo_x : dx);
+    hi_x = dx > hi_x ? dx : (dx == dx ? hi_x : dx);
+    lo_y = dy < lo_y ? dy : (dy == dy ? lo_y : dy);
+    hi_y = dy > hi_y ? dy : (dy == dy ? hi_y : dy);
   }
-  return mx;
+  box[0] = lo_x;
+  box[1] = hi_x;
+  box[2] = lo_y;
+  box[3] = hi_y;
 }
 
 bool slot_forces_base(const SlotForceArgs& a, std::size_t b, std::size_t e) { return slot_forces_body(a, b, e); }
 bool correct_base(const CorrectArgs& a, std::size_t b, std::size_t e) { return correct_body(a, b, e); }
-double predict_base(const PredictArgs& a, std::size_t b, std::size_t e) { return predict_body(a, b, e); }
+void predict_base(const PredictArgs& a, std::size_t b, std::size_t e, double* box) { predict_body(a, b, e, box); }
 const Kernels base_kernels{"sse2", slot_forces_base, correct_base, predict_base};
 
 #if GRAINFLOW_AVX2_KERNELS
@@ -199,8 +207,8 @@ GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs& a, std::size_t 
   return slot_forces_body(a, b, e);
 }
 GRAINFLOW_TARGET_AVX2 bool correct_avx2(const CorrectArgs& a, std::size_t b, std::size_t e) { return correct_body(a, b, e); }
-GRAINFLOW_TARGET_AVX2 double predict_avx2(const PredictArgs& a, std::size_t b, std::size_t e) {
-  return predict_body(a, b, e);
+GRAINFLOW_TARGET_AVX2 void predict_avx2(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
+  predict_body(a, b, e, box);
 }
 const Kernels avx2_kernels{"avx2", slot_forces_avx2, correct_avx2, predict_avx2};
 #endif

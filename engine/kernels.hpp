@@ -72,8 +72,8 @@ struct CorrectArgs {
   bool gear = true;
 };
 
-// Predictor for particles [b, e) and the largest squared displacement from x_ref (x_ref null:
-// not tracked, returns 0).
+// Predictor for particles [b, e) and the bounding box of the displacements from x_ref
+// (x_ref null: not tracked).
 struct PredictArgs {
   double* x;
   double* v;
@@ -96,7 +96,8 @@ struct Kernels {
   const char* name;
   bool (*slot_forces)(const SlotForceArgs&, std::size_t b, std::size_t e);  // true: an overlap guard tripped
   bool (*correct)(const CorrectArgs&, std::size_t b, std::size_t e);        // true: a non-finite state
-  double (*predict)(const PredictArgs&, std::size_t b, std::size_t e);      // max squared displacement
+  // box = {min dx, max dx, min dy, max dy} of x - x_ref over [b, e)
+  void (*predict)(const PredictArgs&, std::size_t b, std::size_t e, double* box);
 };
 
 // "auto" (AVX2 when the CPU has it), "avx2" or "sse2". Throws std::runtime_error for "avx2"

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "algorithms/contact_law.hpp"
@@ -249,11 +250,21 @@ void Simulation::stage_predict() {
   a.x_ref = cfg_.simulation.detector != DetectorKind::all_pairs ? flat(x_ref_) : nullptr;
   a.dt = d_.dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
-  max_d2_.store(0.0, std::memory_order_relaxed);
+  constexpr double none = -std::numeric_limits<double>::infinity();
+  for (auto& d : disp_box_) d.store(none, std::memory_order_relaxed);
+  disp_bad_.store(false, std::memory_order_relaxed);
   const auto kernel = kernels_->predict;
   exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
-    const double m = kernel(a, b, e);
-    if (a.x_ref) atomic_max(max_d2_, m);
+    const double inf = std::numeric_limits<double>::infinity();
+    double box[4] = {inf, -inf, inf, -inf};
+    kernel(a, b, e, box);
+    if (!a.x_ref) return;
+    if (!(std::isfinite(box[0]) && std::isfinite(box[1]) && std::isfinite(box[2]) && std::isfinite(box[3])))
+      disp_bad_.store(true, std::memory_order_relaxed);
+    atomic_max(disp_box_[0], -box[0]);
+    atomic_max(disp_box_[1], box[1]);
+    atomic_max(disp_box_[2], -box[2]);
+    atomic_max(disp_box_[3], box[3]);
   });
 }
 
@@ -288,20 +299,40 @@ void Simulation::set_damping(PairList& l) {
 }
 
 void Simulation::stage_neighbours() {
-  if (cfg_.simulation.detector == DetectorKind::all_pairs) return;
-  const double max_disp = std::sqrt(max_d2_.load());
+  if (cfg_.simulation.detector == DetectorKind::all_pairs || p_.size() == 0) return;
+  // The candidate list stays valid while no pair has approached by a skin: with a common
+  // vector c and every grain within R of it, |dx_i - dx_j| <= 2R. c = 0 is the classic check
+  // (R = the largest displacement); the default takes c at the centre of the displacements'
+  // bounding box, so a bed that moves with its shaken box, or flies as a whole, does not
+  // rebuild for that motion alone. Either choice gives the same contacts and bit-identical
+  // results (only when the list is rebuilt changes; open candidates add nothing).
+  const double lo_x = -disp_box_[0].load(), hi_x = disp_box_[1].load();
+  const double lo_y = -disp_box_[2].load(), hi_y = disp_box_[3].load();
+  double reach;
+  if (cfg_.neighbours.drift) {
+    drift_ = Vec<2>(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y));
+    reach = 0.5 * std::hypot(hi_x - lo_x, hi_y - lo_y);
+  } else {
+    drift_ = Vec<2>::Zero();
+    reach = std::sqrt(std::max(lo_x * lo_x, hi_x * hi_x) + std::max(lo_y * lo_y, hi_y * hi_y));
+  }
   const long every = cfg_.neighbours.rebuild_every;
-  if (2.0 * max_disp >= d_.skin || (every > 0 && st_.steps_since_rebuild >= every)) rebuild(d_.skin);
+  if (disp_bad_.load() || !(2.0 * reach < d_.skin) || (every > 0 && st_.steps_since_rebuild >= every)) {
+    rebuild(d_.skin);
+    drift_ = Vec<2>::Zero();
+  }
   update_wall_list();
 }
 
-// Grains that may touch a wall. Between neighbour rebuilds every grain stays within skin/2 of
-// x_ref, so it moves less than one skin between two builds of this list; the list is also
-// rebuilt when a wall has moved skin/2 along its normal (shaking). A grain whose gap to every
-// wall was >= 1.5 skin at the build therefore cannot touch one before the next build; grains
-// touching a wall at the previous step always stay in (so their springs are released by the
-// wall kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on
-// when the list was built. Serial: O(N) at builds only.
+// Grains that may touch a wall. Between neighbour rebuilds every grain's displacement from
+// x_ref stays within skin/2 of the common drift c (stage_neighbours), so relative to c a grain
+// moves less than one skin between two builds of this list; the list is also rebuilt when a
+// wall has moved skin/2 along its normal relative to c (shaking, or the bed flying). A grain's
+// gap to a wall therefore shrinks by less than 1.5 skin between builds, and one whose gap to
+// every wall was >= 1.5 skin at the build cannot touch one before the next; grains touching a
+// wall at the previous step always stay in (so their springs are released by the wall
+// kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on when
+// the list was built. Serial: O(N) at builds only.
 void Simulation::update_wall_list() {
   if (wall_list_all_) return;
   const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
@@ -312,7 +343,8 @@ void Simulation::update_wall_list() {
     if (!box_.enabled[w]) continue;
     wl[w] = box_.wall(w, t_next);
     off[w] = wl[w].point.dot(wl[w].normal);
-    need |= !(std::abs(off[w] - wall_ref_offset_[w]) < 0.5 * d_.skin);
+    const double rel = (off[w] - wall_ref_offset_[w]) - (drift_ - wall_ref_drift_).dot(wl[w].normal);
+    need |= !(std::abs(rel) < 0.5 * d_.skin);
   }
   if (!need) return;
   const double margin = 1.5 * d_.skin;
@@ -333,6 +365,7 @@ void Simulation::update_wall_list() {
     }
   }
   wall_ref_offset_ = off;
+  wall_ref_drift_ = drift_;
   wall_list_stale_ = false;
 }
 

@@ -159,7 +159,12 @@ class Simulation {
   std::array<double, static_cast<int>(Stage::count)> stage_seconds_{};
   DynamicState st_;
   std::size_t grain_ = 256;
-  std::atomic<double> max_d2_{0.0};  // largest squared displacement from x_ref (predict)
+  // Bounding box of the displacements from x_ref, as maxima of (-min dx, max dx, -min dy,
+  // max dy), filled by predict; disp_bad_: a non-finite displacement.
+  std::array<std::atomic<double>, 4> disp_box_{};
+  std::atomic<bool> disp_bad_{false};
+  Vec<2> drift_ = Vec<2>::Zero();           // common displacement subtracted by the check
+  Vec<2> wall_ref_drift_ = Vec<2>::Zero();  // drift_ when the wall list was built
   std::atomic<int> guard_flag_{0};  // set (relaxed) by kernels on NaN / overlap / escape
   std::atomic<std::uint64_t> guard_escaped_{~std::uint64_t{0}};  // (particle << 8 | wall) escaped
   std::int32_t intruder_ = -1;

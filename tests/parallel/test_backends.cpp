@@ -158,3 +158,24 @@ TEST_CASE("the AVX2 and the baseline kernels give one hash", "[parallel][simd]")
   CHECK(a.first == b.first);
   CHECK(a.second == b.second);
 }
+
+TEST_CASE("rebuilding on displacement relative to the common drift changes no result", "[parallel][drift]") {
+  // The shaken sample: the whole bed moves with its box, so the drift-relative check rebuilds
+  // less often; the contacts, and so every bit of the state, must be the same.
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends({"serial", "tbb"})));
+  auto run = [&](bool drift) {
+    std::vector<std::string> ov = {"shaking.start_steps=1000", "output.vtk=false",
+                                   std::string("neighbours.drift=") + (drift ? "true" : "false")};
+    for (auto& o : testkit::backend_overrides(backend)) ov.push_back(o);
+    auto sim = testkit::simulation(load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml", ov));
+    testkit::run(*sim, sample_steps());
+    REQUIRE(sim->check_guards().empty());
+    return std::tuple{sim->state_hash(), sim->rebuilds(), sim->observe().energy.wall_work};
+  };
+  const auto [h_drift, r_drift, w_drift] = run(true);
+  const auto [h_abs, r_abs, w_abs] = run(false);
+  CAPTURE(backend, io::hex64(h_drift), io::hex64(h_abs), r_drift, r_abs);
+  CHECK(h_drift == h_abs);
+  CHECK(w_drift == w_abs);
+  CHECK(r_drift < r_abs);
+}
