@@ -183,9 +183,10 @@ GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::siz
   const double* __restrict r = a.x_ref;
   // A non-finite displacement makes the box non-finite (so the neighbour check rebuilds): the
   // comparisons are written so that NaN propagates instead of being skipped.
-  double lo_x = box[0], hi_x = box[1], lo_y = box[2], hi_y = box[3];
+  double lo_x = box[0], hi_x = box[1], lo_y = box[2], hi_y = box[3], d2 = box[4];
   for (std::size_t c = 2 * b; c < 2 * e; c += 2) {
     const double dx = x[c] - r[c], dy = x[c + 1] - r[c + 1];
+    d2 = std::max(d2, dx * dx + dy * dy);
     lo_x = dx < lo_x ? dx : (dx == dx ? lo_x : dx);
     hi_x = dx > hi_x ? dx : (dx == dx ? hi_x : dx);
     lo_y = dy < lo_y ? dy : (dy == dy ? lo_y : dy);
@@ -195,6 +196,7 @@ GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::siz
   box[1] = hi_x;
   box[2] = lo_y;
   box[3] = hi_y;
+  box[4] = d2;
 }
 
 bool slot_forces_base(const SlotForceArgs& a, std::size_t b, std::size_t e) { return slot_forces_body(a, b, e); }

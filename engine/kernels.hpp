@@ -96,7 +96,7 @@ struct Kernels {
   const char* name;
   bool (*slot_forces)(const SlotForceArgs&, std::size_t b, std::size_t e);  // true: an overlap guard tripped
   bool (*correct)(const CorrectArgs&, std::size_t b, std::size_t e);        // true: a non-finite state
-  // box = {min dx, max dx, min dy, max dy} of x - x_ref over [b, e)
+  // box = {min dx, max dx, min dy, max dy, max dx^2 + dy^2} of x - x_ref over [b, e)
   void (*predict)(const PredictArgs&, std::size_t b, std::size_t e, double* box);
 };
 

@@ -256,7 +256,7 @@ void Simulation::stage_predict() {
   const auto kernel = kernels_->predict;
   exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
     const double inf = std::numeric_limits<double>::infinity();
-    double box[4] = {inf, -inf, inf, -inf};
+    double box[5] = {inf, -inf, inf, -inf, 0.0};
     kernel(a, b, e, box);
     if (!a.x_ref) return;
     if (!(std::isfinite(box[0]) && std::isfinite(box[1]) && std::isfinite(box[2]) && std::isfinite(box[3])))
@@ -265,6 +265,7 @@ void Simulation::stage_predict() {
     atomic_max(disp_box_[1], box[1]);
     atomic_max(disp_box_[2], -box[2]);
     atomic_max(disp_box_[3], box[3]);
+    atomic_max(disp_box_[4], box[4]);
   });
 }
 
@@ -302,19 +303,19 @@ void Simulation::stage_neighbours() {
   if (cfg_.simulation.detector == DetectorKind::all_pairs || p_.size() == 0) return;
   // The candidate list stays valid while no pair has approached by a skin: with a common
   // vector c and every grain within R of it, |dx_i - dx_j| <= 2R. c = 0 is the classic check
-  // (R = the largest displacement); the default takes c at the centre of the displacements'
-  // bounding box, so a bed that moves with its shaken box, or flies as a whole, does not
-  // rebuild for that motion alone. Either choice gives the same contacts and bit-identical
+  // (R = the largest displacement); the default also tries c at the centre of the
+  // displacements' bounding box and keeps the smaller R, so a bed that moves with its shaken
+  // box, or flies as a whole, does not rebuild for that motion alone. Either choice gives the same contacts and bit-identical
   // results (only when the list is rebuilt changes; open candidates add nothing).
   const double lo_x = -disp_box_[0].load(), hi_x = disp_box_[1].load();
   const double lo_y = -disp_box_[2].load(), hi_y = disp_box_[3].load();
-  double reach;
-  if (cfg_.neighbours.drift) {
+  // R about c = 0 is the largest displacement itself; the smaller of the two R wins.
+  double reach = std::sqrt(disp_box_[4].load());
+  drift_ = Vec<2>::Zero();
+  const double reach_drift = 0.5 * std::hypot(hi_x - lo_x, hi_y - lo_y);
+  if (cfg_.neighbours.drift && reach_drift < reach) {
     drift_ = Vec<2>(0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y));
-    reach = 0.5 * std::hypot(hi_x - lo_x, hi_y - lo_y);
-  } else {
-    drift_ = Vec<2>::Zero();
-    reach = std::sqrt(std::max(lo_x * lo_x, hi_x * hi_x) + std::max(lo_y * lo_y, hi_y * hi_y));
+    reach = reach_drift;
   }
   const long every = cfg_.neighbours.rebuild_every;
   if (disp_bad_.load() || !(2.0 * reach < d_.skin) || (every > 0 && st_.steps_since_rebuild >= every)) {

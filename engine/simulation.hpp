@@ -160,8 +160,8 @@ class Simulation {
   DynamicState st_;
   std::size_t grain_ = 256;
   // Bounding box of the displacements from x_ref, as maxima of (-min dx, max dx, -min dy,
-  // max dy), filled by predict; disp_bad_: a non-finite displacement.
-  std::array<std::atomic<double>, 4> disp_box_{};
+  // max dy, |d|^2), filled by predict; disp_bad_: a non-finite displacement.
+  std::array<std::atomic<double>, 5> disp_box_{};
   std::atomic<bool> disp_bad_{false};
   Vec<2> drift_ = Vec<2>::Zero();           // common displacement subtracted by the check
   Vec<2> wall_ref_drift_ = Vec<2>::Zero();  // drift_ when the wall list was built
