@@ -182,27 +182,43 @@ void Simulation::step() {
 void Simulation::accumulate_budget() {
   const double dt = d_.dt;
   const auto& l = *list_;
+  const std::uint32_t* __restrict row = l.row.data();
+  const std::uint32_t* __restrict partner = l.partner.data();
+  const std::uint8_t* __restrict active = l.active.data();
+  const std::uint8_t* __restrict sliding = l.sliding.data();
+  const double* __restrict bn = reinterpret_cast<const double*>(l.bud_n.data());
+  const double* __restrict bft = reinterpret_cast<const double*>(l.bud_ft.data());
+  const double* __restrict bdn = l.bud_dn.data();
+  const double* __restrict bds = l.bud_ds.data();
+  const double* __restrict v = reinterpret_cast<const double*>(p_.v.data());
+  const double* __restrict w = p_.w.data();
+  const double* __restrict r = p_.radius.data();
   double pn = 0, pt = 0, es = 0, pw = 0;
   for (std::size_t i = 0; i < p_.size(); ++i)
-    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
-      const std::uint32_t j = l.partner[k];
-      const Vec<2>& n = l.bud_n[k];
-      const Vec<2> vr = p_.v[i] - p_.v[j] + spin_cross(p_.w[i], Vec<2>(-p_.radius[i] * n)) -
-                        spin_cross(p_.w[j], Vec<2>(p_.radius[j] * n));
-      pn += l.bud_dn[k] * (-vr.dot(n)) * dt;
-      const double t = -l.bud_ft[k].dot(vr) * dt - l.bud_ds[k];
-      (l.active[k] && l.sliding[k] ? es : pt) += t;
+    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      // The relative velocity of the contact points (as contact_2d forms it).
+      const double nx = bn[2 * k], ny = bn[2 * k + 1];
+      const double spin = w[i] * r[i] + w[j] * r[j];
+      const double vrx = (v[2 * i] - v[2 * j]) + spin * ny, vry = (v[2 * i + 1] - v[2 * j + 1]) - spin * nx;
+      pn += bdn[k] * (-(vrx * nx + vry * ny)) * dt;
+      const double t = -(bft[2 * k] * vrx + bft[2 * k + 1] * vry) * dt - bds[k];
+      (active[k] && sliding[k] ? es : pt) += t;
     }
-  for (std::size_t i = 0; i < p_.size(); ++i) {
+  // Wall terms: only candidates can have any (the others' terms are zero, update_wall_list).
+  const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
+  for (std::size_t c = 0; c < count; ++c) {
+    const std::size_t i = wall_list_all_ ? c : wall_list_[c];
     pw += wall_power_[i] * dt;
-    for (int w = 0; w < wall_count; ++w) {
-      if (!box_.enabled[w]) continue;
-      const std::size_t a = 4 * i + static_cast<std::size_t>(w);
-      const Wall<2>& wall = walls_[w];
-      const Vec<2> vr = p_.v[i] + spin_cross(p_.w[i], Vec<2>(-p_.radius[i] * wall.normal)) - wall.velocity;
-      pn += wall_bud_dn_[a] * (-vr.dot(wall.normal)) * dt;
-      const double t = -wall_bud_ft_[a].dot(vr) * dt - wall_bud_ds_[a];
-      ((wall_sliding_[i] >> w & 1) ? es : pt) += t;
+    for (int wi = 0; wi < wall_count; ++wi) {
+      if (!box_.enabled[wi]) continue;
+      const std::size_t a = 4 * i + static_cast<std::size_t>(wi);
+      const Wall<2>& wall = walls_[wi];
+      const double nx = wall.normal.x(), ny = wall.normal.y(), spin = w[i] * r[i];
+      const double vrx = (v[2 * i] - wall.velocity.x()) + spin * ny, vry = (v[2 * i + 1] - wall.velocity.y()) - spin * nx;
+      pn += wall_bud_dn_[a] * (-(vrx * nx + vry * ny)) * dt;
+      const double t = -(wall_bud_ft_[a].x() * vrx + wall_bud_ft_[a].y() * vry) * dt - wall_bud_ds_[a];
+      ((wall_sliding_[i] >> wi & 1) ? es : pt) += t;
     }
   }
   st_.energy.normal_damping += pn;

@@ -18,14 +18,21 @@ if [ -z "${DISPLAY:-}" ]; then
 fi
 probe=$(mktemp /tmp/pvprobe.XXXXXX.py)
 echo "import paraview.simple" >"$probe"
-if ! $run "$PVBATCH" "$probe" >/dev/null 2>&1; then
+if ! $run "$PVBATCH" "$probe" >/dev/null 2>&1 && ! { sleep 2; $run "$PVBATCH" "$probe" >/dev/null 2>&1; }; then
   rm -f "$probe"
   skip "$PVBATCH cannot import paraview.simple (run tools/setup.sh --with-paraview)"
 fi
 rm -f "$probe"
 
 rm -rf "$out_dir"
-$run "$PVBATCH" "$script" "$run_dir" --png "$out_dir" --contacts || { echo "FAIL: $script"; exit 1; }
+# One retry: `xvfb-run -a` can lose the race for a display number or start Xvfb too slowly
+# when other jobs load the machine (seen once under ctest -j2); a second failure is real.
+if ! $run "$PVBATCH" "$script" "$run_dir" --png "$out_dir" --contacts; then
+  echo "render failed once (exit $?), retrying"
+  sleep 2
+  rm -rf "$out_dir"
+  $run "$PVBATCH" "$script" "$run_dir" --png "$out_dir" --contacts || { echo "FAIL: $script"; exit 1; }
+fi
 
 /usr/bin/python3 - "$run_dir/grains.pvd" "$out_dir" <<'EOF'
 import glob, os, sys
