@@ -116,18 +116,18 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs& a, std::size_t b, std::siz
   const double* __restrict ii = a.inv_inertia;
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
-  double* __restrict x = a.x;
-  double* __restrict v = a.v;
-  double* __restrict d2 = a.d2;
-  double* __restrict d3 = a.d3;
-  double* __restrict d4 = a.d4;
-  double* __restrict d5 = a.d5;
-  double* __restrict q = a.q;
-  double* __restrict w = a.w;
-  double* __restrict q2 = a.q2;
-  double* __restrict q3 = a.q3;
-  double* __restrict q4 = a.q4;
-  double* __restrict q5 = a.q5;
+  double* __restrict x = a.s.x;
+  double* __restrict v = a.s.v;
+  double* __restrict d2 = a.s.d2;
+  double* __restrict d3 = a.s.d3;
+  double* __restrict d4 = a.s.d4;
+  double* __restrict d5 = a.s.d5;
+  double* __restrict q = a.s.q;
+  double* __restrict w = a.s.w;
+  double* __restrict q2 = a.s.q2;
+  double* __restrict q3 = a.s.q3;
+  double* __restrict q4 = a.s.q4;
+  double* __restrict q5 = a.s.q5;
   bool bad = false;
   for (std::size_t i = b; i < e; ++i) {
     const std::size_t cx = 2 * i, cy = 2 * i + 1;
@@ -170,16 +170,17 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs& a, std::size_t b, std::siz
 
 GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   const std::size_t m = e - b, o = 2 * b;
+  const StateArrays& st = a.s;
   if (a.gear) {
     const GearFactors g(a.dt);
-    gear_predict_flat(a.x + o, a.v + o, a.d2 + o, a.d3 + o, a.d4 + o, a.d5 + o, 2 * m, g);
-    gear_predict_flat(a.q + b, a.w + b, a.q2 + b, a.q3 + b, a.q4 + b, a.q5 + b, m, g);
+    gear_predict_flat(st.x + o, st.v + o, st.d2 + o, st.d3 + o, st.d4 + o, st.d5 + o, 2 * m, g);
+    gear_predict_flat(st.q + b, st.w + b, st.q2 + b, st.q3 + b, st.q4 + b, st.q5 + b, m, g);
   } else {
-    verlet_predict_flat(a.x + o, a.v + o, a.d2 + o, 2 * m, a.dt);
-    verlet_predict_flat(a.q + b, a.w + b, a.q2 + b, m, a.dt);
+    verlet_predict_flat(st.x + o, st.v + o, st.d2 + o, 2 * m, a.dt);
+    verlet_predict_flat(st.q + b, st.w + b, st.q2 + b, m, a.dt);
   }
   if (!a.x_ref) return;
-  const double* __restrict x = a.x;
+  const double* __restrict x = st.x;
   const double* __restrict r = a.x_ref;
   // A non-finite displacement makes the box non-finite (so the neighbour check rebuilds): the
   // comparisons are written so that NaN propagates instead of being skipped.

@@ -42,8 +42,26 @@ struct SlotForceArgs {
   double max_overlap = 0.0;
 };
 
+// The integrated state of every particle as flat arrays: position, velocity and the 2nd-5th
+// derivatives (2 doubles per particle), angle, spin and its derivatives (1 per particle).
+struct StateArrays {
+  double* x;
+  double* v;
+  double* d2;
+  double* d3;
+  double* d4;
+  double* d5;
+  double* q;
+  double* w;
+  double* q2;
+  double* q3;
+  double* q4;
+  double* q5;
+};
+
 // Gather, walls, gravity and corrector for particles [b, e); see Simulation::stage_correct.
 struct CorrectArgs {
+  StateArrays s;
   const std::uint32_t* in_row;
   const std::uint32_t* in_slot;
   const double* slot_f;  // null: no gather (pair-twice mode: p.f already holds U + L)
@@ -55,18 +73,6 @@ struct CorrectArgs {
   const double* inv_inertia;
   double* pf;
   double* pt;
-  double* x;
-  double* v;
-  double* d2;
-  double* d3;
-  double* d4;
-  double* d5;
-  double* q;
-  double* w;
-  double* q2;
-  double* q3;
-  double* q4;
-  double* q5;
   double gx = 0.0, gy = 0.0;
   double dt = 0.0;
   bool gear = true;
@@ -75,18 +81,7 @@ struct CorrectArgs {
 // Predictor for particles [b, e) and the bounding box of the displacements from x_ref
 // (x_ref null: not tracked).
 struct PredictArgs {
-  double* x;
-  double* v;
-  double* d2;
-  double* d3;
-  double* d4;
-  double* d5;
-  double* q;
-  double* w;
-  double* q2;
-  double* q3;
-  double* q4;
-  double* q5;
+  StateArrays s;
   const double* x_ref;
   double dt = 0.0;
   bool gear = true;

@@ -61,6 +61,11 @@ inline void open_slot(PairList& l, const ContactParams& law, std::uint32_t k) {
   }
 }
 
+StateArrays state_arrays(Particles<2>& p) {
+  return {flat(p.x), flat(p.v), flat(p.d2), flat(p.d3), flat(p.d4), flat(p.d5),
+          flat(p.q), flat(p.w), flat(p.q2), flat(p.q3), flat(p.q4), flat(p.q5)};
+}
+
 }  // namespace
 
 Simulation::Simulation(const Config& cfg, Particles<2> particles) : cfg_(cfg), p_(std::move(particles)) {
@@ -251,18 +256,7 @@ void Simulation::stage_walls() {
 // while the positions are in cache (stage_neighbours reads it).
 void Simulation::stage_predict() {
   PredictArgs a{};
-  a.x = flat(p_.x);
-  a.v = flat(p_.v);
-  a.d2 = flat(p_.d2);
-  a.d3 = flat(p_.d3);
-  a.d4 = flat(p_.d4);
-  a.d5 = flat(p_.d5);
-  a.q = flat(p_.q);
-  a.w = flat(p_.w);
-  a.q2 = flat(p_.q2);
-  a.q3 = flat(p_.q3);
-  a.q4 = flat(p_.q4);
-  a.q5 = flat(p_.q5);
+  a.s = state_arrays(p_);
   a.x_ref = cfg_.simulation.detector != DetectorKind::all_pairs ? flat(x_ref_) : nullptr;
   a.dt = d_.dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
@@ -582,18 +576,7 @@ void Simulation::stage_correct() {
   a.inv_inertia = p_.inv_inertia.data();
   a.pf = flat(p_.f);
   a.pt = p_.tau.data();
-  a.x = flat(p_.x);
-  a.v = flat(p_.v);
-  a.d2 = flat(p_.d2);
-  a.d3 = flat(p_.d3);
-  a.d4 = flat(p_.d4);
-  a.d5 = flat(p_.d5);
-  a.q = flat(p_.q);
-  a.w = flat(p_.w);
-  a.q2 = flat(p_.q2);
-  a.q3 = flat(p_.q3);
-  a.q4 = flat(p_.q4);
-  a.q5 = flat(p_.q5);
+  a.s = state_arrays(p_);
   a.gx = cfg_.gravity[0];
   a.gy = cfg_.gravity[1];
   a.dt = d_.dt;
