@@ -1,5 +1,6 @@
-// Time integrators over a particle index range: Gear predictor-corrector (six values, fifth
-// order) and velocity Verlet, each split into predict and correct as in the paper's flowchart.
+// Time integrators, split into predict and correct as in the paper's flowchart: Gear
+// predictor-corrector (six values, fifth order) and velocity Verlet. The loops over particles
+// are in engine/kernels.cpp; here are the per-component steps and the flat-array predictors.
 #pragma once
 
 #include <cstddef>
@@ -90,51 +91,6 @@ __attribute__((always_inline)) inline void verlet_predict_flat(double* __restric
   for (std::size_t k = 0; k < m; ++k) {
     v[k] += a[k] * h;
     x[k] += v[k] * dt;
-  }
-}
-
-template <int D>
-void predict_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
-  constexpr std::size_t sd = D == 2 ? 1 : 3;  // doubles per spin
-  const std::size_t m = end - begin, o = D * begin, os = sd * begin;
-  if (kind == IntegratorKind::gear) {
-    const GearFactors g(dt);
-    gear_predict_flat(flat(p.x) + o, flat(p.v) + o, flat(p.d2) + o, flat(p.d3) + o, flat(p.d4) + o, flat(p.d5) + o,
-                      D * m, g);
-    gear_predict_flat(flat(p.q) + os, flat(p.w) + os, flat(p.q2) + os, flat(p.q3) + os, flat(p.q4) + os,
-                      flat(p.q5) + os, sd * m, g);
-  } else {
-    verlet_predict_flat(flat(p.x) + o, flat(p.v) + o, flat(p.d2) + o, D * m, dt);
-    verlet_predict_flat(flat(p.q) + os, flat(p.w) + os, flat(p.q2) + os, sd * m, dt);
-  }
-}
-
-// One particle's corrector; p.f[i] / p.tau[i] hold the total force and torque of this step.
-template <int D>
-inline void gear_correct_particle(Particles<D>& p, std::size_t i, const GearFactors& g) {
-  const Vec<D> a = p.f[i] * p.inv_mass[i];
-  const Spin<D> alpha = p.tau[i] * p.inv_inertia[i];
-  gear_correct_one(p.x[i], p.v[i], p.d2[i], p.d3[i], p.d4[i], p.d5[i], a, g);
-  gear_correct_one(p.q[i], p.w[i], p.q2[i], p.q3[i], p.q4[i], p.q5[i], alpha, g);
-}
-
-// Velocity Verlet's second half kick; h = dt / 2.
-template <int D>
-inline void verlet_correct_particle(Particles<D>& p, std::size_t i, double h) {
-  p.d2[i] = p.f[i] * p.inv_mass[i];
-  p.v[i] += p.d2[i] * h;
-  p.q2[i] = p.tau[i] * p.inv_inertia[i];
-  p.w[i] += p.q2[i] * h;
-}
-
-// Requires p.f / p.tau to hold the total force and torque of this step.
-template <int D>
-void correct_range(Particles<D>& p, IntegratorKind kind, double dt, std::size_t begin, std::size_t end) {
-  if (kind == IntegratorKind::gear) {
-    const GearFactors g(dt);
-    for (std::size_t i = begin; i < end; ++i) gear_correct_particle(p, i, g);
-  } else {
-    for (std::size_t i = begin; i < end; ++i) verlet_correct_particle(p, i, 0.5 * dt);
   }
 }
 

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 
 #include "algorithms/contact_law.hpp"
 #include "engine/particles.hpp"
@@ -46,5 +47,47 @@ __attribute__((always_inline)) inline PairResult pair_contact(const PairInputs& 
   e.tau_hi = -(rh * t);
   return e;
 }
+
+// What a force loop keeps of a candidate slot: its spring, contact state and, when the energy
+// budget is on (bud_dn non-null), the terms of Simulation::accumulate_budget. Shared by the
+// slots kernel and the pair-twice loop, so both book a contact alike.
+struct SlotWriter {
+  double* s_new;  // 2 per slot
+  double* fn;
+  double* ft2;
+  std::uint8_t* sliding;
+  double* bud_dn = nullptr;
+  double* bud_ds = nullptr;
+  double* bud_ft = nullptr;  // 2 per slot
+  double* bud_n = nullptr;   // 2 per slot
+  double kn = 0.0, kt = 0.0;
+
+  // Not in contact: the spring is gone (energy budget: all of it dissipated).
+  __attribute__((always_inline)) void open(std::size_t k, double sox, double soy) const {
+    s_new[2 * k] = 0.0;
+    s_new[2 * k + 1] = 0.0;
+    if (bud_dn) {
+      bud_dn[k] = 0.0;
+      bud_ft[2 * k] = 0.0;
+      bud_ft[2 * k + 1] = 0.0;
+      bud_ds[k] = -0.5 * kt * (sox * sox + soy * soy);
+    }
+  }
+  __attribute__((always_inline)) void contact(std::size_t k, const PairResult& e, double sox, double soy) const {
+    s_new[2 * k] = e.c.sx;
+    s_new[2 * k + 1] = e.c.sy;
+    sliding[k] = e.c.sliding;
+    fn[k] = e.c.fn;
+    ft2[k] = e.c.ftx * e.c.ftx + e.c.fty * e.c.fty;
+    if (bud_dn) {
+      bud_dn[k] = e.c.fn - kn * e.delta;
+      bud_ft[2 * k] = e.c.ftx;
+      bud_ft[2 * k + 1] = e.c.fty;
+      bud_n[2 * k] = e.nx;
+      bud_n[2 * k + 1] = e.ny;
+      bud_ds[k] = 0.5 * kt * ((e.c.sx * e.c.sx + e.c.sy * e.c.sy) - (sox * sox + soy * soy));
+    }
+  }
+};
 
 }  // namespace grainflow

@@ -15,7 +15,7 @@ namespace grainflow {
 // per-loop state.
 enum LoopSite : int {
   site_predict, site_walls, site_displacement, site_bounds, site_cells, site_count_pairs, site_fill_pairs,
-  site_merge, site_adjacency, site_detect, site_forces, site_gather, site_wall_forces, site_correct,
+  site_merge, site_adjacency, site_detect, site_forces, site_wall_forces, site_correct,
   site_reduce, site_other, site_total
 };
 

@@ -27,20 +27,12 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs& a, std::size_t b, st
   const std::uint32_t* __restrict partner = a.partner;
   const double* __restrict gamma = a.gamma;
   const double* __restrict s_old = a.s_old;
-  double* __restrict s_new = a.s_new;
   double* __restrict force = a.force;
   double* __restrict tau_hi = a.tau_hi;
-  double* __restrict fn = a.fn;
-  double* __restrict ft2 = a.ft2;
   std::uint8_t* __restrict active = a.active;
-  std::uint8_t* __restrict sliding = a.sliding;
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
-  double* __restrict bud_dn = a.bud_dn;
-  double* __restrict bud_ds = a.bud_ds;
-  double* __restrict bud_ft = a.bud_ft;
-  double* __restrict bud_n = a.bud_n;
-  const bool energy = bud_dn != nullptr;
+  const SlotWriter out = a.out;
   const ContactParams law = a.law;
   const double h = a.dt, overlap_limit = a.max_overlap;
   bool bad = false;
@@ -56,18 +48,10 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs& a, std::size_t b, st
       active[k] = touching;
       const double so_x = s_old[2 * k], so_y = s_old[2 * k + 1];
       if (!touching) {
-        // The spring is gone (energy budget: all of it dissipated).
-        s_new[2 * k] = 0.0;
-        s_new[2 * k + 1] = 0.0;
         force[2 * k] = 0.0;
         force[2 * k + 1] = 0.0;
         tau_hi[k] = -0.0;
-        if (energy) {
-          bud_dn[k] = 0.0;
-          bud_ft[2 * k] = 0.0;
-          bud_ft[2 * k + 1] = 0.0;
-          bud_ds[k] = -0.5 * law.kt * (so_x * so_x + so_y * so_y);
-        }
+        out.open(k, so_x, so_y);
         continue;
       }
       bad |= reach - dist > overlap_limit * std::min(ri, in.r[j]);
@@ -78,19 +62,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs& a, std::size_t b, st
       force[2 * k] = pe.c.fx;
       force[2 * k + 1] = pe.c.fy;
       tau_hi[k] = pe.tau_hi;
-      s_new[2 * k] = pe.c.sx;
-      s_new[2 * k + 1] = pe.c.sy;
-      sliding[k] = pe.c.sliding;
-      fn[k] = pe.c.fn;
-      ft2[k] = pe.c.ftx * pe.c.ftx + pe.c.fty * pe.c.fty;
-      if (energy) {
-        bud_dn[k] = pe.c.fn - law.kn * pe.delta;
-        bud_ft[2 * k] = pe.c.ftx;
-        bud_ft[2 * k + 1] = pe.c.fty;
-        bud_n[2 * k] = pe.nx;
-        bud_n[2 * k + 1] = pe.ny;
-        bud_ds[k] = 0.5 * law.kt * ((pe.c.sx * pe.c.sx + pe.c.sy * pe.c.sy) - (so_x * so_x + so_y * so_y));
-      }
+      out.contact(k, pe, so_x, so_y);
     }
     pf[2 * i] = flx;
     pf[2 * i + 1] = fly;

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "algorithms/contact_law.hpp"
+#include "algorithms/pair_contact.hpp"
 
 namespace grainflow {
 
@@ -23,20 +24,12 @@ struct SlotForceArgs {
   const std::uint32_t* partner;
   const double* gamma;
   const double* s_old;  // spring history, 2 per slot
-  double* s_new;
   double* force;        // 2 per slot: force on the lower id (+0 when open)
   double* tau_hi;       // torque on the higher id (-0 when open)
-  double* fn;
-  double* ft2;
   std::uint8_t* active;
-  std::uint8_t* sliding;
   double* pf;           // per particle: L, the sum over its own row
   double* pt;
-  // Energy budget terms (null when off).
-  double* bud_dn = nullptr;
-  double* bud_ds = nullptr;
-  double* bud_ft = nullptr;
-  double* bud_n = nullptr;
+  SlotWriter out;       // springs, contact state, energy terms
   ContactParams law;
   double dt = 0.0;
   double max_overlap = 0.0;

@@ -34,31 +34,18 @@ void atomic_max(std::atomic<double>& a, double v) {
   }
 }
 
-// What the forces stage keeps of a slot: its spring and contact state, and with the energy
-// budget the terms of Simulation::accumulate_budget.
-template <bool Energy>
-inline void store_slot(PairList& l, const ContactParams& law, std::uint32_t k, const PairResult& e) {
-  l.spring_new[k] = Vec<2>(e.c.sx, e.c.sy);
-  l.sliding[k] = e.c.sliding;
-  l.fn[k] = e.c.fn;
-  l.ft2[k] = e.c.ftx * e.c.ftx + e.c.fty * e.c.fty;
-  if constexpr (Energy) {
-    l.bud_dn[k] = e.c.fn - law.kn * e.delta;
-    l.bud_ft[k] = Vec<2>(e.c.ftx, e.c.fty);
-    l.bud_n[k] = Vec<2>(e.nx, e.ny);
-    l.bud_ds[k] = 0.5 * law.kt * ((e.c.sx * e.c.sx + e.c.sy * e.c.sy) - l.spring_old[k].squaredNorm());
+// The slot writer of the current list (energy terms when the budget is on).
+SlotWriter slot_writer(PairList& l, const ContactParams& law, bool energy) {
+  SlotWriter w{flat(l.spring_new), l.fn.data(), l.ft2.data(), l.sliding.data()};
+  if (energy) {
+    w.bud_dn = l.bud_dn.data();
+    w.bud_ds = l.bud_ds.data();
+    w.bud_ft = flat(l.bud_ft);
+    w.bud_n = flat(l.bud_n);
   }
-}
-
-// A candidate not in contact: its spring is gone (energy: all of it dissipated).
-template <bool Energy>
-inline void open_slot(PairList& l, const ContactParams& law, std::uint32_t k) {
-  l.spring_new[k] = Vec<2>::Zero();
-  if constexpr (Energy) {
-    l.bud_dn[k] = 0.0;
-    l.bud_ft[k] = Vec<2>::Zero();
-    l.bud_ds[k] = -0.5 * law.kt * l.spring_old[k].squaredNorm();
-  }
+  w.kn = law.kn;
+  w.kt = law.kt;
+  return w;
 }
 
 StateArrays state_arrays(Particles<2>& p) {
@@ -404,8 +391,7 @@ void Simulation::stage_detect() {
 
 void Simulation::stage_forces() {
   if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
-    if (cfg_.simulation.energy_budget) forces_pair_twice<true>();
-    else forces_pair_twice<false>();
+    forces_pair_twice();
   } else {
     forces_slots();
   }
@@ -417,12 +403,12 @@ void Simulation::stage_forces() {
 
 // The paper's way: each particle's loop computes its own action and reaction, so every contact
 // is evaluated twice and no two tasks write the same particle. The lower id owns the history.
-template <bool Energy>
 void Simulation::forces_pair_twice() {
   auto& l = *list_;
   const ContactParams& law = cfg_.material.grain;
   const double dt = d_.dt;
   const PairInputs in(p_);
+  const SlotWriter out = slot_writer(l, law, cfg_.simulation.energy_budget);
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       double fux = 0.0, fuy = 0.0, flx = 0.0, fly = 0.0, tu = 0.0, tl = 0.0;
@@ -430,7 +416,7 @@ void Simulation::forces_pair_twice() {
         const std::uint32_t j = l.adj_partner[a], k = l.adj_slot[a];
         const bool lower = i < j;
         if (!l.active[k]) {
-          if (lower) open_slot<Energy>(l, law, k);
+          if (lower) out.open(k, l.spring_old[k].x(), l.spring_old[k].y());
           continue;
         }
         const std::size_t lo = lower ? i : j, hi = lower ? j : i;
@@ -442,7 +428,7 @@ void Simulation::forces_pair_twice() {
           flx += pe.c.fx;
           fly += pe.c.fy;
           tl += pe.tau_lo;
-          store_slot<Energy>(l, law, k, pe);
+          out.contact(k, pe, l.spring_old[k].x(), l.spring_old[k].y());
         } else {
           fux += -pe.c.fx;
           fuy += -pe.c.fy;
@@ -471,21 +457,12 @@ void Simulation::forces_slots() {
   a.partner = l.partner.data();
   a.gamma = l.gamma.data();
   a.s_old = flat(l.spring_old);
-  a.s_new = flat(l.spring_new);
   a.force = flat(l.force);
   a.tau_hi = l.tau_hi.data();
-  a.fn = l.fn.data();
-  a.ft2 = l.ft2.data();
   a.active = l.active.data();
-  a.sliding = l.sliding.data();
   a.pf = flat(p_.f);
   a.pt = p_.tau.data();
-  if (cfg_.simulation.energy_budget) {
-    a.bud_dn = l.bud_dn.data();
-    a.bud_ds = l.bud_ds.data();
-    a.bud_ft = flat(l.bud_ft);
-    a.bud_n = flat(l.bud_n);
-  }
+  a.out = slot_writer(l, cfg_.material.grain, cfg_.simulation.energy_budget);
   a.law = cfg_.material.grain;
   a.dt = d_.dt;
   a.max_overlap = cfg_.simulation.max_overlap;

@@ -123,7 +123,7 @@ class Simulation {
   void stage_wall_forces();
   void stage_correct();
   void forces_slots();
-  template <bool Energy> void forces_pair_twice();
+  void forces_pair_twice();
   void rebuild(double skin);
   void set_damping(PairList& l);  // per-pair gamma_n after a rebuild
   void accumulate_budget();       // after correct: the step's wall work and dissipation
@@ -154,7 +154,6 @@ class Simulation {
   std::vector<double> wall_bud_dn_, wall_bud_ds_;
   std::vector<Vec<2>> wall_bud_ft_;
   std::vector<std::uint8_t> wall_sliding_;
-  std::vector<double> block_max_;     // per block partial maxima (displacement)
   std::array<Wall<2>, 4> walls_{};
   std::array<double, static_cast<int>(Stage::count)> stage_seconds_{};
   DynamicState st_;

@@ -25,15 +25,4 @@ struct SpinTraits<3> {
 template <int D>
 using Spin = typename SpinTraits<D>::type;
 
-// omega x a : velocity of a point at offset a from a centre spinning with omega.
-inline Vec<2> spin_cross(double omega, const Vec<2>& a) { return Vec<2>(-omega * a.y(), omega * a.x()); }
-inline Vec<3> spin_cross(const Eigen::Vector3d& omega, const Vec<3>& a) { return omega.cross(a); }
-
-// a x f : torque of force f applied at offset a.
-inline double torque_of(const Vec<2>& a, const Vec<2>& f) { return a.x() * f.y() - a.y() * f.x(); }
-inline Eigen::Vector3d torque_of(const Vec<3>& a, const Vec<3>& f) { return a.cross(f); }
-
-inline double spin_norm2(double w) { return w * w; }
-inline double spin_norm2(const Eigen::Vector3d& w) { return w.squaredNorm(); }
-
 }  // namespace grainflow

@@ -42,6 +42,8 @@ import subprocess
 import sys
 import time
 
+from run_files import read_json
+
 try:
     import tomllib  # Python >= 3.11
 except ImportError:  # pragma: no cover
@@ -148,14 +150,6 @@ def write_atomically(path, text):
             os.close(fd)
     except OSError:
         pass
-
-
-def read_json(path):
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except (OSError, ValueError):
-        return None
 
 
 def config_seed(config_text, overrides):
