@@ -20,11 +20,16 @@ find_package(TBB REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
 
-# Bit-identical results across backends and force modes: no FMA contraction, no fast-math.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(GRAINFLOW_INSTALL_INCLUDEDIR ${CMAKE_INSTALL_INCLUDEDIR}/grainflow)
+set(GRAINFLOW_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/grainflow)
+
+# Build flags of grainflow's own code (PRIVATE to every target; the sanitizer and fuzz presets
+# add to them). -fno-math-errno: sqrt becomes one instruction (no errno branch); grainflow
+# never reads errno.
 add_library(grainflow_flags INTERFACE)
-# -ffp-contract=off: no FMA contraction, so every build rounds alike (bit-identical results).
-# -fno-math-errno: sqrt becomes one instruction (no errno branch); grainflow never reads errno.
-target_compile_options(grainflow_flags INTERFACE -ffp-contract=off -fno-math-errno -Wall -Wextra)
+target_compile_options(grainflow_flags INTERFACE -fno-math-errno -Wall -Wextra)
 if(GRAINFLOW_WITH_NATIVE)
   target_compile_options(grainflow_flags INTERFACE -march=native)
 endif()
@@ -41,33 +46,90 @@ if(GRAINFLOW_WITH_TSAN)
   target_link_options(grainflow_flags INTERFACE -fsanitize=thread)
 endif()
 
-add_subdirectory(engine/io/vtk)
+# The layers, each a library that links only the layer below it (docs/DESIGN-NOTES.md; the
+# layer test, tools/check_layers.py, checks that no header includes a higher layer):
+#   core     engine/core      vocabulary: vectors, particles, pair list, executor, hash, files
+#   physics  algorithms       contact laws, integrators, detectors, their registries   -> core
+#   engine   engine/sim       Simulation, stage table, kernels, observers               -> physics
+#   io       engine/io        config, set-up, outputs, checkpoints, VTK                 -> engine
+#   app      engine/app       the run loop                                              -> io
+# and the executable (tools/grainflow_main.cpp, the CLI) on app.
+function(grainflow_layer target alias)
+  add_library(${target} STATIC ${ARGN})
+  add_library(grainflow::${alias} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${alias} POSITION_INDEPENDENT_CODE ON)
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${GRAINFLOW_INSTALL_INCLUDEDIR}>)
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  target_link_libraries(${target} PRIVATE $<BUILD_INTERFACE:grainflow_flags>)
+endfunction()
 
-add_library(grainflow_core STATIC
-  engine/config.cpp
-  engine/executor.cpp
-  engine/kernels.cpp
-  engine/pair_list.cpp
-  engine/simulation.cpp
-  engine/step_runner.cpp
-  engine/setup.cpp
-  engine/run.cpp
-  engine/io/text_output.cpp
-  engine/io/checkpoint.cpp
-  engine/io/frame_output.cpp
+grainflow_layer(grainflow_core core
+  engine/core/atomic_file.cpp
+  engine/core/executor.cpp
+  engine/core/pair_list.cpp
+  engine/core/version.cpp
+)
+target_compile_definitions(grainflow_core PUBLIC EIGEN_MPL2_ONLY PRIVATE GRAINFLOW_VERSION_STRING="${PROJECT_VERSION}")
+# -ffp-contract=off is a usage requirement, not a private flag: the laws and integrators are
+# inline templates compiled in the consumer's translation units, and bit-identical results need
+# every build to round alike (no FMA contraction).
+target_compile_options(grainflow_core PUBLIC -ffp-contract=off)
+target_link_libraries(grainflow_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE TBB::tbb OpenMP::OpenMP_CXX)
+
+grainflow_layer(grainflow_physics physics
   algorithms/detection/all_pairs.cpp
   algorithms/detection/cells.cpp
 )
-add_library(grainflow::core ALIAS grainflow_core)
-target_include_directories(grainflow_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(grainflow_core PUBLIC EIGEN_MPL2_ONLY)
-target_link_libraries(grainflow_core
-  PUBLIC Eigen3::Eigen TBB::tbb OpenMP::OpenMP_CXX Threads::Threads grainflow_flags
-  PRIVATE grainflow::vtk)
-target_link_libraries(grainflow_vtk PRIVATE grainflow_flags)
+target_link_libraries(grainflow_physics PUBLIC grainflow_core PRIVATE TBB::tbb)
+
+grainflow_layer(grainflow_engine engine
+  engine/sim/contact_model.cpp
+  engine/sim/kernels.cpp
+  engine/sim/neighbours.cpp
+  engine/sim/observers.cpp
+  engine/sim/simulation.cpp
+  engine/sim/step_runner.cpp
+  engine/sim/walls.cpp
+)
+target_link_libraries(grainflow_engine PUBLIC grainflow_physics PRIVATE TBB::tbb)
+
+add_subdirectory(engine/io/vtk)
+
+grainflow_layer(grainflow_io io
+  engine/io/checkpoint.cpp
+  engine/io/config.cpp
+  engine/io/frame_output.cpp
+  engine/io/setup.cpp
+  engine/io/text_output.cpp
+)
+target_link_libraries(grainflow_io PUBLIC grainflow_engine PRIVATE grainflow_vtk)
+
+grainflow_layer(grainflow_app app engine/app/run.cpp)
+target_link_libraries(grainflow_app PUBLIC grainflow_io)
+
+# The umbrella target of an installed grainflow: grainflow::grainflow.
+add_library(grainflow_all INTERFACE)
+add_library(grainflow::grainflow ALIAS grainflow_all)
+set_target_properties(grainflow_all PROPERTIES EXPORT_NAME grainflow)
+target_link_libraries(grainflow_all INTERFACE grainflow_app)
 
 add_executable(grainflow tools/grainflow_main.cpp)
-target_link_libraries(grainflow PRIVATE grainflow::core)
+target_link_libraries(grainflow PRIVATE grainflow::app grainflow_flags)
+
+install(TARGETS grainflow_core grainflow_physics grainflow_engine grainflow_vtk grainflow_io grainflow_app grainflow_all
+        EXPORT grainflowTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${GRAINFLOW_INSTALL_INCLUDEDIR})
+install(TARGETS grainflow RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY engine algorithms DESTINATION ${GRAINFLOW_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.hpp")
+install(EXPORT grainflowTargets NAMESPACE grainflow:: DESTINATION ${GRAINFLOW_INSTALL_CMAKEDIR})
+configure_package_config_file(tools/cmake/grainflowConfig.cmake.in ${PROJECT_BINARY_DIR}/grainflowConfig.cmake
+                              INSTALL_DESTINATION ${GRAINFLOW_INSTALL_CMAKEDIR})
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/grainflowConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/grainflowConfig.cmake ${PROJECT_BINARY_DIR}/grainflowConfigVersion.cmake
+        DESTINATION ${GRAINFLOW_INSTALL_CMAKEDIR})
 
 if(GRAINFLOW_WITH_TESTS)
   enable_testing()

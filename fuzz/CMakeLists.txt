@@ -11,6 +11,6 @@ target_compile_options(grainflow_flags INTERFACE -fsanitize=fuzzer-no-link ${_sa
 target_link_options(grainflow_flags INTERFACE ${_san})
 
 add_executable(grainflow_fuzz_input fuzz_input.cpp)
-target_link_libraries(grainflow_fuzz_input PRIVATE grainflow::core)
+target_link_libraries(grainflow_fuzz_input PRIVATE grainflow::app grainflow_flags)
 target_compile_options(grainflow_fuzz_input PRIVATE -fsanitize=fuzzer)
 target_link_options(grainflow_fuzz_input PRIVATE -fsanitize=fuzzer)

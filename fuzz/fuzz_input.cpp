@@ -12,10 +12,10 @@
 #include <string>
 #include <vector>
 
-#include "engine/config.hpp"
-#include "engine/errors.hpp"
-#include "engine/setup.hpp"
-#include "engine/simulation.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/io/config.hpp"
+#include "engine/io/setup.hpp"
+#include "engine/sim/simulation.hpp"
 
 namespace {
 
@@ -65,10 +65,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string text(reinterpret_cast<const char*>(data + 1), size - 1);
   try {
     switch (mode) {
-      case 0: parse_config(text, "fuzz.toml"); break;
-      case 1: config_with_overrides(text); break;
-      case 2: particles_csv(text); break;
-      default: small_run(text); break;
+      case 0:
+        parse_config(text, "fuzz.toml");
+        break;
+      case 1:
+        config_with_overrides(text);
+        break;
+      case 2:
+        particles_csv(text);
+        break;
+      default:
+        small_run(text);
+        break;
     }
   } catch (const grainflow::Error&) {
     // A rejected input: what the command line turns into one line and exit code 2..5.

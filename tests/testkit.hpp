@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
-#include "engine/config.hpp"
-#include "engine/setup.hpp"
-#include "engine/simulation.hpp"
+#include "engine/io/config.hpp"
+#include "engine/io/setup.hpp"
+#include "engine/sim/simulation.hpp"
 
 namespace grainflow::testkit {
 

@@ -21,11 +21,13 @@ int clamp_cell(double c, int n) {
 int clamp_index(double c, int n) { return clamp_cell(std::floor(c), n); }
 }  // namespace
 
-struct CellGrid::ConcurrentCells {
+template <int D>
+struct CellGrid<D>::ConcurrentCells {
   std::vector<tbb::concurrent_vector<std::uint32_t>> cells;
 };
 
-CellGrid::CellGrid(const Particles<2>& p) {
+template <int D>
+CellGrid<D>::CellGrid(const Particles<D>& p) {
   const std::size_t n = p.size();
   std::vector<double> r(p.radius.begin(), p.radius.end());
   double median = 0.0;
@@ -35,7 +37,7 @@ CellGrid::CellGrid(const Particles<2>& p) {
   }
   is_large_.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    if (p.radius[i] > 2.0 * median) {
+    if (p.radius[i] > large_grain_factor * median) {
       is_large_[i] = 1;
       large_.push_back(static_cast<std::uint32_t>(i));
     } else {
@@ -43,17 +45,21 @@ CellGrid::CellGrid(const Particles<2>& p) {
     }
   }
   cell_of_.assign(n, 0);
+  n_.fill(1);
 }
 
-void CellGrid::bin(const Particles<2>& p, CellInsertion insertion, Executor& exec, std::size_t grain) {
+template <int D>
+void CellGrid<D>::bin(const Particles<D>& p, CellInsertion insertion, Executor& exec, std::size_t grain) {
   const std::size_t n = p.size();
   const std::size_t ncell = cell_count();
   exec.for_blocks(n, grain, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
       if (is_large_[i]) continue;
-      const int cx = clamp_cell((p.x[i].x() - x0_) / h_, nx_);
-      const int cy = clamp_cell((p.x[i].y() - y0_) / h_, ny_);
-      cell_of_[i] = static_cast<std::uint32_t>(cy) * static_cast<std::uint32_t>(nx_) + static_cast<std::uint32_t>(cx);
+      std::uint32_t c = 0;
+      for (int d = D - 1; d >= 0; --d)
+        c = c * static_cast<std::uint32_t>(n_[d]) +
+            static_cast<std::uint32_t>(clamp_cell((p.x[i][d] - lo_[d]) / h_, n_[d]));
+      cell_of_[i] = c;
     }
   });
   cell_start_.assign(ncell + 1, 0);
@@ -70,14 +76,14 @@ void CellGrid::bin(const Particles<2>& p, CellInsertion insertion, Executor& exe
   if (!concurrent_) concurrent_ = std::make_shared<ConcurrentCells>();
   auto& cc = concurrent_->cells;
   if (cc.size() < ncell) cc.resize(ncell);
-  exec.for_blocks(ncell, 4096, site_cells, [&](std::size_t b, std::size_t e) {
+  exec.for_blocks(ncell, cell_clear_block, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) cc[c].clear();
   });
   exec.for_blocks(n, grain, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i)
       if (!is_large_[i]) cc[cell_of_[i]].push_back(static_cast<std::uint32_t>(i));
   });
-  exec.for_blocks(ncell, 256, site_cells, [&](std::size_t b, std::size_t e) {
+  exec.for_blocks(ncell, cell_sort_block, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) {
       std::sort(cc[c].begin(), cc[c].end());
       cell_start_[c + 1] = static_cast<std::uint32_t>(cc[c].size());
@@ -85,71 +91,96 @@ void CellGrid::bin(const Particles<2>& p, CellInsertion insertion, Executor& exe
   });
   for (std::size_t c = 0; c < ncell; ++c) cell_start_[c + 1] += cell_start_[c];
   cell_items_.resize(cell_start_[ncell]);
-  exec.for_blocks(ncell, 256, site_cells, [&](std::size_t b, std::size_t e) {
+  exec.for_blocks(ncell, cell_sort_block, site_cells, [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) std::copy(cc[c].begin(), cc[c].end(), cell_items_.begin() + cell_start_[c]);
   });
 }
 
-void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion insertion, Executor& exec,
-                           std::size_t grain, PairList& out) {
+template <int D>
+void CellGrid<D>::build_pairs(const Particles<D>& p, double skin, CellInsertion insertion, Executor& exec,
+                              std::size_t grain, PairListT<D>& out) {
   const std::size_t n = p.size();
   // Grid over the small grains' bounding box, cell edge = largest small diameter + skin.
-  double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+  std::array<double, D> lo, hi;
+  lo.fill(1e300);
+  hi.fill(-1e300);
   std::size_t n_small = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    if (is_large_[i] || !std::isfinite(p.x[i].x()) || !std::isfinite(p.x[i].y())) continue;
+    if (is_large_[i]) continue;
+    bool finite = true;
+    for (int d = 0; d < D; ++d) finite = finite && std::isfinite(p.x[i][d]);
+    if (!finite) continue;
     ++n_small;
-    xmin = std::min(xmin, p.x[i].x());
-    xmax = std::max(xmax, p.x[i].x());
-    ymin = std::min(ymin, p.x[i].y());
-    ymax = std::max(ymax, p.x[i].y());
+    for (int d = 0; d < D; ++d) {
+      lo[d] = std::min(lo[d], p.x[i][d]);
+      hi[d] = std::max(hi[d], p.x[i][d]);
+    }
   }
-  if (n_small == 0) xmin = ymin = xmax = ymax = 0.0;
+  if (n_small == 0) lo.fill(0.0), hi.fill(0.0);
   h_ = 2.0 * r_small_max_ + skin;
   if (!(h_ > 0)) h_ = 1.0;
-  // A sparse gas must not make millions of empty cells: at most ~4 cells per grain.
-  const double area = (xmax - xmin + h_) * (ymax - ymin + h_);
-  const double max_cells = 4.0 * static_cast<double>(n_small) + 64.0;
-  if (area / (h_ * h_) > max_cells) h_ = std::sqrt(area / max_cells);
-  // And no axis longer than 2^20 cells (a grain flung far away in an open box), so the counts
-  // stay far inside int.
-  constexpr double max_axis = 1 << 20;
-  h_ = std::max({h_, (xmax - xmin) / (max_axis - 1), (ymax - ymin) / (max_axis - 1)});
-  x0_ = xmin;
-  y0_ = ymin;
-  nx_ = static_cast<int>(std::min(std::floor((xmax - xmin) / h_) + 1, max_axis));
-  ny_ = static_cast<int>(std::min(std::floor((ymax - ymin) / h_) + 1, max_axis));
-  if (!(nx_ >= 1 && ny_ >= 1)) nx_ = ny_ = 1;
+  // A sparse gas must not make millions of empty cells.
+  double volume = hi[0] - lo[0] + h_;
+  for (int d = 1; d < D; ++d) volume *= hi[d] - lo[d] + h_;
+  double cell_volume = h_ * h_;
+  for (int d = 2; d < D; ++d) cell_volume *= h_;
+  const double max_cells = max_cells_per_grain * static_cast<double>(n_small) + min_cells;
+  if (volume / cell_volume > max_cells) h_ = D == 2 ? std::sqrt(volume / max_cells) : std::cbrt(volume / max_cells);
+  for (int d = 0; d < D; ++d) h_ = std::max(h_, (hi[d] - lo[d]) / (max_cells_per_axis - 1));
+  bool ok = true;
+  for (int d = 0; d < D; ++d) {
+    lo_[d] = lo[d];
+    n_[d] = static_cast<int>(std::min(std::floor((hi[d] - lo[d]) / h_) + 1, max_cells_per_axis));
+    ok = ok && n_[d] >= 1;
+  }
+  if (!ok) n_.fill(1);
   bin(p, insertion, exec, grain);
 
   // Visits candidates j > i of row i, in no particular order.
   auto visit = [&](std::size_t i, auto&& emit) {
-    const Vec<2> xi = p.x[i];
+    const Vec<D> xi = p.x[i];
     const double ri = p.radius[i];
-    int cx0, cx1, cy0, cy1;
+    std::array<int, D> c0, c1;
     if (!is_large_[i]) {
-      const int c = static_cast<int>(cell_of_[i]);
-      const int cx = c % nx_, cy = c / nx_;
-      cx0 = cx - 1; cx1 = cx + 1; cy0 = cy - 1; cy1 = cy + 1;
+      std::uint32_t c = cell_of_[i];
+      for (int d = 0; d < D; ++d) {
+        const int cd = static_cast<int>(c % static_cast<std::uint32_t>(n_[d]));
+        c /= static_cast<std::uint32_t>(n_[d]);
+        c0[d] = cd - 1;
+        c1[d] = cd + 1;
+      }
     } else {
       const double reach = ri + r_small_max_ + skin;
-      cx0 = clamp_index((xi.x() - reach - x0_) / h_, nx_);
-      cx1 = clamp_index((xi.x() + reach - x0_) / h_, nx_);
-      cy0 = clamp_index((xi.y() - reach - y0_) / h_, ny_);
-      cy1 = clamp_index((xi.y() + reach - y0_) / h_, ny_);
-    }
-    cx0 = std::max(cx0, 0); cy0 = std::max(cy0, 0);
-    cx1 = std::min(cx1, nx_ - 1); cy1 = std::min(cy1, ny_ - 1);
-    for (int cy = cy0; cy <= cy1; ++cy)
-      for (int cx = cx0; cx <= cx1; ++cx) {
-        const std::size_t c = static_cast<std::size_t>(cy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(cx);
-        for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
-          const std::uint32_t j = cell_items_[k];
-          if (j > i && within_reach(xi - p.x[j], ri + p.radius[j] + skin)) emit(j);
-        }
+      for (int d = 0; d < D; ++d) {
+        c0[d] = clamp_index((xi[d] - reach - lo_[d]) / h_, n_[d]);
+        c1[d] = clamp_index((xi[d] + reach - lo_[d]) / h_, n_[d]);
       }
+    }
+    for (int d = 0; d < D; ++d) {
+      c0[d] = std::max(c0[d], 0);
+      c1[d] = std::min(c1[d], n_[d] - 1);
+    }
+    auto scan_cell = [&](std::size_t c) {
+      for (std::uint32_t k = cell_start_[c]; k < cell_start_[c + 1]; ++k) {
+        const std::uint32_t j = cell_items_[k];
+        if (j > i && within_reach<D>(xi - p.x[j], ri + p.radius[j] + skin)) emit(j);
+      }
+    };
+    const std::size_t nx = static_cast<std::size_t>(n_[0]);
+    if constexpr (D == 2) {
+      for (int cy = c0[1]; cy <= c1[1]; ++cy)
+        for (int cx = c0[0]; cx <= c1[0]; ++cx)
+          scan_cell(static_cast<std::size_t>(cy) * nx + static_cast<std::size_t>(cx));
+    } else {
+      const std::size_t ny = static_cast<std::size_t>(n_[1]);
+      for (int cz = c0[2]; cz <= c1[2]; ++cz)
+        for (int cy = c0[1]; cy <= c1[1]; ++cy)
+          for (int cx = c0[0]; cx <= c1[0]; ++cx)
+            scan_cell((static_cast<std::size_t>(cz) * ny + static_cast<std::size_t>(cy)) * nx +
+                      static_cast<std::size_t>(cx));
+    }
     for (const std::uint32_t j : large_)
-      if (j > i && within_reach(xi - p.x[j], ri + p.radius[j] + skin)) emit(j);
+      if (j > i && within_reach<D>(xi - p.x[j], ri + p.radius[j] + skin)) emit(j);
   };
 
   out.row.assign(n + 1, 0);
@@ -170,5 +201,8 @@ void CellGrid::build_pairs(const Particles<2>& p, double skin, CellInsertion ins
     }
   });
 }
+
+template class CellGrid<2>;
+template class CellGrid<3>;
 
 }  // namespace grainflow

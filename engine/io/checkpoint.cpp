@@ -15,21 +15,14 @@
 #include <fstream>
 #include <sstream>
 
-#include "engine/errors.hpp"
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/core/hash.hpp"
 
 namespace grainflow::io {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::uint64_t fnv1a(const char* d, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= static_cast<unsigned char>(d[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
-}
 
 class Out {
  public:
@@ -45,6 +38,11 @@ class Out {
   void str(const std::string& s) {
     pod<std::uint64_t>(s.size());
     buf_ += s;
+  }
+  // count records of `stride` doubles (the layout of a vector of Vec<stride>).
+  void records(const std::vector<double>& v, std::size_t stride) {
+    pod<std::uint64_t>(stride ? v.size() / stride : 0);
+    if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
   }
   std::string& data() { return buf_; }
 
@@ -66,11 +64,23 @@ class In {
   template <class T>
   void vec(std::vector<T>& v, std::size_t expect = static_cast<std::size_t>(-1)) {
     const auto n = pod<std::uint64_t>();
-    if (expect != static_cast<std::size_t>(-1) && n != expect) throw CheckpointError(path_ + ": inconsistent array length");
+    if (expect != static_cast<std::size_t>(-1) && n != expect)
+      throw CheckpointError(path_ + ": inconsistent array length");
     if (n > (buf_.size() - at_) / sizeof(T)) throw CheckpointError(path_ + ": truncated checkpoint payload");
     v.resize(n);
     if (n > 0) std::memcpy(static_cast<void*>(v.data()), buf_.data() + at_, n * sizeof(T));
     at_ += n * sizeof(T);
+  }
+  // Records of `stride` doubles; expect: their count, when known.
+  void records(std::vector<double>& v, std::size_t stride, std::size_t expect = static_cast<std::size_t>(-1)) {
+    const auto n = pod<std::uint64_t>();
+    if (expect != static_cast<std::size_t>(-1) && n != expect)
+      throw CheckpointError(path_ + ": inconsistent array length");
+    if (stride == 0 || n > (buf_.size() - at_) / (stride * sizeof(double)))
+      throw CheckpointError(path_ + ": truncated checkpoint payload");
+    v.resize(n * stride);
+    if (n > 0) std::memcpy(v.data(), buf_.data() + at_, n * stride * sizeof(double));
+    at_ += n * stride * sizeof(double);
   }
   bool done() const { return at_ == buf_.size(); }
   std::string str() {
@@ -95,14 +105,6 @@ long step_of(const std::string& name) {
   const auto a = name.find('-'), b = name.rfind(".gfc");
   if (a == std::string::npos || b == std::string::npos || b <= a) return -1;
   return std::strtol(name.substr(a + 1, b - a - 1).c_str(), nullptr, 10);
-}
-
-void fsync_dir(const std::string& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY);
-  if (fd >= 0) {
-    ::fsync(fd);
-    ::close(fd);
-  }
 }
 
 }  // namespace
@@ -136,8 +138,10 @@ void write_checkpoint(const std::string& dir, Simulation& sim) {
   const PairList& l = sim.pairs();
   o.vec(l.row);
   o.vec(l.partner);
-  o.vec(l.spring_old);
-  o.vec(sim.wall_springs());
+  // The law's histories, as records of history_stride doubles (for the linear law these bytes
+  // are the format-1 spring arrays).
+  o.records(l.history_old, l.history_stride);
+  o.records(sim.wall_history(), l.history_stride);
   o.vec(sim.reference_positions());
   const auto& f = sim.convection();
   o.vec(f.vx);
@@ -151,37 +155,12 @@ void write_checkpoint(const std::string& dir, Simulation& sim) {
   file.append(reinterpret_cast<const char*>(&ver), sizeof ver);
   file.append(reinterpret_cast<const char*>(&len), sizeof len);
   file += payload;
-  const std::uint64_t sum = fnv1a(payload.data(), payload.size());
+  const std::uint64_t sum = grainflow::fnv1a(payload.data(), payload.size());
   file.append(reinterpret_cast<const char*>(&sum), sizeof sum);
 
   char name[64];
   std::snprintf(name, sizeof name, "checkpoint-%012ld.gfc", st.step);
-  const std::string path = dir + "/" + name, tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw IoError("cannot write " + tmp + ": " + std::strerror(errno));
-  const char* d = file.data();
-  std::size_t left = file.size();
-  while (left > 0) {
-    const ssize_t w = ::write(fd, d, left);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) {
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      ::unlink(tmp.c_str());
-      throw IoError("cannot write " + tmp + ": " + why);
-    }
-    d += w;
-    left -= static_cast<std::size_t>(w);
-  }
-  if (::fsync(fd) != 0) {
-    const std::string why = std::strerror(errno);
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw IoError("cannot write " + tmp + ": " + why);
-  }
-  ::close(fd);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw IoError("cannot rename " + tmp + ": " + std::strerror(errno));
-  fsync_dir(dir);
+  write_file_atomically(dir + "/" + name, file);
   const auto all = list_checkpoints(dir);
   for (std::size_t k = 2; k < all.size(); ++k) std::remove(all[k].c_str());
 }
@@ -193,7 +172,8 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   ss << in.rdbuf();
   const std::string file = ss.str();
   const std::size_t head = sizeof checkpoint_magic + sizeof(std::uint32_t) + sizeof(std::uint64_t);
-  if (file.size() < head + sizeof(std::uint64_t) || std::memcmp(file.data(), checkpoint_magic, sizeof checkpoint_magic) != 0)
+  if (file.size() < head + sizeof(std::uint64_t) ||
+      std::memcmp(file.data(), checkpoint_magic, sizeof checkpoint_magic) != 0)
     throw CheckpointError(path + ": not a grainflow checkpoint (bad header)");
   std::uint32_t ver;
   std::uint64_t len;
@@ -206,7 +186,8 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   const std::string payload = file.substr(head, len);
   std::uint64_t sum;
   std::memcpy(&sum, file.data() + head + len, sizeof sum);
-  if (sum != fnv1a(payload.data(), payload.size())) throw CheckpointError(path + ": checksum mismatch (damaged checkpoint)");
+  if (sum != grainflow::fnv1a(payload.data(), payload.size()))
+    throw CheckpointError(path + ": checksum mismatch (damaged checkpoint)");
 
   In r(payload, path);
   const std::string toml = r.str();
@@ -228,9 +209,13 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   std::vector<std::uint32_t> row, partner;
   r.vec(row, n + 1);
   r.vec(partner);
-  std::vector<Vec<2>> springs, wall_springs, x_ref;
-  r.vec(springs, partner.size());
-  r.vec(wall_springs, 4 * n);
+  // The history layout of the configured law (a checkpoint of another law fails here).
+  const std::size_t hs =
+      make_contact_model<2>(cfg.material.law, cfg.material.grain, cfg.material.wall, false)->history_stride();
+  std::vector<double> springs, wall_springs;
+  std::vector<Vec<2>> x_ref;
+  r.records(springs, hs, partner.size());
+  r.records(wall_springs, hs, Simulation::walls * n);
   r.vec(x_ref, n);
   std::vector<double> fvx, fvy, fcount;
   r.vec(fvx);
@@ -245,27 +230,31 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
         throw CheckpointError(path + ": inconsistent pair list");
   }
   for (std::size_t i = 0; i < n; ++i) {
-    const bool finite = std::isfinite(p.x[i].x()) && std::isfinite(p.x[i].y()) && std::isfinite(p.v[i].x()) &&
-                        std::isfinite(p.v[i].y()) && std::isfinite(p.q[i]) && std::isfinite(p.w[i]);
+    const bool finite = std::isfinite(p.x[i][0]) && std::isfinite(p.x[i][1]) && std::isfinite(p.v[i][0]) &&
+                        std::isfinite(p.v[i][1]) && std::isfinite(p.q[i]) && std::isfinite(p.w[i]);
     if (!finite)
-      throw CheckpointError(path + ": particle " + std::to_string(i) + " has a non-finite state (the last state of a failed run?)");
-    if (!(p.radius[i] > 0) || static_cast<unsigned>(p.type[i]) > 1) throw CheckpointError(path + ": bad particle properties");
+      throw CheckpointError(path + ": particle " + std::to_string(i) +
+                            " has a non-finite state (the last state of a failed run?)");
+    if (!(p.radius[i] > 0) || static_cast<unsigned>(p.type[i]) > 1)
+      throw CheckpointError(path + ": bad particle properties");
   }
   const std::size_t cells = static_cast<std::size_t>(cfg.observe.convection_nx > 0 && cfg.observe.convection_ny > 0
-                                                          ? cfg.observe.convection_nx * cfg.observe.convection_ny
-                                                          : 0);
-  if (fvx.size() != fcount.size() || fvy.size() != fcount.size()) throw CheckpointError(path + ": inconsistent convection field");
+                                                         ? cfg.observe.convection_nx * cfg.observe.convection_ny
+                                                         : 0);
+  if (fvx.size() != fcount.size() || fvy.size() != fcount.size())
+    throw CheckpointError(path + ": inconsistent convection field");
   if (fcount.size() != cells)
     throw InputError(cfg.source + ": key 'observe.convection_nx' = " + std::to_string(cfg.observe.convection_nx) +
-                     ": the convection grid cannot change on resume (" + path + " holds " + std::to_string(fcount.size()) +
-                     " cells, the configuration asks for " + std::to_string(cells) + ")");
+                     ": the convection grid cannot change on resume (" + path + " holds " +
+                     std::to_string(fcount.size()) + " cells, the configuration asks for " + std::to_string(cells) +
+                     ")");
   auto sim = std::make_unique<Simulation>(cfg, std::move(p));
   PairList& l = sim->pair_list_mut();
   l.row = std::move(row);
   l.partner = std::move(partner);
   l.size_slots(cfg.simulation.energy_budget, cfg.parallel.force_mode == ForceMode::slots);
-  l.spring_old = std::move(springs);
-  sim->wall_springs() = std::move(wall_springs);
+  l.history_old = std::move(springs);
+  sim->wall_history() = std::move(wall_springs);
   sim->reference_positions() = std::move(x_ref);
   auto& f = sim->convection_mut();
   f.vx = std::move(fvx);

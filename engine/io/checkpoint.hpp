@@ -1,5 +1,5 @@
 // Exact checkpoints: a versioned binary file (header, payload, FNV-1a checksum) holding all
-// state a run needs to continue bit for bit, written to a temporary name, fsynced, renamed,
+// state a run needs to continue bit for bit, written atomically (engine/core/atomic_file.hpp),
 // keeping the newest two.
 #pragma once
 
@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/config.hpp"
-#include "engine/simulation.hpp"
+#include "engine/io/config.hpp"
+#include "engine/sim/simulation.hpp"
 
 namespace grainflow::io {
 

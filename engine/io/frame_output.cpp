@@ -1,12 +1,12 @@
 // FrameOutput on top of the VTK series writers.
 #include "engine/io/frame_output.hpp"
 
+#include <cmath>
 #include <cstdio>
 
-#include "engine/errors.hpp"
-#include "engine/io/text_output.hpp"
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/errors.hpp"
 #include "engine/io/vtk/vtk_series.hpp"
-#include "engine/simulation.hpp"
 
 namespace grainflow::io {
 namespace {
@@ -51,17 +51,84 @@ void write_convection(const std::string& dir, const Simulation& sim) {
       vx[c] = f.vx[c] / f.count[c];
       vy[c] = f.vy[c] / f.count[c];
     }
-    const int ix = static_cast<int>(c % static_cast<std::size_t>(f.nx)), iy = static_cast<int>(c / static_cast<std::size_t>(f.nx));
+    const int ix = static_cast<int>(c % static_cast<std::size_t>(f.nx)),
+              iy = static_cast<int>(c / static_cast<std::size_t>(f.nx));
     const int n = std::snprintf(buf, sizeof buf, "%d,%d,%.6g,%.6g,%.9g,%.9g,%.0f\n", ix, iy, f.x0 + (ix + 0.5) * f.dx,
                                 f.y0 + (iy + 0.5) * f.dy, vx[c], vy[c], f.count[c]);
     csv.append(buf, static_cast<std::size_t>(n));
   }
-  write_atomically(dir + "/convection.csv", csv);
+  write_file_atomically(dir + "/convection.csv", csv);
   try {
     write_velocity_field_vti(dir + "/convection.vti", f.nx, f.ny, f.x0, f.y0, f.dx, f.dy, vx, vy, f.count);
   } catch (const std::exception& e) {
     throw IoError(e.what());
   }
 }
+
+template <int D>
+Frame make_frame(const SimulationT<D>& sim) {
+  Frame fr;
+  fr.step = sim.step_count();
+  fr.time = sim.time();
+  const auto& p = sim.particles();
+  const std::size_t n = p.size();
+  auto& g = fr.grains;
+  g.id.resize(n);
+  g.position.resize(n);
+  g.radius = p.radius;
+  g.velocity.resize(n);
+  g.angular_velocity.resize(n);
+  g.force.resize(n);
+  g.coordination.assign(n, 0);
+  g.type.resize(n);
+  auto three = [](const Vec<D>& a) {
+    std::array<double, 3> o{0.0, 0.0, 0.0};
+    for (int c = 0; c < D; ++c) o[static_cast<std::size_t>(c)] = a[c];
+    return o;
+  };
+  const auto& wall_active = sim.wall_contacts();
+  for (std::size_t i = 0; i < n; ++i) {
+    g.id[i] = static_cast<std::int64_t>(i);
+    g.position[i] = three(p.x[i]);
+    g.velocity[i] = three(p.v[i]);
+    if constexpr (D == 2)
+      g.angular_velocity[i] = {0.0, 0.0, p.w[i]};
+    else
+      g.angular_velocity[i] = {p.w[i][0], p.w[i][1], p.w[i][2]};
+    g.force[i] = three(p.f[i]);
+    g.type[i] = static_cast<std::uint8_t>(p.type[i]);
+    g.coordination[i] = __builtin_popcount(wall_active[i]);
+  }
+  const auto& l = sim.pairs();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      if (!l.active[k]) continue;
+      const std::uint32_t j = l.partner[k];
+      ++g.coordination[i];
+      ++g.coordination[j];
+      fr.contacts.i.push_back(static_cast<std::int32_t>(i));
+      fr.contacts.j.push_back(static_cast<std::int32_t>(j));
+      fr.contacts.normal_force.push_back(l.fn[k]);
+      fr.contacts.tangential_force.push_back(std::sqrt(l.ft2[k]));
+      fr.contacts.overlap.push_back(p.radius[i] + p.radius[j] - std::sqrt((p.x[i] - p.x[j]).squaredNorm()));
+      fr.contacts.sliding.push_back(l.sliding[k]);
+    }
+  const auto& box = sim.box();
+  const double y0 = box.floor_y(sim.time()), w = box.width, h = box.height;
+  auto seg = [&](int id, double ax, double ay, double bx, double by) {
+    fr.box.a.push_back({ax, ay, 0.0});
+    fr.box.b.push_back({bx, by, 0.0});
+    fr.box.wall.push_back(id);
+  };
+  // The box outline in the x-y plane (3D: its back face).
+  if (box.enabled[wall_bottom]) seg(wall_bottom, 0, y0, w, y0);
+  if (box.enabled[wall_top]) seg(wall_top, 0, y0 + h, w, y0 + h);
+  if (box.enabled[wall_left]) seg(wall_left, 0, y0, 0, y0 + h);
+  if (box.enabled[wall_right]) seg(wall_right, w, y0, w, y0 + h);
+  return fr;
+}
+
+template Frame make_frame(const SimulationT<2>&);
+template Frame make_frame(const SimulationT<3>&);
 
 }  // namespace grainflow::io

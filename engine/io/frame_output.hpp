@@ -5,12 +5,8 @@
 #include <memory>
 #include <string>
 
-#include "engine/config.hpp"
 #include "engine/io/frame.hpp"
-
-namespace grainflow {
-class Simulation;
-}
+#include "engine/sim/simulation.hpp"
 
 namespace grainflow::io {
 
@@ -23,6 +19,10 @@ class FrameOutput {
 
 // resume: keep the frames of the existing collections up to time t0.
 std::unique_ptr<FrameOutput> make_frame_output(const std::string& dir, const OutputConfig& o, bool resume, double t0);
+
+// A snapshot of the simulation's current state for the writers (3 components, z = 0 in 2D).
+template <int D>
+Frame make_frame(const SimulationT<D>& sim);
 
 // Mean grain velocity (box frame) per bin: convection.vti and convection.csv.
 void write_convection(const std::string& dir, const Simulation& sim);

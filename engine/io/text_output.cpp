@@ -12,8 +12,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "engine/errors.hpp"
-#include "engine/run.hpp"
+#include "engine/core/atomic_file.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/core/version.hpp"
 
 namespace grainflow::io {
 namespace {
@@ -21,18 +22,6 @@ namespace {
 const char* trace_header =
     "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
     "intruder_x,intruder_y,intruder_height,wall_work,dissipated_normal,dissipated_tangential,dissipated_sliding\n";
-
-void write_all(int fd, const char* data, std::size_t n, const std::string& path) {
-  while (n > 0) {
-    const ssize_t w = ::write(fd, data, n);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      throw IoError("cannot write " + path + ": " + std::strerror(errno));
-    }
-    data += w;
-    n -= static_cast<std::size_t>(w);
-  }
-}
 
 // A failed run can hold NaN / inf observables, which JSON has no numbers for: write null.
 std::string json_non_finite_as_null(const std::string& text) {
@@ -44,7 +33,8 @@ std::string json_non_finite_as_null(const std::string& text) {
       const std::size_t b = e;
       while (e < text.size() && std::isalpha(static_cast<unsigned char>(text[e]))) ++e;
       const std::string word = text.substr(b, e - b);
-      if ((word == "nan" || word == "inf") && e < text.size() && (text[e] == ',' || text[e] == '}' || text[e] == '\n')) {
+      if ((word == "nan" || word == "inf") && e < text.size() &&
+          (text[e] == ',' || text[e] == '}' || text[e] == '\n')) {
         out += "null";
         k = e;
         continue;
@@ -61,22 +51,6 @@ std::string hex64(unsigned long long v) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", v);
   return buf;
-}
-
-void write_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  if (fd < 0) throw IoError("cannot write " + tmp + ": " + std::strerror(errno));
-  try {
-    write_all(fd, text.data(), text.size(), tmp);
-    if (::fsync(fd) != 0) throw IoError("cannot write " + tmp + ": " + std::strerror(errno));
-  } catch (...) {
-    ::close(fd);
-    ::unlink(tmp.c_str());
-    throw;
-  }
-  ::close(fd);
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw IoError("cannot rename " + tmp + ": " + std::strerror(errno));
 }
 
 TraceWriter::TraceWriter(const std::string& path, bool append, long after_step) : path_(path) {
@@ -97,7 +71,7 @@ TraceWriter::TraceWriter(const std::string& path, bool append, long after_step) 
     }
   }
   const std::string text = std::string(trace_header) + keep;
-  write_atomically(path, text);
+  write_file_atomically(path, text);
   fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND);
   if (fd_ < 0) throw IoError("cannot write " + path + ": " + std::strerror(errno));
 }
@@ -108,11 +82,13 @@ TraceWriter::~TraceWriter() {
 
 void TraceWriter::write(const Observables& o) {
   char buf[1024];
-  const int n = std::snprintf(
-      buf, sizeof buf, "%ld,%.10g,%ld,%.6f,%.10g,%.10g,%.10g,%zu,%zu,%zu,%.10g,%.10g,%.10g,%.6f,%.10g,%.10g,%.10g,%.10g\n", o.step,
-      o.time, o.cycle, o.phase, o.kinetic, o.potential, o.elastic, o.contacts, o.wall_contacts, o.sliding, o.floor_y,
-      o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0, o.has_intruder ? o.intruder_height : 0.0,
-      o.energy.wall_work, o.energy.normal_damping, o.energy.tangential_damping, o.energy.sliding);
+  const int n =
+      std::snprintf(buf, sizeof buf,
+                    "%ld,%.10g,%ld,%.6f,%.10g,%.10g,%.10g,%zu,%zu,%zu,%.10g,%.10g,%.10g,%.6f,%.10g,%.10g,%.10g,%.10g\n",
+                    o.step, o.time, o.cycle, o.phase, o.kinetic, o.potential, o.elastic, o.contacts, o.wall_contacts,
+                    o.sliding, o.floor_y, o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0,
+                    o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
+                    o.energy.tangential_damping, o.energy.sliding);
   write_all(fd_, buf, static_cast<std::size_t>(n), path_);  // one write: a row is complete or absent
 }
 
@@ -126,11 +102,11 @@ void write_final_state(const std::string& path, const Simulation& sim) {
   text.reserve(p.size() * 130 + 32);
   char buf[256];
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const int n = std::snprintf(buf, sizeof buf, "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i, p.x[i].x(), p.x[i].y(),
-                                p.v[i].x(), p.v[i].y(), p.w[i], p.radius[i]);
+    const int n = std::snprintf(buf, sizeof buf, "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i, p.x[i][0], p.x[i][1],
+                                p.v[i][0], p.v[i][1], p.w[i], p.radius[i]);
     text.append(buf, static_cast<std::size_t>(n));
   }
-  write_atomically(path, text);
+  write_file_atomically(path, text);
 }
 
 void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing) {
@@ -170,9 +146,10 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   os << "  \"grain\": " << c.parallel.grain << ",\n";
   os << "  \"force_mode\": " << str(to_string(c.parallel.force_mode)) << ",\n";
   os << "  \"simd\": " << str(sim.kernels_name()) << ",\n";
-  os << "  \"cell_insertion\": " << str(c.neighbours.insertion == CellInsertion::counting ? "counting" : "concurrent") << ",\n";
+  os << "  \"cell_insertion\": " << str(to_string(c.neighbours.insertion)) << ",\n";
   os << "  \"detector\": " << str(to_string(c.simulation.detector)) << ",\n";
   os << "  \"integrator\": " << str(to_string(c.simulation.integrator)) << ",\n";
+  os << "  \"contact_law\": " << str(sim.law().name()) << ",\n";
   os << "  \"skin\": " << d.skin << ",\n";
   os << "  \"neighbour_rebuilds\": " << sim.rebuilds() << ",\n";
   os << "  \"contacts\": " << o.contacts << ",\n";
@@ -182,22 +159,22 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
      << ", \"period\": " << d.period << ", \"g\": " << d.g << "},\n";
   if (o.has_intruder) os << "  \"intruder_height\": " << o.intruder_height << ",\n";
   os << "  \"energy\": {\"wall_work\": " << o.energy.wall_work << ", \"dissipated_normal\": " << o.energy.normal_damping
-     << ", \"dissipated_tangential\": " << o.energy.tangential_damping << ", \"dissipated_sliding\": " << o.energy.sliding
-     << "},\n";
+     << ", \"dissipated_tangential\": " << o.energy.tangential_damping
+     << ", \"dissipated_sliding\": " << o.energy.sliding << "},\n";
   const auto& st = sim.stage_seconds();
   os << "  \"stages\": {";
   // The paper's five routines; wall motion is in predict and wall forces in forces.
-  os << "\"predict\": " << st[static_cast<int>(Stage::predict)] + st[static_cast<int>(Stage::walls)]
-     << ", \"neighbours\": " << st[static_cast<int>(Stage::neighbours)]
-     << ", \"detect\": " << st[static_cast<int>(Stage::detect)]
-     << ", \"forces\": " << st[static_cast<int>(Stage::forces)] + st[static_cast<int>(Stage::wall_forces)]
-     << ", \"correct\": " << st[static_cast<int>(Stage::correct)] << "},\n";
+  os << "\"predict\": " << st[static_cast<std::size_t>(Stage::predict)] + st[static_cast<std::size_t>(Stage::walls)]
+     << ", \"neighbours\": " << st[static_cast<std::size_t>(Stage::neighbours)]
+     << ", \"detect\": " << st[static_cast<std::size_t>(Stage::detect)] << ", \"forces\": "
+     << st[static_cast<std::size_t>(Stage::forces)] + st[static_cast<std::size_t>(Stage::wall_forces)]
+     << ", \"correct\": " << st[static_cast<std::size_t>(Stage::correct)] << "},\n";
   os << "  \"stage_detail\": {";
-  for (int s = 0; s < static_cast<int>(Stage::count); ++s) os << (s ? ", " : "") << "\"" << stage_names[s] << "\": " << st[s];
+  for (std::size_t s = 0; s < stage_count; ++s) os << (s ? ", " : "") << "\"" << stage_table[s].name << "\": " << st[s];
   os << "},\n";
   os << "  \"state_hash\": " << str(hex64(sim.state_hash())) << "\n";
   os << "}\n";
-  write_atomically(path, json_non_finite_as_null(os.str()));
+  write_file_atomically(path, json_non_finite_as_null(os.str()));
 }
 
 }  // namespace grainflow::io

@@ -5,7 +5,7 @@
 
 #include <string>
 
-#include "engine/simulation.hpp"
+#include "engine/sim/simulation.hpp"
 
 namespace grainflow::io {
 
@@ -30,9 +30,6 @@ struct RunTiming {
   std::string status = "ok";
 };
 void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing);
-
-// Writes text to path via path.tmp + fsync + rename; throws IoError on failure.
-void write_atomically(const std::string& path, const std::string& text);
 
 std::string hex64(unsigned long long v);
 

@@ -81,9 +81,10 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
   const double loss = mechanical(o0) - mechanical(os);
   REQUIRE(std::fabs(os.energy.wall_work) < 1e-9 * loss);  // the box starts moving at this step
   const double settle_residual = loss - dissipated(os);
-  std::printf("[energy budget, wall friction %s] settling: mechanical energy lost %.6g, dissipated %.6g, "
-              "residual %.4g (%.3g %% of the loss)\n",
-              friction.c_str(), loss, dissipated(os), settle_residual, 100.0 * settle_residual / loss);
+  std::printf(
+      "[energy budget, wall friction %s] settling: mechanical energy lost %.6g, dissipated %.6g, "
+      "residual %.4g (%.3g %% of the loss)\n",
+      friction.c_str(), loss, dissipated(os), settle_residual, 100.0 * settle_residual / loss);
   CHECK(loss > 0.0);
   CHECK(std::fabs(settle_residual) < 0.01 * loss);
 
@@ -112,9 +113,10 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
     }
     final_ratio = ratio;
   }
-  std::printf("[energy budget, wall friction %s] shaking %ld cycles: worst residual %.4g %% of the wall work "
-              "(at cycle %.2f), final %.4g %%, %ld of %ld traced steps at or above 1 %%\n",
-              friction.c_str(), cycles, 100.0 * worst, worst_at, 100.0 * final_ratio, failed, checked);
+  std::printf(
+      "[energy budget, wall friction %s] shaking %ld cycles: worst residual %.4g %% of the wall work "
+      "(at cycle %.2f), final %.4g %%, %ld of %ld traced steps at or above 1 %%\n",
+      friction.c_str(), cycles, 100.0 * worst, worst_at, 100.0 * final_ratio, failed, checked);
   CAPTURE(friction, worst, worst_at, final_ratio, failed, checked);
   CHECK(checked > 0);
   CHECK(failed == 0);
@@ -149,10 +151,11 @@ height = 20.0
   const Observables o1 = sim->observe();
   const double loss = mechanical(o0) - mechanical(o1);
   const double residual = loss - dissipated(o1);
-  std::printf("[energy budget] grain on the floor: lost %.6g, dissipated %.6g (normal %.6g, tangential %.6g, "
-              "sliding %.6g), residual %.4g %%\n",
-              loss, dissipated(o1), o1.energy.normal_damping, o1.energy.tangential_damping, o1.energy.sliding,
-              100.0 * residual / loss);
+  std::printf(
+      "[energy budget] grain on the floor: lost %.6g, dissipated %.6g (normal %.6g, tangential %.6g, "
+      "sliding %.6g), residual %.4g %%\n",
+      loss, dissipated(o1), o1.energy.normal_damping, o1.energy.tangential_damping, o1.energy.sliding,
+      100.0 * residual / loss);
   CAPTURE(loss, o1.energy.normal_damping, o1.energy.sliding, residual);
   REQUIRE(o1.wall_contacts == 1);  // resting on the floor, rolling
   CHECK(std::fabs(residual) < 0.01 * loss);
@@ -202,9 +205,10 @@ vector = [0.0, 0.0]
   const double loss = mechanical(o0) - mechanical(o1);
   const double residual = loss - dissipated(o1);
   const double e = std::fabs(sim->particles().v[1].x() - sim->particles().v[0].x()) / 2.0;
-  std::printf("[energy budget] head-on collision at dt = %s t_c: restitution %.4f, lost %.6g, counted %.6g, "
-              "residual %.4g %%\n",
-              fraction.c_str(), e, loss, dissipated(o1), 100.0 * residual / loss);
+  std::printf(
+      "[energy budget] head-on collision at dt = %s t_c: restitution %.4f, lost %.6g, counted %.6g, "
+      "residual %.4g %%\n",
+      fraction.c_str(), e, loss, dissipated(o1), 100.0 * residual / loss);
   CAPTURE(fraction, e, loss, o1.energy.normal_damping, residual);
   CHECK(std::fabs(residual) < tolerance * loss);
 }

@@ -23,7 +23,8 @@ friction = 0.5
 integrator = "verlet"
 )";
   auto a = testkit::simulation(testkit::config(toml, {"simulation.detector=\"" + det + "\""}));
-  auto b = testkit::simulation(testkit::config(toml, {"simulation.detector=\"" + det + "\"", "neighbours.rebuild_every=1"}));
+  auto b =
+      testkit::simulation(testkit::config(toml, {"simulation.detector=\"" + det + "\"", "neighbours.rebuild_every=1"}));
   std::size_t sliding = 0;
   for (int s = 0; s < 3000; ++s) {
     a->step();
@@ -56,7 +57,8 @@ friction = 0.8
 integrator = "verlet"
 [neighbours]
 rebuild_every = 1
-)", {g}));
+)",
+                                                 {g}));
   testkit::run(*sim, 30000);  // settle
   const auto x0 = sim->particles().x;
   const long before = sim->rebuilds();

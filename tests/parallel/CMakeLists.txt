@@ -11,7 +11,7 @@ set_tests_properties(parallel_tsan PROPERTIES LABELS "tsan")
 if(GRAINFLOW_WITH_TSAN)
   # The canary must be reported (a plain int raced by two threads) and its control must not.
   add_executable(tsan_canary tsan_canary.cpp)
-  target_link_libraries(tsan_canary PRIVATE grainflow::core)
+  target_link_libraries(tsan_canary PRIVATE grainflow::app grainflow_flags)
   add_test(NAME tsan_canary_race COMMAND tsan_canary race)
   set_tests_properties(tsan_canary_race PROPERTIES LABELS "tsan" PASS_REGULAR_EXPRESSION "ThreadSanitizer: data race")
   add_test(NAME tsan_canary_atomic COMMAND tsan_canary atomic)

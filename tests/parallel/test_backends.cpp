@@ -6,7 +6,7 @@
 #include <map>
 
 #include "engine/io/text_output.hpp"
-#include "engine/kernels.hpp"
+#include "engine/sim/kernels.hpp"
 #include "testkit.hpp"
 
 using namespace grainflow;
@@ -33,9 +33,9 @@ TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread 
   // The sample's Verlet at t_c/10 for 5000 steps (settling and, from step 1000, shaking); Gear
   // at t_c/50 for 3000 steps (coarser than its stable t_c/200 in this bed, but deterministic all
   // the same, and the grains move enough to slide).
-  const std::vector<std::string> base = {"simulation.integrator=\"" + integrator + "\"",
-                                         std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"),
-                                         "simulation.max_overlap=0.95"};
+  const std::vector<std::string> base = {
+      "simulation.integrator=\"" + integrator + "\"",
+      std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"), "simulation.max_overlap=0.95"};
   const long steps = integrator == "gear" ? 3000 : sample_steps();
   auto with = [&](std::vector<std::string> v) {
     v.insert(v.end(), base.begin(), base.end());
@@ -44,19 +44,24 @@ TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread 
   const std::uint64_t ref = run_sample(with({}), steps);
   std::map<std::string, std::uint64_t> got;
   for (int t : {1, 2, 4}) {
-    got["tbb x" + std::to_string(t)] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=" + std::to_string(t)}), steps);
+    got["tbb x" + std::to_string(t)] =
+        run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=" + std::to_string(t)}), steps);
     got["openmp x" + std::to_string(t)] =
         run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=" + std::to_string(t)}), steps);
   }
   got["tbb x2 pair-twice"] =
       run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.force_mode=\"pair-twice\""}), steps);
   got["serial pair-twice"] = run_sample(with({"parallel.force_mode=\"pair-twice\""}), steps);
-  got["openmp x2 dynamic,1"] =
-      run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=2", "parallel.schedule=\"dynamic\"", "parallel.chunk=1"}), steps);
-  got["tbb x2 simple"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"simple\"", "parallel.grain=32"}), steps);
-  got["tbb x2 affinity concurrent"] = run_sample(
-      with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"affinity\"", "neighbours.cell_insertion=\"concurrent\""}),
+  got["openmp x2 dynamic,1"] = run_sample(
+      with({"parallel.backend=\"openmp\"", "parallel.threads=2", "parallel.schedule=\"dynamic\"", "parallel.chunk=1"}),
       steps);
+  got["tbb x2 simple"] = run_sample(
+      with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"simple\"", "parallel.grain=32"}),
+      steps);
+  got["tbb x2 affinity concurrent"] =
+      run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.partitioner=\"affinity\"",
+                       "neighbours.cell_insertion=\"concurrent\""}),
+                 steps);
   got["serial verlet-list"] = run_sample(with({"simulation.detector=\"verlet-list\""}), steps);
   for (auto& [name, h] : got) {
     CAPTURE(integrator, name, io::hex64(ref), io::hex64(h));
@@ -87,7 +92,8 @@ grain = 16
 partitioner = "simple"
 schedule = "dynamic"
 chunk = 1
-)", testkit::backend_overrides(backend, 2));
+)",
+                                   testkit::backend_overrides(backend, 2));
   std::map<std::uint64_t, int> hashes;
   for (int r = 0; r < 100; ++r) {
     auto sim = testkit::simulation(c);
@@ -135,17 +141,19 @@ TEST_CASE("the AVX2 and the baseline kernels give one hash", "[parallel][simd]")
   const std::string mode = GENERATE("slots", "pair-twice");
   const std::string energy = GENERATE("true", "false");
   auto run = [&](const std::string& simd) {
-    const std::vector<std::string> ov = {"simulation.integrator=\"" + integrator + "\"",
-                                         std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"),
-                                         "simulation.max_overlap=0.95", "parallel.force_mode=\"" + mode + "\"",
-                                         "simulation.energy_budget=" + energy, "parallel.simd=\"" + simd + "\""};
-    const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml",
-                                 [&] {
-                                   auto v = ov;
-                                   v.push_back("shaking.start_steps=500");
-                                   v.push_back("output.vtk=false");
-                                   return v;
-                                 }());
+    const std::vector<std::string> ov = {
+        "simulation.integrator=\"" + integrator + "\"",
+        std::string("simulation.dt_fraction=") + (integrator == "gear" ? "0.02" : "0.1"),
+        "simulation.max_overlap=0.95",
+        "parallel.force_mode=\"" + mode + "\"",
+        "simulation.energy_budget=" + energy,
+        "parallel.simd=\"" + simd + "\""};
+    const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut.toml", [&] {
+      auto v = ov;
+      v.push_back("shaking.start_steps=500");
+      v.push_back("output.vtk=false");
+      return v;
+    }());
     auto sim = testkit::simulation(c);
     REQUIRE(std::string(sim->kernels_name()) == simd);
     testkit::run(*sim, 1500);

@@ -8,11 +8,11 @@
 #include <string>
 #include <thread>
 
-#include "engine/executor.hpp"
+#include "engine/core/executor.hpp"
 
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "race";
-  grainflow::ParallelConfig cfg;
+  grainflow::ExecutorOptions cfg;
   cfg.backend = grainflow::BackendKind::tbb;
   cfg.threads = 2;
   auto exec = grainflow::make_executor(cfg);
@@ -28,8 +28,10 @@ int main(int argc, char** argv) {
       }
       // Long enough per block that the second thread takes blocks too.
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
-      if (mode == "race") ++plain;
-      else atomic.fetch_add(1, std::memory_order_relaxed);
+      if (mode == "race")
+        ++plain;
+      else
+        atomic.fetch_add(1, std::memory_order_relaxed);
     });
   });
   std::printf("tsan_canary %s: %d threads ran blocks, plain=%d atomic=%d\n", mode.c_str(), threads_seen.load(), plain,

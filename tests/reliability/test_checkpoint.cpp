@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "testkit.hpp"
 
@@ -85,24 +85,27 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
 std::string first_difference(Simulation& a, Simulation& b) {
   const auto &p = a.particles(), &q = b.particles();
   const std::pair<const char*, std::pair<const std::vector<Vec<2>>*, const std::vector<Vec<2>>*>> vecs[] = {
-      {"x", {&p.x, &q.x}},   {"v", {&p.v, &q.v}},   {"d2", {&p.d2, &q.d2}}, {"d3", {&p.d3, &q.d3}},
+      {"x", {&p.x, &q.x}},    {"v", {&p.v, &q.v}},    {"d2", {&p.d2, &q.d2}}, {"d3", {&p.d3, &q.d3}},
       {"d4", {&p.d4, &q.d4}}, {"d5", {&p.d5, &q.d5}}, {"f", {&p.f, &q.f}}};
   for (auto& [name, ab] : vecs)
     if (!same_bits(*ab.first, *ab.second)) return name;
   const std::pair<const char*, std::pair<const std::vector<double>*, const std::vector<double>*>> scal[] = {
-      {"q", {&p.q, &q.q}},     {"w", {&p.w, &q.w}},         {"q2", {&p.q2, &q.q2}},         {"q3", {&p.q3, &q.q3}},
-      {"q4", {&p.q4, &q.q4}},  {"q5", {&p.q5, &q.q5}},      {"tau", {&p.tau, &q.tau}},      {"radius", {&p.radius, &q.radius}},
+      {"q", {&p.q, &q.q}},          {"w", {&p.w, &q.w}},
+      {"q2", {&p.q2, &q.q2}},       {"q3", {&p.q3, &q.q3}},
+      {"q4", {&p.q4, &q.q4}},       {"q5", {&p.q5, &q.q5}},
+      {"tau", {&p.tau, &q.tau}},    {"radius", {&p.radius, &q.radius}},
       {"mass", {&p.mass, &q.mass}}, {"inertia", {&p.inertia, &q.inertia}}};
   for (auto& [name, ab] : scal)
     if (!same_bits(*ab.first, *ab.second)) return name;
   if (!same_bits(p.type, q.type)) return "type";
   if (!same_bits(a.pairs().row, b.pairs().row)) return "pairs.row";
   if (!same_bits(a.pairs().partner, b.pairs().partner)) return "pairs.partner";
-  if (!same_bits(a.pairs().spring_old, b.pairs().spring_old)) return "pairs.spring_old";
-  if (!same_bits(a.wall_springs(), b.wall_springs())) return "wall_springs";
+  if (!same_bits(a.pairs().history_old, b.pairs().history_old)) return "pairs.history_old";
+  if (!same_bits(a.wall_history(), b.wall_history())) return "wall_history";
   if (!same_bits(a.reference_positions(), b.reference_positions())) return "reference_positions";
   const DynamicState &s = a.dynamic_state(), &t = b.dynamic_state();
-  if (s.step != t.step || s.steps_since_rebuild != t.steps_since_rebuild || s.rebuilds != t.rebuilds) return "step counters";
+  if (s.step != t.step || s.steps_since_rebuild != t.steps_since_rebuild || s.rebuilds != t.rebuilds)
+    return "step counters";
   if (std::memcmp(&s.time, &t.time, sizeof s.time) != 0) return "time";
   if (std::memcmp(&s.energy, &t.energy, sizeof s.energy) != 0) return "energy budget";
   if (!same_bits(a.convection().vx, b.convection().vx) || !same_bits(a.convection().vy, b.convection().vy) ||
@@ -234,9 +237,7 @@ TEST_CASE("checkpoints: the newest two are kept, damaged ones are rejected by na
     write_bytes(files[0], "");
     expect_error(files[0], "bad header");
   }
-  SECTION("missing directory") {
-    CHECK_THROWS_AS(io::load_newest_checkpoint(dir.path + "/nope", {}), CheckpointError);
-  }
+  SECTION("missing directory") { CHECK_THROWS_AS(io::load_newest_checkpoint(dir.path + "/nope", {}), CheckpointError); }
 }
 
 TEST_CASE("checkpoints that would be unsafe to run on are refused", "[checkpoint]") {
@@ -290,5 +291,6 @@ TEST_CASE("particle CSV text: good files parse, bad ones name the line", "[csv]"
   CHECK(error_of("x,y,radius\n1,2,big\n") == "beds.csv:2: column 'radius' has bad value 'big'");
   CHECK(error_of("x,y,radius\n1,2,1e999\n") == "beds.csv:2: column 'radius' has bad value '1e999'");
   CHECK(error_of("x,y,radius\n1,2,-1\n").rfind("beds.csv:2: column 'radius' has bad value", 0) == 0);
-  CHECK(error_of(std::string("x,y,radius\n1,2,1\0junk\n", 22)).rfind("beds.csv:2: column 'radius' has bad value", 0) == 0);
+  CHECK(error_of(std::string("x,y,radius\n1,2,1\0junk\n", 22)).rfind("beds.csv:2: column 'radius' has bad value", 0) ==
+        0);
 }

@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "engine/errors.hpp"
+#include "engine/core/errors.hpp"
 #include "testkit.hpp"
 
 using namespace grainflow;
@@ -49,11 +49,13 @@ TEST_CASE("inputs that made toml++ 3.3 reach unreachable code are rejected clean
 
 TEST_CASE("non-ASCII text is still accepted in comments and string values", "[inputs]") {
   const Config c = parse_config(
-      "# r\xc3\xa9glage\n[particles]  # grains \xc2\xa7\nfile = \"b\xc3\xa9ton.csv\"\n[gravity]\nvector = [\n  0.0,\n  -1.0,\n]\n",
+      "# r\xc3\xa9glage\n[particles]  # grains \xc2\xa7\nfile = \"b\xc3\xa9ton.csv\"\n[gravity]\nvector = [\n  0.0,\n  "
+      "-1.0,\n]\n",
       "in.toml");
   CHECK(c.particles.file == "b\xc3\xa9ton.csv");
   CHECK(c.gravity[1] == -1.0);
-  CHECK(error_of("[particles]\nlayout = 'r\xc3\xa9seau'\n").find("must be one of lattice, random") != std::string::npos);
+  CHECK(error_of("[particles]\nlayout = 'r\xc3\xa9seau'\n").find("must be one of lattice, random") !=
+        std::string::npos);
   // Positions are reported as file:line:column.
   CHECK(error_of("[particles]\ncount = 3\n\xc3\xad = 1\n") ==
         "in.toml:3:1: non-ASCII character outside a comment or a string value");

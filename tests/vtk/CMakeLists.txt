@@ -5,7 +5,7 @@ find_package(VTK REQUIRED COMPONENTS CommonCore CommonDataModel IOXML IOXMLParse
 
 add_executable(test_vtk test_vtk_series.cpp)
 target_link_libraries(test_vtk PRIVATE
-  grainflow::vtk grainflow_catch_main
+  grainflow::vtk grainflow_catch_main grainflow_flags
   VTK::CommonCore VTK::CommonDataModel VTK::IOXML VTK::IOXMLParser)
 add_test(NAME vtk_roundtrip COMMAND test_vtk)
 set_tests_properties(vtk_roundtrip PROPERTIES LABELS "unit;tsan")

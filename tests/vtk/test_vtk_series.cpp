@@ -1,7 +1,7 @@
 // Tests of grainflow_vtk: .vtp/.vti round trips through the VTK readers, .pvd collections,
 // the async writer and its error reporting.
-#include <catch2/catch.hpp>
 #include <unistd.h>
+#include <catch2/catch.hpp>
 
 #include <cmath>
 #include <cstdlib>
@@ -32,8 +32,7 @@ using namespace grainflow::io;
 namespace {
 
 fs::path fresh_dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() /
-                     ("grainflow_vtk_" + std::to_string(::getpid()) + "_" + name);
+  const fs::path d = fs::temp_directory_path() / ("grainflow_vtk_" + std::to_string(::getpid()) + "_" + name);
   fs::remove_all(d);
   fs::create_directories(d);
   return d;
@@ -206,8 +205,7 @@ TEST_CASE("writers reject bad frames and report write failures", "[vtk]") {
     const Frame big = random_frame(20000, 0, 2);
     const fs::path full = dir / "full.vtp";
     fs::create_symlink("/dev/full", full.string() + ".tmp");
-    REQUIRE_THROWS_WITH(write_grains_vtp(full.string(), big),
-                        Catch::StartsWith("cannot write " + full.string()));
+    REQUIRE_THROWS_WITH(write_grains_vtp(full.string(), big), Catch::StartsWith("cannot write " + full.string()));
     REQUIRE_FALSE(fs::exists(full));
   }
   fs::remove_all(dir);
@@ -315,7 +313,6 @@ TEST_CASE("velocity field .vti reads back with its dimensions and values", "[vtk
     REQUIRE(v->GetComponent(k, 2) == 0.0);
   }
   check_array(img->GetCellData()->GetArray("samples"), n);
-  REQUIRE_THROWS_AS(write_velocity_field_vti(p.string(), nx, ny, 0, 0, 1, 1, vx, vy, {}),
-                    std::invalid_argument);
+  REQUIRE_THROWS_AS(write_velocity_field_vti(p.string(), nx, ny, 0, 0, 1, 1, vx, vy, {}), std::invalid_argument);
   fs::remove_all(dir);
 }

@@ -1,6 +1,8 @@
 // VTK XML writers (atomic tmp + rename), .pvd collections, and the background series writer.
 #include "engine/io/vtk/vtk_series.hpp"
 
+#include "engine/core/atomic_file.hpp"
+
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -46,9 +48,8 @@ using Vec3s = std::vector<std::array<double, 3>>;
 
 void check_size(std::size_t expected, std::size_t got, const char* what) {
   if (got != expected)
-    throw std::invalid_argument(std::string("frame array '") + what + "' has " +
-                                std::to_string(got) + " entries, expected " +
-                                std::to_string(expected));
+    throw std::invalid_argument(std::string("frame array '") + what + "' has " + std::to_string(got) +
+                                " entries, expected " + std::to_string(expected));
 }
 
 // Receives the writer's ErrorEvents, so VTK does not print them and we can report them.
@@ -59,8 +60,7 @@ class ErrorCatcher : public vtkCommand {
     if (data == nullptr || !message.empty()) return;
     message = static_cast<const char*>(data);
     if (auto p = message.find("): "); p != std::string::npos) message.erase(0, p + 3);
-    while (!message.empty() && std::isspace(static_cast<unsigned char>(message.back())))
-      message.pop_back();
+    while (!message.empty() && std::isspace(static_cast<unsigned char>(message.back()))) message.pop_back();
   }
   std::string message;
 };
@@ -82,9 +82,8 @@ void write_xml(vtkXMLWriter* writer, vtkDataObject* data, const std::string& pat
   std::error_code ec;
   if (ok != 1 || code != vtkErrorCode::NoError || !catcher->message.empty()) {
     fs::remove(tmp, ec);
-    std::string reason = code != vtkErrorCode::NoError
-                             ? vtkErrorCode::GetStringFromErrorCode(code)
-                             : std::string("vtkXMLWriter::Write failed");
+    std::string reason = code != vtkErrorCode::NoError ? vtkErrorCode::GetStringFromErrorCode(code)
+                                                       : std::string("vtkXMLWriter::Write failed");
     if (!catcher->message.empty()) reason += " (" + catcher->message + ")";
     fail(path, reason);
   }
@@ -118,8 +117,7 @@ vtkSmartPointer<vtkDoubleArray> make_vec3(const char* name, const Vec3s& values)
   a->SetName(name);
   a->SetNumberOfComponents(3);
   a->SetNumberOfTuples(static_cast<vtkIdType>(values.size()));
-  for (std::size_t k = 0; k < values.size(); ++k)
-    a->SetTypedTuple(static_cast<vtkIdType>(k), values[k].data());
+  for (std::size_t k = 0; k < values.size(); ++k) a->SetTypedTuple(static_cast<vtkIdType>(k), values[k].data());
   return a;
 }
 
@@ -132,31 +130,6 @@ void add_time(vtkDataObject* data, const Frame& frame) {
 void write_poly(const std::string& path, vtkPolyData* poly) {
   auto writer = vtkSmartPointer<vtkXMLPolyDataWriter>::New();
   write_xml(writer, poly, path);
-}
-
-// Writes text to path via path.tmp, fflush + fsync, rename, then fsyncs the directory.
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) fail(path, std::strerror(errno));
-  bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
-  ok = ok && std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
-  const int err = errno;
-  ok = (std::fclose(f) == 0) && ok;
-  if (!ok) {
-    std::remove(tmp.c_str());
-    fail(path, std::strerror(err != 0 ? err : errno));
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int rename_err = errno;
-    std::remove(tmp.c_str());
-    fail(path, std::strerror(rename_err));
-  }
-  const std::string dir = fs::path(path).parent_path().string();
-  if (int fd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY); fd >= 0) {
-    ::fsync(fd);  // best effort: makes the rename durable
-    ::close(fd);
-  }
 }
 
 // Value of attribute name="..." inside one XML tag, or false when absent.
@@ -255,9 +228,9 @@ void write_contacts_vtp(const std::string& path, const Frame& frame) {
   write_poly(path, poly);
 }
 
-void write_velocity_field_vti(const std::string& path, int nx, int ny, double x0, double y0,
-                              double dx, double dy, const std::vector<double>& vx,
-                              const std::vector<double>& vy, const std::vector<double>& count) {
+void write_velocity_field_vti(const std::string& path, int nx, int ny, double x0, double y0, double dx, double dy,
+                              const std::vector<double>& vx, const std::vector<double>& vy,
+                              const std::vector<double>& count) {
   if (nx <= 0 || ny <= 0 || !(dx > 0.0) || !(dy > 0.0))
     throw std::invalid_argument("velocity field needs nx, ny, dx, dy > 0");
   const auto cells = static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny);
@@ -318,8 +291,7 @@ void PvdCollection::load_existing() {
   if (!in) return;  // nothing to resume
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   std::vector<Entry> loaded;
-  for (auto pos = text.find("<DataSet"); pos != std::string::npos;
-       pos = text.find("<DataSet", pos + 1)) {
+  for (auto pos = text.find("<DataSet"); pos != std::string::npos; pos = text.find("<DataSet", pos + 1)) {
     const auto end = text.find('>', pos);
     const std::string tag = text.substr(pos, end == std::string::npos ? end : end - pos);
     std::string time, file;
@@ -347,8 +319,7 @@ void PvdCollection::write_pvd_(const std::vector<Entry>& entries) const {
   char time[40];
   for (const Entry& e : entries) {
     std::snprintf(time, sizeof time, "%.17g", e.time);
-    text += std::string("    <DataSet timestep=\"") + time + "\" group=\"\" part=\"0\" file=\"" +
-            e.file + "\"/>\n";
+    text += std::string("    <DataSet timestep=\"") + time + "\" group=\"\" part=\"0\" file=\"" + e.file + "\"/>\n";
   }
   text += "  </Collection>\n</VTKFile>\n";
   std::error_code ec;
@@ -369,8 +340,7 @@ void SeriesWriter::write(const Frame& frame) {
   try {
     write_grains_vtp(grains_.add(frame.step, frame.time), frame);
     if (options_.write_box) write_box_vtp(box_.add(frame.step, frame.time), frame);
-    if (options_.write_contacts)
-      write_contacts_vtp(contacts_.add(frame.step, frame.time), frame);
+    if (options_.write_contacts) write_contacts_vtp(contacts_.add(frame.step, frame.time), frame);
   } catch (...) {
     grains_.discard_pending();
     box_.discard_pending();
@@ -392,9 +362,7 @@ void SeriesWriter::resume_after(double time) {
 // ---------------------------------------------------------------------------------------------
 
 AsyncSeriesWriter::AsyncSeriesWriter(SeriesWriter writer, std::size_t capacity)
-    : writer_(std::move(writer)),
-      capacity_(std::max<std::size_t>(capacity, 1)),
-      thread_([this] { run_(); }) {}
+    : writer_(std::move(writer)), capacity_(std::max<std::size_t>(capacity, 1)), thread_([this] { run_(); }) {}
 
 AsyncSeriesWriter::~AsyncSeriesWriter() {
   {

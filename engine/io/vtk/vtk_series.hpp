@@ -26,9 +26,9 @@ void write_contacts_vtp(const std::string& path, const Frame& frame);
 
 // nx*ny bins as CELL data of a vtkImageData: bin (ix, iy) = [x0+ix*dx, x0+(ix+1)*dx) x [...],
 // stored at index ix + nx*iy. vx, vy are the (already averaged) bin velocities, count the samples.
-void write_velocity_field_vti(const std::string& path, int nx, int ny, double x0, double y0,
-                              double dx, double dy, const std::vector<double>& vx,
-                              const std::vector<double>& vy, const std::vector<double>& count);
+void write_velocity_field_vti(const std::string& path, int nx, int ny, double x0, double y0, double dx, double dy,
+                              const std::vector<double>& vx, const std::vector<double>& vy,
+                              const std::vector<double>& count);
 
 // One ParaView .pvd collection dir/<stream>.pvd; frame k is dir/<stream>/<stream>_00000k.vtp.
 class PvdCollection {

@@ -1,0 +1,108 @@
+// The vocabulary every contact law speaks: the geometry of one contact in D dimensions, what a
+// law returns for it, and the lever-arm torques. A law is a small value type (the pattern of
+// HOOMD-blue's EvaluatorPair*):
+//
+//   struct Law {
+//     static constexpr const char* name;                 // registry name (material.law)
+//     struct Params;                                     // the law's parameters
+//     template <int D> struct History;                   // per-contact memory, POD of doubles
+//     struct PairConstants;                              // per-pair constants, cached at rebuild
+//     static PairConstants pair_constants(const Params&, double m_eff);
+//     template <int D> static ContactForce<D> evaluate(const Params&, const PairConstants&,
+//         const ContactGeometry<D>&, const History<D>& old, History<D>& next, double dt);
+//     static double contact_time(const Params&, double m_eff);        // the time-step choice
+//     static double elastic_normal_force(const Params&, double delta);  // energy budget
+//     template <int D> static double tangential_energy(const Params&, const History<D>&);
+//     template <int D> static double stored_energy(const Params&, double delta, const History<D>&);
+//   };
+//
+// The engine's pair and wall loops are templates over the law; nothing outside the law knows
+// its form. Side i is the lower id of a pair, or the grain of a wall contact (side j = wall).
+#pragma once
+
+#include <cstddef>
+
+#include "engine/core/vec.hpp"
+
+namespace grainflow {
+
+// Rotation of the pair in the form the tangential velocity needs: 2D, w_i r_i + w_j r_j (about
+// z); 3D, the vector r_i w_i + r_j w_j.
+template <int D>
+struct ContactSpin;
+template <>
+struct ContactSpin<2> {
+  double s;
+};
+template <>
+struct ContactSpin<3> {
+  double s[3];
+};
+
+template <int D>
+struct ContactGeometry {
+  double n[D];   // unit normal pointing from j to i
+  double delta;  // overlap (> 0 in contact)
+  double dv[D];  // v_i - v_j
+  ContactSpin<D> spin;
+};
+
+template <int D>
+struct ContactForce {
+  double f[D];   // force on side i (side j receives -f)
+  double ft[D];  // its tangential part
+  double fn;     // normal force magnitude (>= 0)
+  bool sliding;  // Coulomb cap active
+};
+
+// Normal component of the relative velocity, v_rel . n (the overlap grows at -vn).
+template <int D>
+__attribute__((always_inline)) inline double normal_velocity(const ContactGeometry<D>& g) {
+  double vn = g.dv[0] * g.n[0];
+  for (int c = 1; c < D; ++c) vn += g.dv[c] * g.n[c];
+  return vn;
+}
+
+// Tangential velocity of i's contact point relative to j's: dv - (r_i w_i + r_j w_j) x n minus
+// its normal part (rotation has no normal component). In 2D, dv + spin (n_y, -n_x) - vn n.
+template <int D>
+__attribute__((always_inline)) inline void tangential_velocity(const ContactGeometry<D>& g, double vn, double vt[D]) {
+  if constexpr (D == 2) {
+    vt[0] = g.dv[0] + g.spin.s * g.n[1] - vn * g.n[0];
+    vt[1] = g.dv[1] - g.spin.s * g.n[0] - vn * g.n[1];
+  } else {
+    const double* s = g.spin.s;
+    const double* n = g.n;
+    vt[0] = g.dv[0] - (s[1] * n[2] - s[2] * n[1]) - vn * n[0];
+    vt[1] = g.dv[1] - (s[2] * n[0] - s[0] * n[2]) - vn * n[1];
+    vt[2] = g.dv[2] - (s[0] * n[1] - s[1] * n[0]) - vn * n[2];
+  }
+}
+
+// n x f_t, the torque per unit lever arm: side i (arm r_i) gets -(r_i c), side j -(r_j c).
+// 2D: the z component (a scalar); 3D: the vector.
+template <int D>
+struct TorqueFactor;
+template <>
+struct TorqueFactor<2> {
+  double t;
+};
+template <>
+struct TorqueFactor<3> {
+  double t[3];
+};
+
+template <int D>
+__attribute__((always_inline)) inline TorqueFactor<D> torque_factor(const double n[D], const double ft[D]) {
+  TorqueFactor<D> o;
+  if constexpr (D == 2) {
+    o.t = n[0] * ft[1] - n[1] * ft[0];
+  } else {
+    o.t[0] = n[1] * ft[2] - n[2] * ft[1];
+    o.t[1] = n[2] * ft[0] - n[0] * ft[2];
+    o.t[2] = n[0] * ft[1] - n[1] * ft[0];
+  }
+  return o;
+}
+
+}  // namespace grainflow

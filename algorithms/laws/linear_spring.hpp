@@ -1,0 +1,105 @@
+// The paper's law: linear spring-dashpot (Kelvin-Voigt) normal force clamped to repulsion,
+// Cundall-Strack tangential spring with viscous tangential damping, Coulomb cap. One
+// evaluator shared by grain-grain and grain-wall contacts.
+//   F_n = max(0, k_n delta - gamma_n v_n),  gamma_n = 2 zeta sqrt(k_n m_eff)
+//   s <- s projected onto the tangent plane + v_t dt,  F_t = -k_t s - gamma_t v_t,
+//   |F_t| <= mu F_n (on slip the spring is rescaled to carry the capped force).
+// Sources: Cundall & Strack, Geotechnique 29 (1979); Schwager & Poschel, Granular Matter 9
+// (2007) for the clamped dashpot's restitution; the paper (../shared/reference/paper.txt).
+#pragma once
+
+#include <cmath>
+
+#include "algorithms/laws/contact.hpp"
+#include "engine/core/math.hpp"
+
+namespace grainflow {
+
+struct ContactParams {
+  double kn = 1000.0;    // normal stiffness
+  double kt = 750.0;     // tangential stiffness
+  double zeta = 1.0;     // normal damping ratio: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical
+  double gamma_t = 0.0;  // tangential viscous damping coefficient (force per velocity)
+  double mu = 0.5;       // Coulomb friction coefficient
+};
+
+struct LinearSpringDashpot {
+  static constexpr const char* name = "linear";
+  using Params = ContactParams;
+  // The tangential spring elongation.
+  template <int D>
+  struct History {
+    double s[D];
+  };
+  struct PairConstants {
+    double gamma_n;  // normal damping coefficient of the pair
+  };
+
+  static PairConstants pair_constants(const Params& p, double m_eff) {
+    return {2.0 * p.zeta * std::sqrt(p.kn * m_eff)};
+  }
+
+  // Collision time of the undamped spring for an effective mass: pi / omega_0.
+  static double contact_time(const Params& p, double m_eff) { return pi / std::sqrt(p.kn / m_eff); }
+
+  // The elastic (conservative) part of the normal force; fn minus it is dissipative.
+  static double elastic_normal_force(const Params& p, double delta) { return p.kn * delta; }
+
+  template <int D>
+  static double tangential_energy(const Params& p, const History<D>& h) {
+    double s2 = h.s[0] * h.s[0];
+    for (int c = 1; c < D; ++c) s2 += h.s[c] * h.s[c];
+    return 0.5 * p.kt * s2;
+  }
+  // The change of the tangential energy from old to next (the energy budget's sliding term).
+  template <int D>
+  static double tangential_energy_change(const Params& p, const History<D>& next, const History<D>& old) {
+    double a = next.s[0] * next.s[0], b = old.s[0] * old.s[0];
+    for (int c = 1; c < D; ++c) {
+      a += next.s[c] * next.s[c];
+      b += old.s[c] * old.s[c];
+    }
+    return 0.5 * p.kt * (a - b);
+  }
+  template <int D>
+  static double stored_energy(const Params& p, double delta, const History<D>& h) {
+    double s2 = h.s[0] * h.s[0];
+    for (int c = 1; c < D; ++c) s2 += h.s[c] * h.s[c];
+    return 0.5 * p.kn * delta * delta + 0.5 * p.kt * s2;
+  }
+
+  template <int D>
+  __attribute__((always_inline)) static ContactForce<D> evaluate(const Params& p, const PairConstants& pc,
+                                                                 const ContactGeometry<D>& g, const History<D>& old,
+                                                                 History<D>& next, double dt) {
+    ContactForce<D> o;
+    const double vn = normal_velocity(g);
+    const double fn_raw = p.kn * g.delta - pc.gamma_n * vn;  // delta grows at -vn
+    o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
+    double vt[D];
+    tangential_velocity(g, vn, vt);
+    double sn = old.s[0] * g.n[0];  // rotate the history into the tangent plane
+    for (int c = 1; c < D; ++c) sn += old.s[c] * g.n[c];
+    double s[D], ft[D];
+    for (int c = 0; c < D; ++c) s[c] = (old.s[c] - sn * g.n[c]) + vt[c] * dt;
+    for (int c = 0; c < D; ++c) ft[c] = -p.kt * s[c] - p.gamma_t * vt[c];
+    const double cap = p.mu * o.fn;
+    double ft2 = ft[0] * ft[0];
+    for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
+    o.sliding = ft2 > cap * cap;
+    if (o.sliding) {
+      const double scale = cap / std::sqrt(ft2);
+      for (int c = 0; c < D; ++c) ft[c] *= scale;
+      // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
+      for (int c = 0; c < D; ++c) s[c] = p.kt > 0.0 ? (-ft[c] - p.gamma_t * vt[c]) / p.kt : 0.0;
+    }
+    for (int c = 0; c < D; ++c) {
+      next.s[c] = s[c];
+      o.ft[c] = ft[c];
+      o.f[c] = o.fn * g.n[c] + ft[c];
+    }
+    return o;
+  }
+};
+
+}  // namespace grainflow

@@ -1,0 +1,140 @@
+// The three backends behind Executor.
+#include "engine/core/executor.hpp"
+
+#include "engine/core/tsan_annotations.hpp"
+
+#include <array>
+
+#include <omp.h>
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/partitioner.h>
+#include <oneapi/tbb/task_arena.h>
+
+namespace grainflow {
+namespace {
+
+// ThreadSanitizer sync addresses of parallel_for's fork and join (engine/tsan_annotations.hpp).
+char tsan_fork = 0, tsan_join = 0;
+
+class SerialExecutor final : public Executor {
+ public:
+  void for_blocks(std::size_t n, std::size_t, LoopSite, Body body) override {
+    if (n) body(0, n);
+  }
+  BackendKind kind() const override { return BackendKind::serial; }
+  int threads() const override { return 1; }
+};
+
+class TbbExecutor final : public Executor {
+ public:
+  // global_control lifts TBB's default worker limit (cores - 1) when more threads than cores
+  // are asked for (the paper's over-subscribed points of Figures 3-4).
+  TbbExecutor(int threads, const std::string& partitioner)
+      : limit_(tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads)),
+        arena_(threads),
+        threads_(threads) {
+    if (partitioner == "simple")
+      kind_ = Part::simple;
+    else if (partitioner == "static")
+      kind_ = Part::stat;
+    else if (partitioner == "affinity")
+      kind_ = Part::affinity;
+    else
+      kind_ = Part::automatic;
+  }
+  void for_blocks(std::size_t n, std::size_t grain, LoopSite site, Body body) override {
+    if (n == 0) return;
+    if (n <= grain) return body(0, n);
+    const tbb::blocked_range<std::size_t> range(0, n, grain);
+    hb_release(&tsan_fork);
+    auto f = [&](const tbb::blocked_range<std::size_t>& r) {
+      hb_acquire(&tsan_fork);  // a global: acquiring reads nothing that the fork published
+      body(r.begin(), r.end());
+      hb_release(&tsan_join);
+    };
+    switch (kind_) {
+      case Part::simple:
+        tbb::parallel_for(range, f, tbb::simple_partitioner());
+        break;
+      case Part::stat:
+        tbb::parallel_for(range, f, tbb::static_partitioner());
+        break;
+      case Part::affinity:
+        tbb::parallel_for(range, f, affinity_[step_site(site)]);
+        break;
+      default:
+        tbb::parallel_for(range, f, tbb::auto_partitioner());
+        break;
+    }
+    hb_acquire(&tsan_join);
+  }
+  void execute(FunctionRef<void()> f) override {
+    arena_.execute([&] { f(); });
+  }
+  BackendKind kind() const override { return BackendKind::tbb; }
+  int threads() const override { return threads_; }
+
+ private:
+  enum class Part { automatic, simple, stat, affinity };
+  // The per-particle loops of the step (predict, forces, correct) share one affinity state, so
+  // the same particles stay on the same thread (and in its cache) from stage to stage.
+  static LoopSite step_site(LoopSite s) {
+    return s == site_predict || s == site_forces || s == site_correct || s == site_detect ? site_predict : s;
+  }
+  tbb::global_control limit_;
+  tbb::task_arena arena_;
+  int threads_;
+  Part kind_ = Part::automatic;
+  std::array<tbb::affinity_partitioner, site_total> affinity_;
+};
+
+class OpenMpExecutor final : public Executor {
+ public:
+  OpenMpExecutor(int threads, const std::string& schedule, int chunk) : threads_(threads) {
+    omp_sched_t kind = omp_sched_static;
+    if (schedule == "dynamic")
+      kind = omp_sched_dynamic;
+    else if (schedule == "guided")
+      kind = omp_sched_guided;
+    omp_set_schedule(kind, chunk);
+  }
+  void for_blocks(std::size_t n, std::size_t grain, LoopSite, Body body) override {
+    if (n == 0) return;
+    if (n <= grain) return body(0, n);
+    const long blocks = static_cast<long>((n + grain - 1) / grain);
+#pragma omp parallel for schedule(runtime) num_threads(threads_)
+    for (long b = 0; b < blocks; ++b) {
+      const std::size_t begin = static_cast<std::size_t>(b) * grain;
+      const std::size_t end = begin + grain < n ? begin + grain : n;
+      body(begin, end);
+    }
+  }
+  BackendKind kind() const override { return BackendKind::openmp; }
+  int threads() const override { return threads_; }
+
+ private:
+  int threads_;
+};
+
+}  // namespace
+
+const char* to_string(BackendKind b) {
+  for (const auto& [name, kind] : backend_names)
+    if (kind == b) return name;
+  return "?";
+}
+
+std::unique_ptr<Executor> make_executor(const ExecutorOptions& cfg) {
+  switch (cfg.backend) {
+    case BackendKind::tbb:
+      return std::make_unique<TbbExecutor>(cfg.threads, cfg.partitioner);
+    case BackendKind::openmp:
+      return std::make_unique<OpenMpExecutor>(cfg.threads, cfg.schedule, cfg.chunk);
+    default:
+      return std::make_unique<SerialExecutor>();
+  }
+}
+
+}  // namespace grainflow

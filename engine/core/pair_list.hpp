@@ -1,0 +1,74 @@
+// Candidate pairs as a half CSR list (row i holds partners j > i, ascending) with the contact
+// law's history of each pair, plus its transpose (for each particle the slots of the pairs in
+// which it is the higher id, in ascending partner id) used to gather forces in a fixed order,
+// and for the pair-twice force mode the full per-particle adjacency.
+//
+// The list knows nothing of the law: a slot's history is `history_stride` doubles (the law's
+// History<D>), its cached pair constants `constant_stride` doubles (the law's PairConstants).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine/core/executor.hpp"
+#include "engine/core/vec.hpp"
+
+namespace grainflow {
+
+template <int D>
+struct PairListT {
+  using V = Vec<D>;
+  // Half list.
+  std::vector<std::uint32_t> row;      // size n + 1
+  std::vector<std::uint32_t> partner;  // size slots
+  // Layout of the law's per-slot data (set once by the engine from the law).
+  std::size_t history_stride = D;
+  std::size_t constant_stride = 1;
+  // Per slot: contact state of the current step and the law's history (double-buffered:
+  // forces read history_old and write history_new, so no slot is read and written at once).
+  std::vector<std::uint8_t> active;              // written by detect
+  std::vector<std::uint8_t> sliding;             // written by forces
+  std::vector<double> history_old, history_new;  // history_stride per slot
+  std::vector<double> constants;                 // constant_stride per slot (set at rebuild)
+  std::vector<double> fn, ft2;                   // normal force and squared tangential force of the step
+  // Per slot results of the slots force mode, for the higher id's gather: the force on the
+  // lower id (+0 when not touching) and the torque on the higher id (-0 when not touching), so
+  // that adding -force and tau_hi of an open slot leaves a sum bit-for-bit unchanged.
+  std::vector<V> force;
+  std::vector<Spin<D>> tau_hi;
+  // Energy budget per slot (only when it is on): the dissipative part of the normal force
+  // (fn minus the law's elastic part), the tangential force, the normal, and the change of the
+  // law's stored tangential energy.
+  std::vector<double> bud_dn, bud_ds;
+  std::vector<V> bud_ft, bud_n;
+  // Transpose of the half list: slots whose partner is this particle, ascending lower id.
+  std::vector<std::uint32_t> in_row, in_slot;
+  // Full adjacency (pair-twice force mode only).
+  std::vector<std::uint32_t> adj_row, adj_partner, adj_slot;
+
+  std::size_t slots() const { return partner.size(); }
+  std::vector<std::uint32_t>& adj_fill_scratch() { return adj_fill_; }
+  std::size_t rows() const { return row.empty() ? 0 : row.size() - 1; }
+  double* history(std::size_t k) { return history_old.data() + history_stride * k; }
+  const double* history(std::size_t k) const { return history_old.data() + history_stride * k; }
+
+  // Sizes the per-slot arrays after row/partner were filled; the slots-mode results and the
+  // energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
+  void size_slots(bool energy, bool slot_results);
+
+ private:
+  std::vector<std::uint32_t> adj_fill_;
+};
+
+using PairList = PairListT<2>;
+
+// Copies history_old of pairs present in both lists (rows matched by particle, partners by a
+// merge of the two ascending rows); new pairs start with a zero history.
+template <int D>
+void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain);
+
+// Fills in_row / in_slot from the half list, and adj_row / adj_partner / adj_slot when full.
+template <int D>
+void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool full);
+
+}  // namespace grainflow

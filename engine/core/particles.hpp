@@ -1,0 +1,54 @@
+// Structure-of-arrays particle storage: one contiguous array per field. Index i is the
+// particle's id (particles are never reordered), so "id order" is index order. (A domain
+// decomposition will need a separate id array and ghost rows; see docs/DESIGN-NOTES.md.)
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "engine/core/math.hpp"
+#include "engine/core/vec.hpp"
+
+namespace grainflow {
+
+enum class ParticleType : std::uint8_t { grain = 0, intruder = 1 };
+
+template <int D>
+struct Particles {
+  using V = Vec<D>;
+  using S = Spin<D>;
+  // Kinematics. Gear stores the 2nd..5th time derivatives (unscaled) in d2..d5; velocity
+  // Verlet uses d2 only.
+  std::vector<V> x, v, d2, d3, d4, d5;
+  std::vector<S> q, w, q2, q3, q4, q5;  // angle, angular velocity, its derivatives
+  // Accumulated force and torque of the current step (contacts + walls + gravity).
+  std::vector<V> f;
+  std::vector<S> tau;
+  // Constant properties.
+  std::vector<double> radius, mass, inv_mass, inertia, inv_inertia;
+  std::vector<ParticleType> type;
+
+  std::size_t size() const { return x.size(); }
+
+  void add(const V& pos, const V& vel, S omega, double r, double density, ParticleType t) {
+    const V zv = V::Zero();
+    const S zs = SpinTraits<D>::zero();
+    x.push_back(pos);
+    v.push_back(vel);
+    for (auto* a : {&d2, &d3, &d4, &d5, &f}) a->push_back(zv);
+    q.push_back(zs);
+    w.push_back(omega);
+    for (auto* a : {&q2, &q3, &q4, &q5, &tau}) a->push_back(zs);
+    const double m = D == 2 ? density * pi * r * r : density * 4.0 / 3.0 * pi * r * r * r;
+    // Disk: I = m r^2 / 2; sphere: 2/5 m r^2.
+    const double inertia_factor = D == 2 ? 0.5 : 0.4;
+    radius.push_back(r);
+    mass.push_back(m);
+    inv_mass.push_back(1.0 / m);
+    inertia.push_back(inertia_factor * m * r * r);
+    inv_inertia.push_back(1.0 / (inertia_factor * m * r * r));
+    type.push_back(t);
+  }
+};
+
+}  // namespace grainflow

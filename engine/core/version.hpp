@@ -1,0 +1,8 @@
+// The library's version (the CMake project version), recorded in summaries and manifests.
+#pragma once
+
+namespace grainflow {
+
+const char* version();
+
+}  // namespace grainflow

@@ -1,0 +1,660 @@
+// Reads the TOML configuration into Config. Every key is looked up through Reader, which
+// records what it consumed; whatever is left over is reported as an unknown key.
+#include "engine/io/config.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <toml++/toml.h>
+
+#include "engine/core/errors.hpp"
+
+namespace grainflow {
+namespace {
+
+// Choice tables from the registries (name, value).
+template <std::size_t N>
+std::array<std::pair<const char*, std::string>, N> string_choices(const std::array<const char*, N>& names) {
+  std::array<std::pair<const char*, std::string>, N> out;
+  for (std::size_t k = 0; k < N; ++k) out[k] = {names[k], std::string(names[k])};
+  return out;
+}
+std::array<std::pair<const char*, IntegratorKind>, integrators.size()> integrator_choices() {
+  std::array<std::pair<const char*, IntegratorKind>, integrators.size()> out;
+  for (std::size_t k = 0; k < integrators.size(); ++k) out[k] = {integrators[k].name, integrators[k].kind};
+  return out;
+}
+std::array<std::pair<const char*, LawKind>, laws.size()> law_choices() {
+  std::array<std::pair<const char*, LawKind>, laws.size()> out;
+  for (std::size_t k = 0; k < laws.size(); ++k) out[k] = {laws[k].name, laws[k].kind};
+  return out;
+}
+
+std::string show(const toml::node& n) {
+  std::ostringstream os;
+  if (auto s = n.as_string())
+    os << '"' << s->get() << '"';
+  else if (n.is_table())
+    os << "(a table)";
+  else if (n.is_array())
+    os << "(an array)";
+  else if (auto i = n.as_integer())
+    os << i->get();
+  else if (auto f = n.as_floating_point())
+    os << f->get();
+  else if (auto b = n.as_boolean())
+    os << (b->get() ? "true" : "false");
+  else
+    os << "(a date/time)";
+  return os.str();
+}
+
+class Reader {
+ public:
+  Reader(toml::table& root, std::string source) : root_(root), source_(std::move(source)) {}
+
+  [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) const {
+    throw InputError(source_ + ": key '" + key + "' = " + value + ": " + why);
+  }
+
+  const toml::node* find(const std::string& section, const std::string& key) {
+    used_.insert(section + "." + key);
+    auto* sec = root_.get(section);
+    if (!sec) return nullptr;
+    auto* t = sec->as_table();
+    if (!t) fail(section, show(*sec), "must be a table [" + section + "]");
+    return t->get(key);
+  }
+
+  double number(const std::string& s, const std::string& k, double def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    double v;
+    if (auto f = n->as_floating_point())
+      v = f->get();
+    else if (auto i = n->as_integer())
+      v = static_cast<double>(i->get());
+    else
+      fail(s + "." + k, show(*n), "must be a number");
+    if (!std::isfinite(v)) fail(s + "." + k, show(*n), "must be finite");
+    return v;
+  }
+  long integer(const std::string& s, const std::string& k, long def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto i = n->as_integer()) return static_cast<long>(i->get());
+    fail(s + "." + k, show(*n), "must be an integer");
+  }
+  bool boolean(const std::string& s, const std::string& k, bool def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto b = n->as_boolean()) return b->get();
+    fail(s + "." + k, show(*n), "must be true or false");
+  }
+  std::string string(const std::string& s, const std::string& k, const std::string& def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    if (auto str = n->as_string()) return str->get();
+    fail(s + "." + k, show(*n), "must be a string");
+  }
+  template <class E, std::size_t N>
+  E choice(const std::string& s, const std::string& k, E def, const std::array<std::pair<const char*, E>, N>& names) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    std::string all;
+    if (auto str = n->as_string()) {
+      for (auto& [name, e] : names)
+        if (str->get() == name) return e;
+    }
+    for (auto& [name, e] : names) all += std::string(all.empty() ? "" : ", ") + name;
+    fail(s + "." + k, show(*n), "must be one of " + all);
+  }
+  std::array<double, 2> vec2(const std::string& s, const std::string& k, std::array<double, 2> def) {
+    const auto* n = find(s, k);
+    if (!n) return def;
+    auto* a = n->as_array();
+    if (!a || a->size() != 2) fail(s + "." + k, show(*n), "must be an array of 2 numbers");
+    std::array<double, 2> out{};
+    for (std::size_t i = 0; i < 2; ++i) {
+      const auto& e = *a->get(i);
+      if (auto f = e.as_floating_point())
+        out[i] = f->get();
+      else if (auto in = e.as_integer())
+        out[i] = static_cast<double>(in->get());
+      else
+        fail(s + "." + k, show(*n), "must be an array of 2 numbers");
+      if (!std::isfinite(out[i])) fail(s + "." + k, show(*n), "must be finite");
+    }
+    return out;
+  }
+
+  void reject_unknown() const {
+    for (auto& [sec, node] : root_) {
+      const std::string s(sec.str());
+      auto* t = node.as_table();
+      if (!t) fail(s, show(node), "unknown top-level key (expected a [section])");
+      bool known_section = false;
+      for (auto& u : used_)
+        if (u.rfind(s + ".", 0) == 0) known_section = true;
+      if (!known_section) throw InputError(source_ + ": unknown section [" + s + "]");
+      for (auto& [key, val] : *t) {
+        const std::string full = s + "." + std::string(key.str());
+        if (!used_.count(full)) fail(full, show(val), "unknown key");
+      }
+    }
+  }
+
+ private:
+  toml::table& root_;
+  std::string source_;
+  std::set<std::string> used_;
+};
+
+// Checks with the key and value in the message.
+struct Check {
+  const Reader& r;
+  void positive(const char* key, double v) const {
+    if (!(v > 0)) r.fail(key, fmt(v), "must be > 0");
+  }
+  void non_negative(const char* key, double v) const {
+    if (!(v >= 0)) r.fail(key, fmt(v), "must be >= 0");
+  }
+  void below(const char* key, double v, double hi) const {
+    if (!(v < hi)) r.fail(key, fmt(v), "must be < " + fmt(hi));
+  }
+  static std::string fmt(double v) {  // shortest text that reads back as v: -0.1, not -0.10000000000000001
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+  }
+};
+
+// toml++ 3.3 (Debian 12) reaches __builtin_unreachable() when it asks whether some non-ASCII
+// characters (U+00A1..U+0499, U+FC26..U+FEFE) are whitespace, which it does outside strings,
+// in quoted keys and after a line-ending backslash (upstream issues 190, 295). TOML allows
+// non-ASCII only in comments and strings, and no grainflow key is non-ASCII, so before parsing
+// we accept it only in comments and single-line string values, and reject it elsewhere.
+void reject_unsafe_non_ascii(const std::string& text, const std::string& source) {
+  enum { normal, comment, basic, literal, ml_basic, ml_literal } state = normal;
+  bool value = false;  // after '=' on this line: a string here is a value, not a key
+  int braces = 0;      // inside an inline table, keys follow '{' and ','
+  int brackets = 0;    // inside an array value (which may span lines)
+  char last = 0;       // the last non-blank character on this line outside strings (0: none)
+  bool bare = false;   // inside a bare value (number, boolean, date), which toml++ scans to a terminator
+  long line = 1, col = 0;
+  for (std::size_t k = 0; k < text.size(); ++k) {
+    const char ch = text[k];
+    ++col;
+    if (ch == '\n') {
+      ++line;
+      col = 0;
+      if (state == comment || state == basic || state == literal) state = normal;
+      if (state == normal) value = brackets > 0 && braces == 0;
+      last = 0;
+      bare = false;
+      continue;
+    }
+    const bool high = static_cast<unsigned char>(ch) >= 0x80;
+    auto starts = [&](const char* three) { return text.compare(k, 3, three) == 0; };
+    switch (state) {
+      case normal: {
+        if (high)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character outside a comment or a string value");
+        // A quote opens a string only where TOML has one: toml++ scans a bare value such as
+        // 1"x" or 0.0['x' up to a terminator, so no string starts inside it.
+        const bool blank = ch == ' ' || ch == '\t' || ch == '\r';
+        if (bare) {
+          if (!(blank || ch == ']' || ch == '}' || ch == ',' || ch == '#')) {
+            last = ch;
+            break;
+          }
+          bare = false;
+        }
+        const bool value_start = value && (last == '=' || last == '[' || last == ',');
+        const bool string_here = last == 0 || last == '=' || last == '[' || last == ',' || last == '{' || last == '.';
+        if (!blank) last = ch;
+        if (ch == '#')
+          state = comment;
+        else if ((ch == '"' || ch == '\'') && !string_here)
+          break;
+        else if (ch == '=')
+          value = true;
+        else if (ch == '{')
+          ++braces, value = false;
+        else if (ch == '}')
+          braces -= braces > 0;
+        else if (ch == '[' && value)
+          ++brackets;
+        else if (ch == ']' && brackets > 0)
+          --brackets;
+        else if (ch == ',' && braces > 0)
+          value = false;
+        else if (starts("\"\"\""))
+          state = ml_basic, k += 2, col += 2;
+        else if (starts("'''"))
+          state = ml_literal, k += 2, col += 2;
+        else if (ch == '"')
+          state = basic;
+        else if (ch == '\'')
+          state = literal;
+        else if (value_start && !blank && ch != '[' && ch != ']')
+          bare = true;
+        break;
+      }
+      case comment:
+        break;
+      case basic:
+      case literal:
+        if (high && !value)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character in a quoted key");
+        if (state == basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n')
+          ++k, ++col;  // escaped
+        else if ((state == basic && ch == '"') || (state == literal && ch == '\''))
+          state = normal, last = ch;
+        break;
+      case ml_basic:
+      case ml_literal:
+        if (high)
+          throw InputError(source + ":" + std::to_string(line) + ":" + std::to_string(col) +
+                           ": non-ASCII character in a multi-line string (use a single-line string)");
+        if (state == ml_basic && ch == '\\' && k + 1 < text.size() && text[k + 1] != '\n')
+          ++k, ++col;
+        else if ((state == ml_basic && starts("\"\"\"")) || (state == ml_literal && starts("'''")))
+          state = normal, last = ch, k += 2, col += 2;
+        break;
+    }
+  }
+}
+
+void apply_override(toml::table& root, const std::string& item, const std::string& source) {
+  const auto eq = item.find('=');
+  const auto dot = item.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq)
+    throw InputError("--set '" + item + "': expected section.key=value");
+  const std::string section = item.substr(0, dot), key = item.substr(dot + 1, eq - dot - 1),
+                    value = item.substr(eq + 1);
+  if (section.empty() || key.empty()) throw InputError("--set '" + item + "': expected section.key=value");
+  toml::table parsed;
+  reject_unsafe_non_ascii("v = " + value, "--set '" + item + "'");
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    parsed = toml::table{{"v", value}};  // a bare word is a string
+  }
+  auto* sec = root.get(section);
+  if (!sec) {
+    root.insert(section, toml::table{});
+    sec = root.get(section);
+  }
+  if (!sec->is_table()) throw InputError(source + ": --set " + item + ": '" + section + "' is not a section");
+  sec->as_table()->insert_or_assign(key, *parsed.get("v"));
+}
+
+}  // namespace
+
+Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
+  toml::table root;
+  reject_unsafe_non_ascii(text, source);
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    const auto& b = e.source().begin;
+    throw InputError(source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) +
+                     ": malformed TOML: " + std::string(e.description()));
+  }
+  for (auto& o : overrides) apply_override(root, o, source);
+
+  for (auto& [sec, node] : root) {
+    static const std::set<std::string> sections = {"simulation", "particles", "material", "walls",
+                                                   "box",        "shaking",   "gravity",  "neighbours",
+                                                   "parallel",   "output",    "observe"};
+    if (!sections.count(std::string(sec.str())))
+      throw InputError(source + ": unknown section [" + std::string(sec.str()) + "]");
+  }
+  Config c;
+  c.source = source;
+  Reader r(root, source);
+  Check ck{r};
+
+  auto& sim = c.simulation;
+  sim.steps = r.integer("simulation", "steps", sim.steps);
+  if (sim.steps < 0) r.fail("simulation.steps", std::to_string(sim.steps), "must be >= 0");
+  sim.dt = r.number("simulation", "dt", sim.dt);
+  if (r.find("simulation", "dt") && !(sim.dt > 0)) ck.positive("simulation.dt", sim.dt);
+  sim.dt_fraction = r.number("simulation", "dt_fraction", sim.dt_fraction);
+  if (r.find("simulation", "dt_fraction")) ck.positive("simulation.dt_fraction", sim.dt_fraction);
+  sim.allow_large_dt = r.boolean("simulation", "allow_large_dt", sim.allow_large_dt);
+  sim.integrator = r.choice("simulation", "integrator", sim.integrator, integrator_choices());
+  sim.detector = r.choice("simulation", "detector", sim.detector, detector_names);
+  if (sim.dt_fraction < 0) sim.dt_fraction = integrator_info(sim.integrator).default_dt_fraction;
+  sim.trace_every = r.integer("simulation", "trace_every", sim.trace_every);
+  if (sim.trace_every < 1) r.fail("simulation.trace_every", std::to_string(sim.trace_every), "must be >= 1");
+  sim.energy_budget = r.boolean("simulation", "energy_budget", sim.energy_budget);
+  sim.max_overlap = r.number("simulation", "max_overlap", sim.max_overlap);
+  ck.positive("simulation.max_overlap", sim.max_overlap);
+  sim.quiet = r.boolean("simulation", "quiet", sim.quiet);
+
+  auto& p = c.particles;
+  p.file = r.string("particles", "file", p.file);
+  p.count = r.integer("particles", "count", p.count);
+  p.radius = r.number("particles", "radius", p.radius);
+  ck.positive("particles.radius", p.radius);
+  p.polydispersity = r.number("particles", "polydispersity", p.polydispersity);
+  ck.non_negative("particles.polydispersity", p.polydispersity);
+  ck.below("particles.polydispersity", p.polydispersity, 1.0);
+  p.density = r.number("particles", "density", p.density);
+  ck.positive("particles.density", p.density);
+  p.layout = r.choice("particles", "layout", p.layout, string_choices(layout_names));
+  p.gap = r.number("particles", "gap", p.gap);
+  ck.non_negative("particles.gap", p.gap);
+  const long seed = r.integer("particles", "seed", static_cast<long>(p.seed));
+  if (seed < 0) r.fail("particles.seed", std::to_string(seed), "must be >= 0");
+  p.seed = static_cast<std::uint64_t>(seed);
+  p.velocity_spread = r.number("particles", "velocity_spread", p.velocity_spread);
+  ck.non_negative("particles.velocity_spread", p.velocity_spread);
+  p.intruder_factor = r.number("particles", "intruder_factor", p.intruder_factor);
+  ck.non_negative("particles.intruder_factor", p.intruder_factor);
+  p.max_start_overlap = r.number("particles", "max_start_overlap", p.max_start_overlap);
+  ck.non_negative("particles.max_start_overlap", p.max_start_overlap);
+  if (p.file.empty() && p.count < 1)
+    r.fail("particles.count", std::to_string(p.count), "must be >= 1 (or give particles.file)");
+
+  c.material.law = r.choice("material", "law", c.material.law, law_choices());
+  // The law's parameters from its registry row; [walls] defaults to the grain law.
+  const LawInfo& law = law_info(c.material.law);
+  auto read_law = [&](const char* sec, ContactParams def) {
+    const std::string s(sec);
+    ContactParams params = def;
+    for (std::size_t k = 0; k < law.param_count; ++k) {
+      const LawParam& lp = law.params[k];
+      double& v = params.*(lp.field);
+      v = r.number(s, lp.key, v);
+      const std::string key = s + "." + lp.key;
+      if (lp.check == LawParam::Check::positive)
+        ck.positive(key.c_str(), v);
+      else
+        ck.non_negative(key.c_str(), v);
+    }
+    return params;
+  };
+  c.material.grain = read_law("material", ContactParams{});
+  c.material.wall = read_law("walls", c.material.grain);
+
+  auto& b = c.box;
+  b.width = r.number("box", "width", b.width);
+  ck.positive("box.width", b.width);
+  b.height = r.number("box", "height", b.height);
+  ck.positive("box.height", b.height);
+  b.walls[0] = r.boolean("box", "bottom", b.walls[0]);
+  b.walls[1] = r.boolean("box", "top", b.walls[1]);
+  b.walls[2] = r.boolean("box", "left", b.walls[2]);
+  b.walls[3] = r.boolean("box", "right", b.walls[3]);
+
+  auto& sh = c.shaking;
+  sh.gamma = r.number("shaking", "gamma", sh.gamma);
+  ck.non_negative("shaking.gamma", sh.gamma);
+  const bool has_amp = r.find("shaking", "amplitude") != nullptr;
+  sh.amplitude = r.number("shaking", "amplitude", sh.amplitude);
+  if (has_amp) ck.non_negative("shaking.amplitude", sh.amplitude);
+  if (has_amp && r.find("shaking", "gamma"))
+    r.fail("shaking.amplitude", Check::fmt(sh.amplitude), "give either shaking.gamma or shaking.amplitude, not both");
+  sh.period = r.number("shaking", "period", sh.period);
+  ck.non_negative("shaking.period", sh.period);
+  sh.period_steps = r.integer("shaking", "period_steps", sh.period_steps);
+  if (sh.period_steps < 0) r.fail("shaking.period_steps", std::to_string(sh.period_steps), "must be >= 0");
+  if (sh.period > 0 && sh.period_steps > 0)
+    r.fail("shaking.period", Check::fmt(sh.period), "give either shaking.period or shaking.period_steps, not both");
+  if ((sh.gamma > 0 || sh.amplitude > 0) && sh.period == 0 && sh.period_steps == 0)
+    r.fail("shaking.period", "0", "shaking needs shaking.period or shaking.period_steps");
+  sh.start_time = r.number("shaking", "start_time", sh.start_time);
+  ck.non_negative("shaking.start_time", sh.start_time);
+  sh.start_steps = r.integer("shaking", "start_steps", sh.start_steps);
+  if (sh.start_steps < 0) r.fail("shaking.start_steps", std::to_string(sh.start_steps), "must be >= 0");
+
+  sh.start_phase = r.number("shaking", "start_phase", sh.start_phase);
+  if (!(sh.start_phase >= 0 && sh.start_phase < 1))
+    r.fail("shaking.start_phase", Check::fmt(sh.start_phase), "must be in [0, 1)");
+
+  c.gravity = r.vec2("gravity", "vector", c.gravity);
+
+  auto& nb = c.neighbours;
+  nb.skin = r.number("neighbours", "skin", nb.skin);
+  if (r.find("neighbours", "skin")) ck.non_negative("neighbours.skin", nb.skin);
+  nb.skin_fraction = r.number("neighbours", "skin_fraction", nb.skin_fraction);
+  ck.non_negative("neighbours.skin_fraction", nb.skin_fraction);
+  nb.rebuild_every = r.integer("neighbours", "rebuild_every", nb.rebuild_every);
+  if (nb.rebuild_every < 0) r.fail("neighbours.rebuild_every", std::to_string(nb.rebuild_every), "must be >= 0");
+  nb.wall_list = r.boolean("neighbours", "wall_list", nb.wall_list);
+  nb.drift = r.boolean("neighbours", "drift", nb.drift);
+  nb.insertion = r.choice("neighbours", "cell_insertion", nb.insertion, cell_insertion_names);
+
+  auto& par = c.parallel;
+  par.backend = r.choice("parallel", "backend", par.backend, backend_names);
+  par.threads = static_cast<int>(r.integer("parallel", "threads", par.threads));
+  if (par.threads < 1 || par.threads > 1024)
+    r.fail("parallel.threads", std::to_string(par.threads), "must be in 1..1024");
+  par.schedule = r.choice("parallel", "schedule", par.schedule, string_choices(schedule_names));
+  par.chunk = static_cast<int>(r.integer("parallel", "chunk", par.chunk));
+  if (par.chunk < 0) r.fail("parallel.chunk", std::to_string(par.chunk), "must be >= 0");
+  par.partitioner = r.choice("parallel", "partitioner", par.partitioner, string_choices(partitioner_names));
+  par.grain = r.integer("parallel", "grain", par.grain);
+  if (par.grain < 1) r.fail("parallel.grain", std::to_string(par.grain), "must be >= 1");
+  par.force_mode = r.choice("parallel", "force_mode", par.force_mode, force_mode_names);
+  par.simd = r.choice("parallel", "simd", par.simd, string_choices(simd_names));
+
+  auto& o = c.output;
+  o.vtk = r.boolean("output", "vtk", o.vtk);
+  o.every = r.integer("output", "every", o.every);
+  if (o.every < 0) r.fail("output.every", std::to_string(o.every), "must be >= 0");
+  o.interval = r.number("output", "interval", o.interval);
+  ck.non_negative("output.interval", o.interval);
+  o.strobe_phase = r.number("output", "strobe_phase", o.strobe_phase);
+  if (r.find("output", "strobe_phase") && !(o.strobe_phase >= 0 && o.strobe_phase < 1))
+    r.fail("output.strobe_phase", Check::fmt(o.strobe_phase), "must be in [0, 1)");
+  o.contacts = r.boolean("output", "contacts", o.contacts);
+  o.checkpoint_every = r.integer("output", "checkpoint_every", o.checkpoint_every);
+  if (o.checkpoint_every < 0) r.fail("output.checkpoint_every", std::to_string(o.checkpoint_every), "must be >= 0");
+  o.checkpoint_interval = r.number("output", "checkpoint_interval", o.checkpoint_interval);
+  ck.non_negative("output.checkpoint_interval", o.checkpoint_interval);
+  o.final_state = r.boolean("output", "final_state", o.final_state);
+
+  auto& ob = c.observe;
+  ob.convection_nx = static_cast<int>(r.integer("observe", "convection_nx", ob.convection_nx));
+  ob.convection_ny = static_cast<int>(r.integer("observe", "convection_ny", ob.convection_ny));
+  if (ob.convection_nx < 0 || ob.convection_nx > 4096)
+    r.fail("observe.convection_nx", std::to_string(ob.convection_nx), "must be in 0..4096");
+  if (ob.convection_ny < 0 || ob.convection_ny > 4096)
+    r.fail("observe.convection_ny", std::to_string(ob.convection_ny), "must be in 0..4096");
+  ob.convection_every = r.integer("observe", "convection_every", ob.convection_every);
+  if (ob.convection_every < 1) r.fail("observe.convection_every", std::to_string(ob.convection_every), "must be >= 1");
+  ob.convection_phase = r.number("observe", "convection_phase", ob.convection_phase);
+  if (r.find("observe", "convection_phase") && !(ob.convection_phase >= 0 && ob.convection_phase < 1))
+    r.fail("observe.convection_phase", Check::fmt(ob.convection_phase), "must be in [0, 1)");
+
+  r.reject_unknown();
+  std::ostringstream os;
+  os << root;
+  c.toml_text = os.str();
+  return c;
+}
+
+Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open config file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_config(ss.str(), path, overrides);
+}
+
+namespace {
+
+std::string toml_string(const std::string& v) {
+  std::string out = "\"";
+  for (const char ch : v) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+std::string toml_number(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  std::string s(buf, r.ptr);
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";  // a TOML float, not an integer
+  return s;
+}
+
+class TomlOut {
+ public:
+  void section(const char* name) { os_ << (os_.tellp() > 0 ? "\n[" : "[") << name << "]\n"; }
+  void num(const char* k, double v) { os_ << k << " = " << toml_number(v) << "\n"; }
+  void integer(const char* k, long v) { os_ << k << " = " << v << "\n"; }
+  void boolean(const char* k, bool v) { os_ << k << " = " << (v ? "true" : "false") << "\n"; }
+  void str(const char* k, const std::string& v) { os_ << k << " = " << toml_string(v) << "\n"; }
+  void comment(const std::string& text) { os_ << "# " << text << "\n"; }
+  void raw(const std::string& line) { os_ << line << "\n"; }
+  std::string text() const { return os_.str(); }
+
+ private:
+  std::ostringstream os_;
+};
+
+}  // namespace
+
+Config default_config() {
+  Config c;
+  c.simulation.dt_fraction = integrator_info(c.simulation.integrator).default_dt_fraction;
+  return c;
+}
+
+std::string config_to_toml(const Config& c) {
+  TomlOut t;
+  const auto& sim = c.simulation;
+  t.section("simulation");
+  t.integer("steps", sim.steps);
+  if (sim.dt > 0)
+    t.num("dt", sim.dt);
+  else
+    t.comment("dt unset: dt = dt_fraction * t_c");
+  t.num("dt_fraction", sim.dt_fraction);
+  t.boolean("allow_large_dt", sim.allow_large_dt);
+  t.str("integrator", to_string(sim.integrator));
+  t.str("detector", to_string(sim.detector));
+  t.integer("trace_every", sim.trace_every);
+  t.boolean("energy_budget", sim.energy_budget);
+  t.num("max_overlap", sim.max_overlap);
+  t.boolean("quiet", sim.quiet);
+
+  const auto& p = c.particles;
+  t.section("particles");
+  if (!p.file.empty()) t.str("file", p.file);
+  t.integer("count", p.count);
+  t.num("radius", p.radius);
+  t.num("polydispersity", p.polydispersity);
+  t.num("density", p.density);
+  t.str("layout", p.layout);
+  t.num("gap", p.gap);
+  t.integer("seed", static_cast<long>(p.seed));
+  t.num("velocity_spread", p.velocity_spread);
+  t.num("intruder_factor", p.intruder_factor);
+  t.num("max_start_overlap", p.max_start_overlap);
+
+  const LawInfo& law = law_info(c.material.law);
+  auto write_law = [&](const char* sec, const ContactParams& params, bool with_name) {
+    t.section(sec);
+    if (with_name) t.str("law", law.name);
+    for (std::size_t k = 0; k < law.param_count; ++k) t.num(law.params[k].key, params.*(law.params[k].field));
+  };
+  write_law("material", c.material.grain, true);
+  write_law("walls", c.material.wall, false);
+
+  t.section("box");
+  t.num("width", c.box.width);
+  t.num("height", c.box.height);
+  t.boolean("bottom", c.box.walls[0]);
+  t.boolean("top", c.box.walls[1]);
+  t.boolean("left", c.box.walls[2]);
+  t.boolean("right", c.box.walls[3]);
+
+  const auto& sh = c.shaking;
+  t.section("shaking");
+  if (sh.amplitude >= 0)
+    t.num("amplitude", sh.amplitude);
+  else
+    t.num("gamma", sh.gamma);
+  if (sh.period_steps > 0)
+    t.integer("period_steps", sh.period_steps);
+  else
+    t.num("period", sh.period);
+  t.num("start_time", sh.start_time);
+  t.integer("start_steps", sh.start_steps);
+  t.num("start_phase", sh.start_phase);
+
+  t.section("gravity");
+  t.raw("vector = [" + toml_number(c.gravity[0]) + ", " + toml_number(c.gravity[1]) + "]");
+
+  const auto& nb = c.neighbours;
+  t.section("neighbours");
+  if (nb.skin >= 0)
+    t.num("skin", nb.skin);
+  else
+    t.comment("skin unset: skin = skin_fraction * mean radius");
+  t.num("skin_fraction", nb.skin_fraction);
+  t.integer("rebuild_every", nb.rebuild_every);
+  t.str("cell_insertion", to_string(nb.insertion));
+  t.boolean("wall_list", nb.wall_list);
+  t.boolean("drift", nb.drift);
+
+  const auto& par = c.parallel;
+  t.section("parallel");
+  t.str("backend", to_string(par.backend));
+  t.integer("threads", par.threads);
+  t.str("schedule", par.schedule);
+  t.integer("chunk", par.chunk);
+  t.str("partitioner", par.partitioner);
+  t.integer("grain", par.grain);
+  t.str("force_mode", to_string(par.force_mode));
+  t.str("simd", par.simd);
+
+  const auto& o = c.output;
+  t.section("output");
+  t.boolean("vtk", o.vtk);
+  t.integer("every", o.every);
+  t.num("interval", o.interval);
+  if (o.strobe_phase >= 0)
+    t.num("strobe_phase", o.strobe_phase);
+  else
+    t.comment("strobe_phase unset: no stroboscopic frames");
+  t.boolean("contacts", o.contacts);
+  t.integer("checkpoint_every", o.checkpoint_every);
+  t.num("checkpoint_interval", o.checkpoint_interval);
+  t.boolean("final_state", o.final_state);
+
+  const auto& ob = c.observe;
+  t.section("observe");
+  t.integer("convection_nx", ob.convection_nx);
+  t.integer("convection_ny", ob.convection_ny);
+  t.integer("convection_every", ob.convection_every);
+  if (ob.convection_phase >= 0)
+    t.num("convection_phase", ob.convection_phase);
+  else
+    t.comment("convection_phase unset: every convection_every steps");
+  return t.text();
+}
+
+}  // namespace grainflow

@@ -1,0 +1,208 @@
+// Particle generator (loose lattice or jittered lattice filling the box from the bottom, an
+// optional intruder at the bottom centre), the CSV reader, and the start-up checks.
+#include "engine/io/setup.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+
+#include "algorithms/detection/detection.hpp"
+#include "engine/core/errors.hpp"
+
+namespace grainflow {
+namespace {
+
+// Portable uniform in [0,1) from a 64-bit engine (std distributions are not portable).
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+std::string fmt(double v) {  // shortest round-trip text, as in config messages
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+}  // namespace
+
+Particles<2> make_particles(const Config& cfg) {
+  const auto& pc = cfg.particles;
+  if (!pc.file.empty()) {
+    Particles<2> p = read_particle_csv(pc.file, pc.density);
+    return p;
+  }
+  std::mt19937_64 rng(pc.seed);
+  const double r_max = pc.radius * (1.0 + pc.polydispersity);
+  const double spacing = 2.0 * r_max * (1.0 + pc.gap);
+  const double width = cfg.box.width;
+  const bool top = cfg.box.walls[1];
+  const double height = cfg.box.height;
+  Particles<2> p;
+  double r_intruder = 0.0;
+  Vec<2> c_intruder(0, 0);
+  if (pc.intruder_factor > 0) {
+    r_intruder = pc.intruder_factor * r_max;
+    c_intruder = Vec<2>(0.5 * width, r_intruder * (1.0 + pc.gap));
+  }
+  const double columns = std::floor(width / spacing);
+  if (!(columns >= 1))
+    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": narrower than one grain spacing " +
+                     fmt(spacing));
+  if (!(columns <= 1e8))  // also keeps the conversion to int defined
+    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": more than 1e8 grain spacings " +
+                     fmt(spacing) + " wide");
+  const int cols = static_cast<int>(columns);
+  const double x_margin = 0.5 * (width - cols * spacing);
+  const double jitter = pc.layout == "random" ? 0.5 * (spacing - 2.0 * r_max) : 0.0;
+  std::vector<Vec<2>> sites;
+  for (long row = 0; static_cast<long>(sites.size()) < pc.count; ++row) {
+    const double y = (static_cast<double>(row) + 0.5) * spacing;
+    if (top && y + 0.5 * spacing > height)
+      throw InputError(cfg.source + ": key 'particles.count' = " + std::to_string(pc.count) + ": only " +
+                       std::to_string(sites.size()) + " grains fit in the box (box.height = " + fmt(height) +
+                       ", box.top = true)");
+    for (int c = 0; c < cols && static_cast<long>(sites.size()) < pc.count; ++c) {
+      const Vec<2> s(x_margin + (c + 0.5) * spacing, y);
+      if (r_intruder > 0 && (s - c_intruder).norm() < r_intruder + spacing * 0.5 + r_max * pc.gap) continue;
+      sites.push_back(s);
+    }
+    if (row > 100000000) break;
+  }
+  for (const auto& s : sites) {
+    const double r = pc.radius * (1.0 + pc.polydispersity * (2.0 * uniform01(rng) - 1.0));
+    Vec<2> pos = s;
+    if (jitter > 0) pos += Vec<2>(jitter * (2 * uniform01(rng) - 1), jitter * (2 * uniform01(rng) - 1));
+    Vec<2> vel(0, 0);
+    if (pc.velocity_spread > 0)
+      vel = Vec<2>(pc.velocity_spread * (2 * uniform01(rng) - 1), pc.velocity_spread * (2 * uniform01(rng) - 1));
+    p.add(pos, vel, 0.0, r, pc.density, ParticleType::grain);
+  }
+  if (r_intruder > 0) p.add(c_intruder, Vec<2>(0, 0), 0.0, r_intruder, pc.density, ParticleType::intruder);
+  return p;
+}
+
+Particles<2> read_particle_csv(const std::string& path, double density) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw InputError(path + ": cannot open particle file (key 'particles.file'): is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open particle file (key 'particles.file')");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
+  return read_particle_csv_text(text.str(), path, density);
+}
+
+Particles<2> read_particle_csv_text(const std::string& text, const std::string& path, double density) {
+  std::istringstream in(text);
+  std::string line;
+  if (!std::getline(in, line) || line.find_first_not_of(" \t\r") == std::string::npos)
+    throw InputError(path + ":1: empty particle file (expected a header x,y,radius)");
+  std::map<std::string, int> col;
+  std::size_t ncol = 0;
+  {
+    std::stringstream ss(line);
+    std::string name;
+    while (std::getline(ss, name, ',')) {
+      name.erase(std::remove_if(name.begin(), name.end(),
+                                [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }),
+                 name.end());
+      if (!col.emplace(name, static_cast<int>(ncol)).second)
+        throw InputError(path + ":1: column '" + name + "' appears twice in the header");
+      ++ncol;
+    }
+  }
+  for (const char* need : {"x", "y", "radius"})
+    if (!col.count(need)) throw InputError(path + ":1: header lacks column '" + std::string(need) + "'");
+  Particles<2> p;
+  long lineno = 1;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (cells.size() != ncol)
+      throw InputError(path + ":" + std::to_string(lineno) + ": expected " + std::to_string(ncol) + " columns, found " +
+                       std::to_string(cells.size()) + " (truncated row?)");
+    auto get = [&](const char* name, double def) {
+      auto it = col.find(name);
+      if (it == col.end()) return def;
+      const std::string& s = cells[static_cast<std::size_t>(it->second)];
+      char* end = nullptr;
+      errno = 0;
+      const double v = std::strtod(s.c_str(), &end);
+      while (end && *end && std::isspace(static_cast<unsigned char>(*end))) ++end;
+      if (s.empty() || end == s.c_str() || end != s.c_str() + s.size() || errno == ERANGE || !std::isfinite(v))
+        throw InputError(path + ":" + std::to_string(lineno) + ": column '" + name + "' has bad value '" + s + "'");
+      return v;
+    };
+    const double x = get("x", 0), y = get("y", 0), r = get("radius", 0);
+    if (!(r > 0))
+      throw InputError(path + ":" + std::to_string(lineno) + ": column 'radius' has bad value '" +
+                       cells[static_cast<std::size_t>(col.at("radius"))] + "' (must be > 0)");
+    p.add(Vec<2>(x, y), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, density, ParticleType::grain);
+  }
+  if (p.size() == 0) throw InputError(path + ": no particles (only a header)");
+  // The largest grain, if it is much larger than the rest, is the intruder.
+  double median;
+  {
+    std::vector<double> r(p.radius);
+    std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+    median = r[r.size() / 2];
+  }
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (p.radius[i] > 2.0 * median) p.type[i] = ParticleType::intruder;
+  return p;
+}
+
+void validate_particles(const Particles<2>& p, const Config& cfg) {
+  const auto& b = cfg.box;
+  const std::string where = cfg.particles.file.empty() ? cfg.source : cfg.particles.file;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double x = p.x[i].x(), y = p.x[i].y(), r = p.radius[i];
+    if (!(p.mass[i] > 0 && std::isfinite(p.mass[i]) && std::isfinite(p.inv_mass[i]) &&
+          std::isfinite(p.inv_inertia[i]) && p.inertia[i] > 0 && std::isfinite(p.inertia[i]))) {
+      std::ostringstream os;
+      os << where << ": particle " << i << " radius " << r << " with particles.density = " << cfg.particles.density
+         << " gives mass " << p.mass[i] << ", not a positive finite number";
+      throw InputError(os.str());
+    }
+    const double tol = cfg.particles.max_start_overlap * r;
+    const bool out = (b.walls[0] && y - r < -tol) || (b.walls[1] && y + r > b.height + tol) ||
+                     (b.walls[2] && x - r < -tol) || (b.walls[3] && x + r > b.width + tol);
+    if (out) {
+      std::ostringstream os;
+      os << where << ": particle " << i << " at (" << x << ", " << y << ") radius " << r
+         << " is outside the box (box.width = " << b.width << ", box.height = " << b.height << ")";
+      throw InputError(os.str());
+    }
+  }
+  // Overlaps at start, with the same cell search the run uses.
+  Config c = cfg;
+  c.parallel.backend = BackendKind::serial;
+  auto exec = make_executor(c.parallel.executor());
+  CellGrid<2> grid(p);
+  PairList list;
+  grid.build_pairs(p, 0.0, CellInsertion::counting, *exec, 1024, list);
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) {
+      const std::uint32_t j = list.partner[k];
+      const double ov = p.radius[i] + p.radius[j] - (p.x[i] - p.x[j]).norm();
+      if (ov > cfg.particles.max_start_overlap * std::min(p.radius[i], p.radius[j])) {
+        std::ostringstream os;
+        os << where << ": particles " << i << " and " << j << " overlap by " << ov
+           << " at start (more than particles.max_start_overlap = " << cfg.particles.max_start_overlap
+           << " of a radius)";
+        throw InputError(os.str());
+      }
+    }
+}
+
+}  // namespace grainflow

@@ -1,0 +1,112 @@
+// ContactModel<D> for every registered law: the law's loops compiled per instruction set.
+#include "engine/sim/contact_model.hpp"
+
+#include <cstring>
+
+#include "engine/sim/kernels_impl.hpp"
+
+namespace grainflow {
+namespace {
+
+template <class Law, int D>
+bool slot_forces_base(const SlotForceArgs<D>& a, const typename Law::Params& p, std::size_t b, std::size_t e) {
+  return kernels::slot_forces_body<Law, D>(a, p, b, e);
+}
+template <class Law, int D>
+void pair_twice_base(const PairTwiceArgs<D>& a, const typename Law::Params& p, std::size_t b, std::size_t e) {
+  kernels::pair_twice_body<Law, D>(a, p, b, e);
+}
+template <class Law, int D>
+int wall_forces_base(const WallForceArgs<D>& a, const typename Law::Params& p, std::size_t b, std::size_t e) {
+  return kernels::wall_forces_body<Law, D>(a, p, b, e);
+}
+#if GRAINFLOW_AVX2_KERNELS
+template <class Law, int D>
+GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params& p, std::size_t b,
+                                            std::size_t e) {
+  return kernels::slot_forces_body<Law, D>(a, p, b, e);
+}
+template <class Law, int D>
+GRAINFLOW_TARGET_AVX2 void pair_twice_avx2(const PairTwiceArgs<D>& a, const typename Law::Params& p, std::size_t b,
+                                           std::size_t e) {
+  kernels::pair_twice_body<Law, D>(a, p, b, e);
+}
+template <class Law, int D>
+GRAINFLOW_TARGET_AVX2 int wall_forces_avx2(const WallForceArgs<D>& a, const typename Law::Params& p, std::size_t b,
+                                           std::size_t e) {
+  return kernels::wall_forces_body<Law, D>(a, p, b, e);
+}
+#endif
+
+template <class Law, int D>
+class ContactModelFor final : public ContactModel<D> {
+  using Params = typename Law::Params;
+  using History = typename Law::template History<D>;
+  using Constants = typename Law::PairConstants;
+  static_assert(sizeof(History) % sizeof(double) == 0 && sizeof(Constants) % sizeof(double) == 0,
+                "a law's History and PairConstants are plain doubles");
+
+ public:
+  ContactModelFor(const Params& grain, const Params& wall, bool avx2) : grain_(grain), wall_(wall) {
+    k_ = {slot_forces_base<Law, D>, pair_twice_base<Law, D>, wall_forces_base<Law, D>};
+#if GRAINFLOW_AVX2_KERNELS
+    if (avx2) k_ = {slot_forces_avx2<Law, D>, pair_twice_avx2<Law, D>, wall_forces_avx2<Law, D>};
+#endif
+    (void)avx2;
+  }
+  const char* name() const override { return Law::name; }
+  std::size_t history_stride() const override { return sizeof(History) / sizeof(double); }
+  std::size_t constant_stride() const override { return sizeof(Constants) / sizeof(double); }
+  double contact_time(bool wall, double m_eff) const override {
+    return Law::contact_time(wall ? wall_ : grain_, m_eff);
+  }
+  void pair_constants(bool wall, double m_eff, double* out) const override {
+    const Constants c = Law::pair_constants(wall ? wall_ : grain_, m_eff);
+    std::memcpy(out, &c, sizeof c);
+  }
+  void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass, std::size_t b,
+                           std::size_t e, double* out) const override {
+    constexpr std::size_t cs = sizeof(Constants) / sizeof(double);
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+        const double mi = mass[i], mj = mass[partner[k]];
+        kernels::store_doubles(out + cs * k, Law::pair_constants(grain_, mi * mj / (mi + mj)));
+      }
+  }
+  double stored_energy(bool wall, double delta, const double* history) const override {
+    History h;
+    std::memcpy(&h, history, sizeof h);
+    return Law::stored_energy(wall ? wall_ : grain_, delta, h);
+  }
+  bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {
+    return k_.slot_forces(a, grain_, b, e);
+  }
+  void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const override {
+    k_.pair_twice(a, grain_, b, e);
+  }
+  int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const override {
+    return k_.wall_forces(a, wall_, b, e);
+  }
+
+ private:
+  Params grain_, wall_;
+  ContactKernels<Law, D> k_;
+};
+
+}  // namespace
+
+template <int D>
+std::unique_ptr<ContactModel<D>> make_contact_model(LawKind law, const ContactParams& grain, const ContactParams& wall,
+                                                    bool avx2) {
+  return with_law(law, [&](auto l) -> std::unique_ptr<ContactModel<D>> {
+    using Law = decltype(l);
+    return std::make_unique<ContactModelFor<Law, D>>(grain, wall, avx2);
+  });
+}
+
+template std::unique_ptr<ContactModel<2>> make_contact_model<2>(LawKind, const ContactParams&, const ContactParams&,
+                                                                bool);
+template std::unique_ptr<ContactModel<3>> make_contact_model<3>(LawKind, const ContactParams&, const ContactParams&,
+                                                                bool);
+
+}  // namespace grainflow

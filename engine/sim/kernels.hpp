@@ -1,0 +1,183 @@
+// The hot loops of a step as free functions over raw arrays, compiled twice: for the baseline
+// x86-64 ISA (SSE2) and for AVX2, chosen once at start-up (`parallel.simd`). Both are the same
+// C++ with -ffp-contract=off and no FMA, so they give bit-identical results; AVX2's
+// three-operand encoding and wider registers only make them faster (docs/performance.md).
+//
+// Two families: the state kernels (predict, correct: they know the integrator and the
+// dimension) and the contact kernels (pair forces in both force modes, wall forces: they know
+// the law and the dimension; see contact_model.hpp). Arrays are flat: D doubles per particle
+// for vectors, rot_dofs<D> for spins, the law's strides for history and pair constants.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "engine/core/vec.hpp"
+
+namespace grainflow {
+
+// What a force loop keeps of a candidate slot besides its force: the new history, the contact
+// state and, when the energy budget is on (bud_dn non-null), the terms of the budget.
+template <int D>
+struct SlotOutputs {
+  double* h_new;  // history_stride per slot
+  double* fn;
+  double* ft2;
+  std::uint8_t* sliding;
+  double* bud_dn = nullptr;
+  double* bud_ds = nullptr;
+  double* bud_ft = nullptr;  // D per slot
+  double* bud_n = nullptr;   // D per slot
+};
+
+// Pair forces of rows [b, e) of the half list (slots mode).
+template <int D>
+struct SlotForceArgs {
+  const double* x;  // positions, D per particle
+  const double* v;
+  const double* w;  // spins, rot_dofs<D> per particle
+  const double* r;
+  const std::uint32_t* row;
+  const std::uint32_t* partner;
+  const double* constants;  // the law's pair constants, constant_stride per slot
+  const double* h_old;      // the law's history, history_stride per slot
+  double* force;            // D per slot: force on the lower id (+0 when open)
+  double* tau_hi;           // rot_dofs per slot: torque on the higher id (-0 when open)
+  std::uint8_t* active;
+  double* pf;  // per particle: L, the sum over its own row
+  double* pt;
+  SlotOutputs<D> out;
+  double dt = 0.0;
+  double max_overlap = 0.0;
+};
+
+// The paper's pair-twice mode: rows [b, e) of the full adjacency, each contact evaluated by
+// both of its particles; contact flags from the detect stage.
+template <int D>
+struct PairTwiceArgs {
+  const double* x;
+  const double* v;
+  const double* w;
+  const double* r;
+  const std::uint32_t* adj_row;
+  const std::uint32_t* adj_partner;
+  const std::uint32_t* adj_slot;
+  const std::uint8_t* active;
+  const double* constants;
+  const double* h_old;
+  double* pf;  // U + L per particle
+  double* pt;
+  SlotOutputs<D> out;
+  double dt = 0.0;
+};
+
+// Wall forces of the candidates [b, e) (ids[c], or c itself when ids is null).
+template <int D>
+struct WallForceArgs {
+  static constexpr int max = 2 * D;
+  const double* x;
+  const double* v;
+  const double* w;
+  const double* r;
+  const std::uint32_t* ids;
+  int walls = 0;         // enabled walls
+  int wall_id[2 * D]{};  // their ids
+  double point[2 * D][D]{};
+  double normal[2 * D][D]{};
+  double velocity[2 * D][D]{};
+  const double* constants;  // the law's wall constants, constant_stride per particle
+  double* history;          // history_stride per (particle, wall id), 2 D walls per particle
+  double* f_wall;           // D per particle
+  double* tau_wall;         // rot_dofs per particle
+  double* power;            // per particle: F_wall . v_wall
+  std::uint8_t* active;     // per particle: bit w = touching wall w
+  // Energy budget (null: off): per (particle, wall id).
+  double* bud_dn = nullptr;
+  double* bud_ds = nullptr;
+  double* bud_ft = nullptr;         // D per (particle, wall id)
+  std::uint8_t* sliding = nullptr;  // per particle: bit w = sliding on wall w
+  double dt = 0.0;
+  double max_overlap = 0.0;
+  std::uint64_t* escaped;  // (particle << 8 | wall) of an escaped grain, kept at the lowest
+};
+// wall_forces returns these bits.
+enum WallGuard : int { wall_guard_overlap = 2, wall_guard_escape = 4 };
+
+// The integrated state of every particle as flat arrays: position, velocity and the 2nd-5th
+// derivatives (D doubles per particle), angle, spin and its derivatives (rot_dofs each).
+struct StateArrays {
+  double* x;
+  double* v;
+  double* d2;
+  double* d3;
+  double* d4;
+  double* d5;
+  double* q;
+  double* w;
+  double* q2;
+  double* q3;
+  double* q4;
+  double* q5;
+};
+
+// Gather, walls, gravity and corrector for particles [b, e).
+template <int D>
+struct CorrectArgs {
+  StateArrays s;
+  const std::uint32_t* in_row;
+  const std::uint32_t* in_slot;
+  const double* slot_f;  // null: no gather (pair-twice mode: p.f already holds U + L)
+  const double* slot_t;
+  const double* f_wall;
+  const double* tau_wall;
+  const double* mass;
+  const double* inv_mass;
+  const double* inv_inertia;
+  double* pf;
+  double* pt;
+  double g[D]{};
+  double dt = 0.0;
+  bool gear = true;
+};
+
+// Predictor for particles [b, e) and the bounding box of the displacements from x_ref
+// (x_ref null: not tracked).
+struct PredictArgs {
+  StateArrays s;
+  const double* x_ref;
+  double dt = 0.0;
+  bool gear = true;
+};
+
+// Per-dimension number of doubles of the displacement bounding box:
+// {min d_0, max d_0, ..., min d_{D-1}, max d_{D-1}, max |d|^2}.
+template <int D>
+inline constexpr int displacement_box_size = 2 * D + 1;
+
+template <int D>
+struct StateKernels {
+  const char* name;
+  bool (*correct)(const CorrectArgs<D>&, std::size_t b, std::size_t e);  // true: a non-finite state
+  void (*predict)(const PredictArgs&, std::size_t b, std::size_t e, double* box);
+};
+
+template <class Law, int D>
+struct ContactKernels {
+  bool (*slot_forces)(const SlotForceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
+  void (*pair_twice)(const PairTwiceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
+  int (*wall_forces)(const WallForceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
+};
+
+// "auto" (AVX2 when the CPU has it), "avx2" or "sse2": true for AVX2. Throws
+// std::runtime_error for "avx2" on a CPU (or build) without it.
+bool use_avx2(const std::string& simd);
+bool cpu_has_avx2();
+
+template <int D>
+const StateKernels<D>& state_kernels(bool avx2);
+// Defined in kernels_impl.hpp, instantiated per law in contact_model.cpp.
+template <class Law, int D>
+ContactKernels<Law, D> contact_kernels(bool avx2);
+
+}  // namespace grainflow

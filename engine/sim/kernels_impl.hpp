@@ -1,0 +1,445 @@
+// The bodies of the hot loops (see kernels.hpp): templates over the dimension and, for the
+// contact loops, the law. Private to the engine: included by kernels.cpp (state kernels) and
+// contact_model.cpp (one instantiation per registered law).
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+
+#include "algorithms/integrators/integrators.hpp"
+#include "algorithms/laws/contact.hpp"
+#include "engine/sim/kernels.hpp"
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(GRAINFLOW_NO_AVX2_KERNELS)
+#define GRAINFLOW_AVX2_KERNELS 1
+#define GRAINFLOW_TARGET_AVX2 __attribute__((target("avx2")))
+#else
+#define GRAINFLOW_AVX2_KERNELS 0
+#endif
+
+#define GRAINFLOW_INLINE __attribute__((always_inline)) inline
+
+namespace grainflow::kernels {
+
+template <int D>
+inline constexpr int R = rot_dofs<D>;
+
+template <class Law, int D>
+using History = typename Law::template History<D>;
+
+// A law's History and PairConstants are plain structs of doubles (checked in contact_model.cpp);
+// they are loaded and stored double by double, so the values go straight into floating-point
+// registers (a memcpy of the struct went through integer registers: +20 % time in the forces).
+template <class T>
+GRAINFLOW_INLINE T load_doubles(const double* __restrict src) {
+  static_assert(sizeof(T) % sizeof(double) == 0);
+  T o;
+  double* dst = reinterpret_cast<double*>(&o);
+  for (std::size_t c = 0; c < sizeof(T) / sizeof(double); ++c) dst[c] = src[c];
+  return o;
+}
+template <class T>
+GRAINFLOW_INLINE void store_doubles(double* __restrict dst, const T& o) {
+  const double* src = reinterpret_cast<const double*>(&o);
+  for (std::size_t c = 0; c < sizeof(T) / sizeof(double); ++c) dst[c] = src[c];
+}
+template <class Law, int D>
+GRAINFLOW_INLINE History<Law, D> load_history(const double* h) {
+  return load_doubles<History<Law, D>>(h);
+}
+template <class Law, int D>
+GRAINFLOW_INLINE void store_history(double* h, const History<Law, D>& o) {
+  store_doubles(h, o);
+}
+template <class Law>
+GRAINFLOW_INLINE typename Law::PairConstants load_constants(const double* c) {
+  return load_doubles<typename Law::PairConstants>(c);
+}
+
+// A pair (lo, hi), lo < hi, at separation d = x_lo - x_hi, |d| = dist: the law's result and
+// the torques on both sides. Both force modes call this with the same arguments, so action
+// and reaction are bit-for-bit opposite.
+template <int D>
+struct PairEval {
+  ContactForce<D> c;
+  double n[D];
+  double delta;
+  double tau_lo[R<D>], tau_hi[R<D>];
+};
+
+template <class Law, int D>
+GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict x_unused, const double* __restrict v,
+                                       const double* __restrict w, const double* __restrict r,
+                                       const typename Law::Params& law, const typename Law::PairConstants& pc,
+                                       std::size_t lo, std::size_t hi, const double d[D], double dist,
+                                       const History<Law, D>& old, History<Law, D>& next, double dt) {
+  (void)x_unused;
+  PairEval<D> e;
+  ContactGeometry<D> g;
+  const double inv = 1.0 / dist;
+  for (int c = 0; c < D; ++c) e.n[c] = g.n[c] = d[c] * inv;
+  const double rl = r[lo], rh = r[hi];
+  e.delta = g.delta = (rl + rh) - dist;
+  for (int c = 0; c < D; ++c) g.dv[c] = v[D * lo + c] - v[D * hi + c];
+  if constexpr (D == 2) {
+    g.spin.s = w[lo] * rl + w[hi] * rh;
+  } else {
+    for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * rl + w[3 * hi + c] * rh;
+  }
+  e.c = Law::evaluate(law, pc, g, old, next, dt);
+  const TorqueFactor<D> t = torque_factor<D>(e.n, e.c.ft);
+  if constexpr (D == 2) {
+    e.tau_lo[0] = -(rl * t.t);
+    e.tau_hi[0] = -(rh * t.t);
+  } else {
+    for (int c = 0; c < 3; ++c) {
+      e.tau_lo[c] = -(rl * t.t[c]);
+      e.tau_hi[c] = -(rh * t.t[c]);
+    }
+  }
+  return e;
+}
+
+// Books a slot: not in contact (the history is gone; energy budget: all of it dissipated).
+template <class Law, int D>
+GRAINFLOW_INLINE void book_open(const SlotOutputs<D>& out, const typename Law::Params& law, std::size_t k,
+                                const History<Law, D>& old) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  for (std::size_t c = 0; c < hs; ++c) out.h_new[hs * k + c] = 0.0;
+  if (out.bud_dn) {
+    out.bud_dn[k] = 0.0;
+    for (int c = 0; c < D; ++c) out.bud_ft[D * k + c] = 0.0;
+    out.bud_ds[k] = -Law::tangential_energy(law, old);
+  }
+}
+
+template <class Law, int D>
+GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law::Params& law, std::size_t k,
+                                   const PairEval<D>& e, const History<Law, D>& old, const History<Law, D>& next) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  store_history<Law, D>(out.h_new + hs * k, next);
+  out.sliding[k] = e.c.sliding;
+  out.fn[k] = e.c.fn;
+  double ft2 = e.c.ft[0] * e.c.ft[0];
+  for (int c = 1; c < D; ++c) ft2 += e.c.ft[c] * e.c.ft[c];
+  out.ft2[k] = ft2;
+  if (out.bud_dn) {
+    out.bud_dn[k] = e.c.fn - Law::elastic_normal_force(law, e.delta);
+    for (int c = 0; c < D; ++c) {
+      out.bud_ft[D * k + c] = e.c.ft[c];
+      out.bud_n[D * k + c] = e.n[c];
+    }
+    out.bud_ds[k] = Law::tangential_energy_change(law, next, old);
+  }
+}
+
+template <int D>
+GRAINFLOW_INLINE double distance(const double d[D]) {
+  double s = d[0] * d[0];
+  for (int c = 1; c < D; ++c) s += d[c] * d[c];
+  return std::sqrt(s);
+}
+
+// Slots mode: each row's own contacts are summed at once (L); each slot keeps what its higher
+// id gathers in correct (U). The contact test is fused in (same test as the detect stage).
+template <class Law, int D>
+GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename Law::Params& law_in, std::size_t b,
+                                       std::size_t e) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  const double* __restrict x = a.x;
+  const double* __restrict v = a.v;
+  const double* __restrict w = a.w;
+  const double* __restrict r = a.r;
+  const std::uint32_t* __restrict row = a.row;
+  const std::uint32_t* __restrict partner = a.partner;
+  const double* __restrict constants = a.constants;
+  const double* __restrict h_old = a.h_old;
+  double* __restrict force = a.force;
+  double* __restrict tau_hi = a.tau_hi;
+  std::uint8_t* __restrict active = a.active;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  const SlotOutputs<D> out = a.out;
+  const typename Law::Params law = law_in;
+  const double h = a.dt, overlap_limit = a.max_overlap;
+  bool bad = false;
+  for (std::size_t i = b; i < e; ++i) {
+    double xi[D];
+    for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
+    const double ri = r[i];
+    double fl[D] = {}, tl[R<D>] = {};
+    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      double d[D];
+      for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
+      const double dist = distance<D>(d);
+      const double reach = ri + r[j];
+      const bool touching = dist < reach;
+      active[k] = touching;
+      const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
+      if (!touching) {
+        for (int c = 0; c < D; ++c) force[D * k + c] = 0.0;
+        for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = -0.0;
+        book_open<Law, D>(out, law, k, old);
+        continue;
+      }
+      bad |= reach - dist > overlap_limit * std::min(ri, r[j]);
+      History<Law, D> next;
+      const PairEval<D> pe =
+          pair_eval<Law, D>(x, v, w, r, law, load_constants<Law>(constants + cs * k), i, j, d, dist, old, next, h);
+      for (int c = 0; c < D; ++c) {
+        fl[c] += pe.c.f[c];
+        force[D * k + c] = pe.c.f[c];
+      }
+      for (int c = 0; c < R<D>; ++c) {
+        tl[c] += pe.tau_lo[c];
+        tau_hi[R<D> * k + c] = pe.tau_hi[c];
+      }
+      book_contact<Law, D>(out, law, k, pe, old, next);
+    }
+    for (int c = 0; c < D; ++c) pf[D * i + c] = fl[c];
+    for (int c = 0; c < R<D>; ++c) pt[R<D> * i + c] = tl[c];
+  }
+  return bad;
+}
+
+// The paper's way: each particle's loop computes its own action and reaction, so every contact
+// is evaluated twice and no two tasks write the same particle. The lower id owns the history.
+template <class Law, int D>
+GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename Law::Params& law, std::size_t b,
+                                      std::size_t e) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  for (std::size_t i = b; i < e; ++i) {
+    double fu[D] = {}, fl[D] = {}, tu[R<D>] = {}, tl[R<D>] = {};
+    for (std::uint32_t s = a.adj_row[i]; s < a.adj_row[i + 1]; ++s) {
+      const std::uint32_t j = a.adj_partner[s], k = a.adj_slot[s];
+      const bool lower = i < j;
+      const History<Law, D> old = load_history<Law, D>(a.h_old + hs * k);
+      if (!a.active[k]) {
+        if (lower) book_open<Law, D>(a.out, law, k, old);
+        continue;
+      }
+      const std::size_t lo = lower ? i : j, hi = lower ? j : i;
+      double d[D];
+      for (int c = 0; c < D; ++c) d[c] = a.x[D * lo + c] - a.x[D * hi + c];
+      const double dist = distance<D>(d);
+      History<Law, D> next;
+      const PairEval<D> pe = pair_eval<Law, D>(a.x, a.v, a.w, a.r, law, load_constants<Law>(a.constants + cs * k), lo,
+                                               hi, d, dist, old, next, a.dt);
+      if (lower) {
+        for (int c = 0; c < D; ++c) fl[c] += pe.c.f[c];
+        for (int c = 0; c < R<D>; ++c) tl[c] += pe.tau_lo[c];
+        book_contact<Law, D>(a.out, law, k, pe, old, next);
+      } else {
+        for (int c = 0; c < D; ++c) fu[c] += -pe.c.f[c];
+        for (int c = 0; c < R<D>; ++c) tu[c] += pe.tau_hi[c];
+      }
+    }
+    for (int c = 0; c < D; ++c) a.pf[D * i + c] = fu[c] + fl[c];
+    for (int c = 0; c < R<D>; ++c) a.pt[R<D> * i + c] = tu[c] + tl[c];
+  }
+}
+
+// Failure path only: keeps the lowest flagged particle (and its wall) for the message.
+inline void atomic_min_escape(std::uint64_t* a, std::uint32_t particle, int wall) {
+  const std::uint64_t v = (static_cast<std::uint64_t>(particle) << 8) | static_cast<std::uint64_t>(wall);
+  std::atomic_ref<std::uint64_t> ref(*a);
+  std::uint64_t cur = ref.load(std::memory_order_relaxed);
+  while (v < cur && !ref.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
+// Wall contacts: the same law with side j a wall (radius 0, no spin, the wall's velocity).
+template <class Law, int D>
+GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename Law::Params& law, std::size_t b,
+                                      std::size_t e) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  constexpr int W = 2 * D;
+  int flags = 0;
+  for (std::size_t c = b; c < e; ++c) {
+    const std::size_t i = a.ids ? a.ids[c] : c;
+    double f[D] = {}, tau[R<D>] = {};
+    double power = 0.0;
+    std::uint8_t touching = 0, slides = 0;
+    const double r = a.r[i];
+    const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * i);
+    for (int m = 0; m < a.walls; ++m) {
+      const int wid = a.wall_id[m];
+      const std::size_t slot = W * i + static_cast<std::size_t>(wid);
+      double* hist = a.history + hs * slot;
+      const History<Law, D> old = load_history<Law, D>(hist);
+      double dist = (a.x[D * i] - a.point[m][0]) * a.normal[m][0];
+      for (int k = 1; k < D; ++k) dist += (a.x[D * i + k] - a.point[m][k]) * a.normal[m][k];
+      const double delta = r - dist;
+      if (!(delta > 0.0)) {
+        if (a.bud_dn) {
+          a.bud_dn[slot] = 0.0;
+          for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = 0.0;
+          a.bud_ds[slot] = -Law::tangential_energy(law, old);
+        }
+        for (std::size_t k = 0; k < hs; ++k) hist[k] = 0.0;
+        continue;
+      }
+      if (delta > a.max_overlap * r) {
+        flags |= dist < 0 ? wall_guard_escape : wall_guard_overlap;
+        if (dist < 0) atomic_min_escape(a.escaped, static_cast<std::uint32_t>(i), wid);
+      }
+      ContactGeometry<D> g;
+      for (int k = 0; k < D; ++k) g.n[k] = a.normal[m][k];
+      g.delta = delta;
+      for (int k = 0; k < D; ++k) g.dv[k] = a.v[D * i + k] - a.velocity[m][k];
+      if constexpr (D == 2) {
+        g.spin.s = a.w[i] * r;
+      } else {
+        for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * r;
+      }
+      History<Law, D> next;
+      const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
+      if (a.bud_dn) {
+        a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, delta);
+        for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
+        a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
+        if (cf.sliding) slides |= static_cast<std::uint8_t>(1u << wid);
+      }
+      store_history<Law, D>(hist, next);
+      for (int k = 0; k < D; ++k) f[k] += cf.f[k];
+      const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
+      if constexpr (D == 2) {
+        tau[0] += -(r * t.t);
+      } else {
+        for (int k = 0; k < 3; ++k) tau[k] += -(r * t.t[k]);
+      }
+      double pw = cf.f[0] * a.velocity[m][0];
+      for (int k = 1; k < D; ++k) pw += cf.f[k] * a.velocity[m][k];
+      power += pw;
+      touching |= static_cast<std::uint8_t>(1u << wid);
+    }
+    for (int k = 0; k < D; ++k) a.f_wall[D * i + k] = f[k];
+    for (int k = 0; k < R<D>; ++k) a.tau_wall[R<D> * i + k] = tau[k];
+    a.power[i] = power;
+    a.active[i] = touching;
+    if (a.bud_dn) a.sliding[i] = slides;
+  }
+  return flags;
+}
+
+// U (the gather of the slots in which i is the higher id, ascending lower id; open slots add
+// -0, which changes no sum), then contacts + walls + gravity, then the corrector.
+template <int D>
+GRAINFLOW_INLINE bool correct_body(const CorrectArgs<D>& a, std::size_t b, std::size_t e) {
+  constexpr int RD = R<D>;
+  const GearFactors g(a.dt);
+  const double h = 0.5 * a.dt;
+  double gv[D];
+  for (int c = 0; c < D; ++c) gv[c] = a.g[c];
+  const bool use_gear = a.gear, use_gather = a.slot_f != nullptr;
+  const std::uint32_t* __restrict in_row = a.in_row;
+  const std::uint32_t* __restrict in_slot = a.in_slot;
+  const double* __restrict slot_f = a.slot_f;
+  const double* __restrict slot_t = a.slot_t;
+  const double* __restrict fw = a.f_wall;
+  const double* __restrict tw = a.tau_wall;
+  const double* __restrict mass = a.mass;
+  const double* __restrict im = a.inv_mass;
+  const double* __restrict ii = a.inv_inertia;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  double* __restrict x = a.s.x;
+  double* __restrict v = a.s.v;
+  double* __restrict d2 = a.s.d2;
+  double* __restrict d3 = a.s.d3;
+  double* __restrict d4 = a.s.d4;
+  double* __restrict d5 = a.s.d5;
+  double* __restrict q = a.s.q;
+  double* __restrict w = a.s.w;
+  double* __restrict q2 = a.s.q2;
+  double* __restrict q3 = a.s.q3;
+  double* __restrict q4 = a.s.q4;
+  double* __restrict q5 = a.s.q5;
+  bool bad = false;
+  for (std::size_t i = b; i < e; ++i) {
+    double f[D], t[RD];
+    for (int c = 0; c < D; ++c) f[c] = pf[D * i + c];
+    for (int c = 0; c < RD; ++c) t[c] = pt[RD * i + c];
+    if (use_gather) {
+      double u[D] = {}, ut[RD] = {};
+      for (std::uint32_t s = in_row[i]; s < in_row[i + 1]; ++s) {
+        const std::uint32_t k = in_slot[s];
+        for (int c = 0; c < D; ++c) u[c] += -slot_f[D * k + c];
+        for (int c = 0; c < RD; ++c) ut[c] += slot_t[RD * k + c];
+      }
+      for (int c = 0; c < D; ++c) f[c] = u[c] + f[c];
+      for (int c = 0; c < RD; ++c) t[c] = ut[c] + t[c];
+    }
+    for (int c = 0; c < D; ++c) f[c] = (f[c] + fw[D * i + c]) + mass[i] * gv[c];
+    for (int c = 0; c < RD; ++c) t[c] = t[c] + tw[RD * i + c];
+    for (int c = 0; c < D; ++c) pf[D * i + c] = f[c];
+    for (int c = 0; c < RD; ++c) pt[RD * i + c] = t[c];
+    if (use_gear) {
+      for (int c = 0; c < D; ++c) {
+        const std::size_t k = D * i + c;
+        gear_correct_one(x[k], v[k], d2[k], d3[k], d4[k], d5[k], f[c] * im[i], g);
+      }
+      for (int c = 0; c < RD; ++c) {
+        const std::size_t k = RD * i + c;
+        gear_correct_one(q[k], w[k], q2[k], q3[k], q4[k], q5[k], t[c] * ii[i], g);
+      }
+    } else {
+      for (int c = 0; c < D; ++c) verlet_correct_one(v[D * i + c], d2[D * i + c], f[c] * im[i], h);
+      for (int c = 0; c < RD; ++c) verlet_correct_one(w[RD * i + c], q2[RD * i + c], t[c] * ii[i], h);
+    }
+    bool finite = true;
+    for (int c = 0; c < D; ++c) finite = finite && std::isfinite(x[D * i + c]);
+    for (int c = 0; c < D; ++c) finite = finite && std::isfinite(v[D * i + c]);
+    for (int c = 0; c < RD; ++c) finite = finite && std::isfinite(w[RD * i + c]);
+    bad |= !finite;
+  }
+  return bad;
+}
+
+template <int D>
+GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
+  constexpr int RD = R<D>;
+  const std::size_t m = e - b, o = D * b, orot = RD * b;
+  const StateArrays& st = a.s;
+  if (a.gear) {
+    const GearFactors g(a.dt);
+    gear_predict_flat(st.x + o, st.v + o, st.d2 + o, st.d3 + o, st.d4 + o, st.d5 + o, D * m, g);
+    gear_predict_flat(st.q + orot, st.w + orot, st.q2 + orot, st.q3 + orot, st.q4 + orot, st.q5 + orot, RD * m, g);
+  } else {
+    verlet_predict_flat(st.x + o, st.v + o, st.d2 + o, D * m, a.dt);
+    verlet_predict_flat(st.q + orot, st.w + orot, st.q2 + orot, RD * m, a.dt);
+  }
+  if (!a.x_ref) return;
+  const double* __restrict x = st.x;
+  const double* __restrict r = a.x_ref;
+  // A non-finite displacement makes the box non-finite (so the neighbour check rebuilds): the
+  // comparisons are written so that NaN propagates instead of being skipped.
+  double lo[D], hi[D], d2 = box[2 * D];
+  for (int c = 0; c < D; ++c) {
+    lo[c] = box[2 * c];
+    hi[c] = box[2 * c + 1];
+  }
+  for (std::size_t i = b; i < e; ++i) {
+    double d[D];
+    for (int c = 0; c < D; ++c) d[c] = x[D * i + c] - r[D * i + c];
+    double s = d[0] * d[0];
+    for (int c = 1; c < D; ++c) s += d[c] * d[c];
+    d2 = std::max(d2, s);
+    for (int c = 0; c < D; ++c) {
+      lo[c] = d[c] < lo[c] ? d[c] : (d[c] == d[c] ? lo[c] : d[c]);
+      hi[c] = d[c] > hi[c] ? d[c] : (d[c] == d[c] ? hi[c] : d[c]);
+    }
+  }
+  for (int c = 0; c < D; ++c) {
+    box[2 * c] = lo[c];
+    box[2 * c + 1] = hi[c];
+  }
+  box[2 * D] = d2;
+}
+
+}  // namespace grainflow::kernels

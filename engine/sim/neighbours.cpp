@@ -1,0 +1,165 @@
+// Neighbour management of a Simulation: candidate rebuilds with the history merge, the law's
+// pair constants, the drift-relative rebuild check, the wall candidate list, and detect.
+#include <algorithm>
+#include <cmath>
+
+#include "engine/sim/simulation.hpp"
+
+namespace grainflow {
+
+// Wall candidates are the grains within this many skins of a wall at the list's build (see
+// update_wall_list); the list is rebuilt when a wall moved half a skin relative to the drift.
+inline constexpr double wall_list_margin_skins = 1.5;
+
+template <int D>
+void SimulationT<D>::rebuild(double skin) {
+  auto& next = *next_;
+  if (grid_)
+    grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
+  else
+    build_all_pairs(p_, skin, *exec_, grain_, next);
+  next.size_slots(cfg_.simulation.energy_budget, cfg_.parallel.force_mode == ForceMode::slots);
+  merge_history(*list_, next, *exec_, grain_);
+  set_pair_constants(next);
+  build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
+  std::swap(list_, next_);
+  if (skin > 0) {
+    exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
+      std::copy(p_.x.begin() + static_cast<long>(b), p_.x.begin() + static_cast<long>(e),
+                x_ref_.begin() + static_cast<long>(b));
+    });
+    st_.steps_since_rebuild = 0;
+    ++st_.rebuilds;
+  }
+  wall_list_stale_ = true;
+}
+
+template <int D>
+void SimulationT<D>::set_pair_constants(PairListT<D>& l) {
+  const ContactModel<D>& law = *law_;
+  exec_->for_blocks(p_.size(), grain_, site_merge, [&](std::size_t b, std::size_t e) {
+    law.pair_constants_rows(l.row.data(), l.partner.data(), p_.mass.data(), b, e, l.constants.data());
+  });
+}
+
+template <int D>
+void SimulationT<D>::stage_neighbours() {
+  if (cfg_.simulation.detector == DetectorKind::all_pairs || p_.size() == 0) return;
+  // The candidate list stays valid while no pair has approached by a skin: with a common
+  // vector c and every grain within R of it, |dx_i - dx_j| <= 2R. c = 0 is the classic check
+  // (R = the largest displacement); the default also tries c at the centre of the
+  // displacements' bounding box and keeps the smaller R, so a bed that moves with its shaken
+  // box, or flies as a whole, does not rebuild for that motion alone. Either choice gives the
+  // same contacts and bit-identical results (only when the list is rebuilt changes; open
+  // candidates add nothing).
+  double lo[D], hi[D];
+  for (int c = 0; c < D; ++c) {
+    lo[c] = -disp_box_[static_cast<std::size_t>(2 * c)].load();
+    hi[c] = disp_box_[static_cast<std::size_t>(2 * c + 1)].load();
+  }
+  // R about c = 0 is the largest displacement itself; the smaller of the two R wins.
+  double reach = std::sqrt(disp_box_[2 * D].load());
+  drift_ = V::Zero();
+  double reach_drift;
+  if constexpr (D == 2) {
+    reach_drift = 0.5 * std::hypot(hi[0] - lo[0], hi[1] - lo[1]);
+  } else {
+    reach_drift = 0.5 * std::hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
+  }
+  if (cfg_.neighbours.drift && reach_drift < reach) {
+    for (int c = 0; c < D; ++c) drift_[c] = 0.5 * (lo[c] + hi[c]);
+    reach = reach_drift;
+  }
+  const long every = cfg_.neighbours.rebuild_every;
+  if (disp_bad_.load() || !(2.0 * reach < d_.skin) || (every > 0 && st_.steps_since_rebuild >= every)) {
+    rebuild(d_.skin);
+    drift_ = V::Zero();
+  }
+  update_wall_list();
+}
+
+// Grains that may touch a wall. Between neighbour rebuilds every grain's displacement from
+// x_ref stays within skin/2 of the common drift c (stage_neighbours), so relative to c a grain
+// moves less than one skin between two builds of this list; the list is also rebuilt when a
+// wall has moved skin/2 along its normal relative to c (shaking, or the bed flying). A grain's
+// gap to a wall therefore shrinks by less than 1.5 skin between builds, and one whose gap to
+// every wall was >= 1.5 skin at the build cannot touch one before the next; grains touching a
+// wall at the previous step always stay in (so their springs are released by the wall
+// kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on when
+// the list was built. Serial: O(N) at builds only.
+template <int D>
+void SimulationT<D>::update_wall_list() {
+  if (wall_list_all_) return;
+  const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
+  std::array<Wall<D>, walls> wl{};
+  std::array<double, walls> off{};
+  bool need = wall_list_stale_;
+  for (int w = 0; w < walls; ++w) {
+    const auto wu = static_cast<std::size_t>(w);
+    if (!box_.enabled[wu]) continue;
+    wl[wu] = box_.wall(w, t_next);
+    off[wu] = wl[wu].point.dot(wl[wu].normal);
+    const double rel = (off[wu] - wall_ref_offset_[wu]) - (drift_ - wall_ref_drift_).dot(wl[wu].normal);
+    need |= !(std::abs(rel) < 0.5 * d_.skin);
+  }
+  if (!need) return;
+  const double margin = wall_list_margin_skins * d_.skin;
+  const bool energy = cfg_.simulation.energy_budget;
+  wall_list_.clear();
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    bool near = wall_active_[i] != 0;
+    for (int w = 0; w < walls && !near; ++w) {
+      const auto wu = static_cast<std::size_t>(w);
+      near = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
+    }
+    if (near)
+      wall_list_.push_back(static_cast<std::uint32_t>(i));
+    else if (energy) {
+      // Its last evaluation released any spring (and booked it); from now on it books nothing.
+      for (std::size_t a = walls * i; a < walls * i + walls; ++a) {
+        wall_bud_dn_[a] = 0.0;
+        wall_bud_ds_[a] = 0.0;
+        wall_bud_ft_[a] = V::Zero();
+      }
+    }
+  }
+  wall_ref_offset_ = off;
+  wall_ref_drift_ = drift_;
+  wall_list_stale_ = false;
+}
+
+template <int D>
+void SimulationT<D>::stage_detect() {
+  // The simplest search: all pairs, every step, no skin; history merged like any rebuild.
+  if (cfg_.simulation.detector == DetectorKind::all_pairs) rebuild(0.0);
+  // In the slots force mode the contact test is fused into the force loop (one pass over the
+  // candidates instead of two); the paper's pair-twice mode keeps it here.
+  if (cfg_.parallel.force_mode == ForceMode::slots) return;
+  auto& l = *list_;
+  const double max_overlap = cfg_.simulation.max_overlap;
+  exec_->for_blocks(p_.size(), grain_, site_detect, [&](std::size_t b, std::size_t e) {
+    bool bad = false;
+    for (std::size_t i = b; i < e; ++i)
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+        const std::uint32_t j = l.partner[k];
+        const double dist = std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
+        const double reach = p_.radius[i] + p_.radius[j];
+        l.active[k] = dist < reach;
+        bad |= reach - dist > max_overlap * std::min(p_.radius[i], p_.radius[j]);
+      }
+    if (bad) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+  });
+}
+
+// Member instantiations (the class itself is instantiated in simulation.cpp).
+#define GRAINFLOW_INSTANTIATE(D)                                   \
+  template void SimulationT<D>::rebuild(double);                   \
+  template void SimulationT<D>::set_pair_constants(PairListT<D>&); \
+  template void SimulationT<D>::stage_neighbours();                \
+  template void SimulationT<D>::update_wall_list();                \
+  template void SimulationT<D>::stage_detect();
+GRAINFLOW_INSTANTIATE(2)
+GRAINFLOW_INSTANTIATE(3)
+#undef GRAINFLOW_INSTANTIATE
+
+}  // namespace grainflow

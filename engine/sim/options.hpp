@@ -1,0 +1,132 @@
+// What a simulation is asked to do: plain structs, one per TOML section, with the defaults of
+// every key. The io layer fills them from a file (engine/io/config.hpp) and writes them back
+// (`grainflow config`); the engine only reads them.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "algorithms/detection/detection.hpp"
+#include "algorithms/integrators/integrators.hpp"
+#include "algorithms/laws/registry.hpp"
+#include "engine/core/executor.hpp"
+#include "engine/core/math.hpp"
+
+namespace grainflow {
+
+enum class ForceMode { pair_twice, slots };  // paper's action+reaction per particle, or one slot per contact
+inline constexpr std::array<std::pair<const char*, ForceMode>, 2> force_mode_names{
+    {{"pair-twice", ForceMode::pair_twice}, {"slots", ForceMode::slots}}};
+inline const char* to_string(ForceMode f) { return f == ForceMode::pair_twice ? "pair-twice" : "slots"; }
+inline constexpr std::array<const char*, 3> simd_names{"auto", "avx2", "sse2"};
+
+struct SimulationConfig {
+  long steps = 1000;
+  double dt = 0.0;  // 0: dt_fraction * collision time of the lightest pair
+  // dt = dt_fraction * t_c when dt is not given. Default (< 0): the integrator's own
+  // (IntegratorInfo::default_dt_fraction: 0.1, the paper's, for velocity Verlet; 0.005 for Gear).
+  double dt_fraction = -1.0;
+  bool allow_large_dt = false;
+  IntegratorKind integrator = IntegratorKind::gear;
+  DetectorKind detector = DetectorKind::cells;
+  long trace_every = 100;
+  bool energy_budget = false;
+  double max_overlap = 0.5;  // run-time guard: overlap / smaller radius
+  bool quiet = false;
+};
+
+struct ParticlesConfig {
+  long count = 0;
+  double radius = 1.0;             // mean radius
+  double polydispersity = 0.0;     // radii uniform in radius * (1 +- polydispersity)
+  double density = 1.0 / pi;       // per area: m = rho pi r^2
+  std::string layout = "lattice";  // lattice | random
+  double gap = 0.05;               // lattice spacing = 2 r_max (1 + gap)
+  std::uint64_t seed = 1;
+  double velocity_spread = 0.0;    // initial velocity components uniform in +- this
+  std::string file;                // CSV x,y,radius[,vx,vy,omega]; replaces the generator
+  double intruder_factor = 0.0;    // intruder radius / largest grain radius; 0 = none
+  double max_start_overlap = 0.1;  // start-up check: overlap / smaller radius allowed (settled beds overlap)
+};
+inline constexpr std::array<const char*, 2> layout_names{"lattice", "random"};
+
+struct MaterialConfig {
+  LawKind law = LawKind::linear;  // the contact law of every contact (material.law)
+  ContactParams grain;
+  ContactParams wall;  // mu = wall friction (0: frictionless walls)
+};
+
+struct BoxConfig {
+  double width = 80.0, height = 200.0;
+  std::array<bool, 4> walls{true, false, true, true};  // bottom, top, left, right
+};
+
+struct ShakingConfig {
+  double gamma = 0.0;       // A omega^2 / g; used when amplitude is not given
+  double amplitude = -1.0;  // < 0: derive from gamma
+  double period = 0.0;      // time units; 0: use period_steps
+  long period_steps = 0;    // period in time steps (the paper's "2500 a.u.")
+  double start_time = 0.0;
+  long start_steps = 0;      // shaking starts after this many steps (settling)
+  double start_phase = 0.0;  // y = A [sin(w tau + 2 pi phi) - sin(2 pi phi)]; 0.75 starts at rest
+};
+
+struct NeighbourConfig {
+  double skin = -1.0;          // < 0: skin_fraction * mean radius
+  double skin_fraction = 0.3;  // of the mean radius, when skin is not given
+  long rebuild_every = 0;      // 0: only when the largest displacement exceeds skin / 2
+  CellInsertion insertion = CellInsertion::counting;
+  bool wall_list = true;  // test only the grains near a wall (false: every grain, every step)
+  bool drift = true;      // rebuild on displacement relative to the grains' common drift
+};
+
+struct ParallelConfig {
+  BackendKind backend = BackendKind::serial;
+  int threads = 1;
+  std::string schedule = "static";          // OpenMP: static | dynamic | guided
+  int chunk = 0;                            // OpenMP chunk in blocks (0: default)
+  std::string partitioner = "auto";         // TBB: auto | simple | static | affinity
+  long grain = 256;                         // particles (or slots) per block
+  ForceMode force_mode = ForceMode::slots;  // measured ~25 % faster than pair-twice (README)
+  std::string simd = "auto";                // hot-loop kernels: auto | avx2 | sse2 (bit-identical)
+
+  ExecutorOptions executor() const { return {backend, threads, schedule, chunk, partitioner}; }
+};
+
+struct OutputConfig {
+  long every = 0;              // VTK frame every N steps (0: off)
+  double interval = 0.0;       // or every this much simulated time
+  double strobe_phase = -1.0;  // >= 0: one frame per shaking cycle at this phase in [0,1)
+  bool contacts = true;        // write the contacts stream
+  bool vtk = true;
+  long checkpoint_every = 0;  // steps (0: off)
+  double checkpoint_interval = 0.0;
+  bool final_state = true;
+};
+
+struct ObserveConfig {
+  int convection_nx = 0;  // > 0: accumulate the mean grain velocity on an nx x ny grid
+  int convection_ny = 0;
+  long convection_every = 10;    // sample every N steps (after shaking starts)
+  double convection_phase = -1;  // >= 0: sample only near this phase (strobe)
+};
+
+struct Config {
+  SimulationConfig simulation;
+  ParticlesConfig particles;
+  MaterialConfig material;
+  BoxConfig box;
+  ShakingConfig shaking;
+  std::array<double, 2> gravity{0.0, -1.0};
+  NeighbourConfig neighbours;
+  ParallelConfig parallel;
+  OutputConfig output;
+  ObserveConfig observe;
+  std::string source;     // path of the file read ("" for text)
+  std::string toml_text;  // the effective configuration after overrides, as TOML
+};
+
+}  // namespace grainflow

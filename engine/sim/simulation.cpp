@@ -1,0 +1,338 @@
+// Set-up, step() and the particle stages (predict, pair forces, correct) of a Simulation.
+#include "engine/sim/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "engine/core/errors.hpp"
+#include "engine/core/math.hpp"
+#include "engine/sim/step_runner.hpp"
+
+namespace grainflow {
+namespace {
+
+void atomic_max(std::atomic<double>& a, double v) {
+  double cur = a.load(std::memory_order_relaxed);
+  while (v > cur && !a.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
+  }
+}
+
+template <int D>
+StateArrays state_arrays(Particles<D>& p) {
+  return {flat(p.x), flat(p.v), flat(p.d2), flat(p.d3), flat(p.d4), flat(p.d5),
+          flat(p.q), flat(p.w), flat(p.q2), flat(p.q3), flat(p.q4), flat(p.q5)};
+}
+
+}  // namespace
+
+template <int D>
+SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cfg), p_(std::move(particles)) {
+  const std::size_t n = p_.size();
+  box_.width = cfg_.box.width;
+  box_.height = cfg_.box.height;
+  if constexpr (D == 3) box_.depth = cfg_.box.width;  // no box.depth key until 3D runs (the 3D issue)
+  for (int w = 0; w < 4; ++w) box_.enabled[static_cast<std::size_t>(w)] = cfg_.box.walls[static_cast<std::size_t>(w)];
+  grain_ = static_cast<std::size_t>(cfg_.parallel.grain);
+
+  bool avx2 = false;
+  try {
+    avx2 = use_avx2(cfg_.parallel.simd);
+  } catch (const std::runtime_error& e) {
+    throw InputError(cfg_.source + ": " + e.what());
+  }
+  state_kernels_ = &state_kernels<D>(avx2);
+  law_ = make_contact_model<D>(cfg_.material.law, cfg_.material.grain, cfg_.material.wall, avx2);
+
+  // Time step from the contact time of the lightest pair, asked of the law.
+  double m_min = 1e300, r_sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    m_min = std::min(m_min, p_.mass[i]);
+    r_sum += p_.radius[i];
+    if (p_.type[i] == ParticleType::intruder && intruder_ < 0) intruder_ = static_cast<std::int32_t>(i);
+  }
+  const double r_mean = n ? r_sum / static_cast<double>(n) : 1.0;
+  d_.mean_diameter = 2.0 * r_mean;
+  d_.collision_time = law_->contact_time(false, 0.5 * m_min);
+  d_.collision_time_wall = law_->contact_time(true, m_min);
+  const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
+  // The stiffest contact sets the step: the lightest pair, or the lightest grain on a stiffer wall.
+  d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
+  if (d_.dt > max_dt_fraction * tc_min && !cfg_.simulation.allow_large_dt) {
+    std::ostringstream os;
+    // Name the key the user set: dt itself, or the fraction of t_c that gave it.
+    if (cfg_.simulation.dt > 0)
+      os << cfg_.source << ": key 'simulation.dt' = " << d_.dt;
+    else
+      os << cfg_.source << ": key 'simulation.dt_fraction' = " << cfg_.simulation.dt_fraction << " (dt = " << d_.dt
+         << ")";
+    os << ": above the stability limit t_c/5 = " << max_dt_fraction * tc_min
+       << " of the stiffest contact (set simulation.allow_large_dt = true to run anyway)";
+    throw InputError(os.str());
+  }
+  d_.g = std::hypot(cfg_.gravity[0], cfg_.gravity[1]);
+  const auto& sh = cfg_.shaking;
+  d_.period = sh.period > 0 ? sh.period : static_cast<double>(sh.period_steps) * d_.dt;
+  d_.omega = d_.period > 0 ? 2.0 * pi / d_.period : 0.0;
+  if (sh.amplitude >= 0) {
+    d_.amplitude = sh.amplitude;
+    d_.gamma = d_.g > 0 ? d_.amplitude * d_.omega * d_.omega / d_.g : 0.0;
+  } else {
+    d_.gamma = sh.gamma;
+    d_.amplitude = d_.omega > 0 ? sh.gamma * d_.g / (d_.omega * d_.omega) : 0.0;
+  }
+  box_.shaking.amplitude = d_.amplitude;
+  box_.shaking.omega = d_.omega;
+  box_.shaking.start_time = sh.start_time + static_cast<double>(sh.start_steps) * d_.dt;
+  box_.shaking.start_angle = 2.0 * pi * sh.start_phase;
+  d_.skin = cfg_.neighbours.skin >= 0 ? cfg_.neighbours.skin : cfg_.neighbours.skin_fraction * r_mean;
+
+  const std::size_t hs = law_->history_stride(), cs = law_->constant_stride();
+  x_ref_ = p_.x;
+  wall_history_.assign(hs * walls * n, 0.0);
+  wall_constants_.resize(cs * n);
+  f_wall_.assign(n, V::Zero());
+  tau_wall_.assign(n, SpinTraits<D>::zero());
+  wall_power_.assign(n, 0.0);
+  wall_active_.assign(n, 0);
+  if (cfg_.simulation.energy_budget) {
+    wall_bud_dn_.assign(walls * n, 0.0);
+    wall_bud_ds_.assign(walls * n, 0.0);
+    wall_bud_ft_.assign(walls * n, V::Zero());
+    wall_sliding_.assign(n, 0);
+  }
+  for (std::size_t i = 0; i < n; ++i) law_->pair_constants(true, p_.mass[i], wall_constants_.data() + cs * i);
+  // All pairs keeps no reference positions, so it has no displacement bound for the list.
+  wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
+  if (!wall_list_all_) wall_list_.reserve(n);
+  list_ = std::make_unique<PairListT<D>>();
+  next_ = std::make_unique<PairListT<D>>();
+  for (auto* l : {list_.get(), next_.get()}) {
+    l->history_stride = hs;
+    l->constant_stride = cs;
+  }
+  list_->row.assign(n + 1, 0);
+
+  if (cfg_.observe.convection_nx > 0 && cfg_.observe.convection_ny > 0) {
+    field_.nx = cfg_.observe.convection_nx;
+    field_.ny = cfg_.observe.convection_ny;
+    field_.dx = box_.width / field_.nx;
+    field_.dy = box_.height / field_.ny;
+    const std::size_t cells = static_cast<std::size_t>(field_.nx) * static_cast<std::size_t>(field_.ny);
+    field_.vx.assign(cells, 0.0);
+    field_.vy.assign(cells, 0.0);
+    field_.count.assign(cells, 0.0);
+  }
+
+  exec_ = make_executor(cfg_.parallel.executor());
+  runner_ = make_step_runner([this](Stage s) { run_stage(s); }, *exec_);
+  if (cfg_.simulation.detector == DetectorKind::cells) grid_ = std::make_unique<CellGrid<D>>(p_);
+  exec_->execute([&] {
+    if (cfg_.simulation.detector != DetectorKind::all_pairs) rebuild(d_.skin);
+  });
+  for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
+}
+
+template <int D>
+SimulationT<D>::~SimulationT() = default;
+
+template <int D>
+void SimulationT<D>::step() {
+  runner_->run_step();
+  if (cfg_.simulation.energy_budget) accumulate_budget();
+  std::swap(list_->history_old, list_->history_new);
+  ++st_.step;
+  ++st_.steps_since_rebuild;
+  st_.time = static_cast<double>(st_.step) * d_.dt;
+}
+
+template <int D>
+void SimulationT<D>::run_stage(Stage s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  switch (s) {
+    case Stage::walls:
+      stage_walls();
+      break;
+    case Stage::predict:
+      stage_predict();
+      break;
+    case Stage::neighbours:
+      stage_neighbours();
+      break;
+    case Stage::detect:
+      stage_detect();
+      break;
+    case Stage::forces:
+      stage_forces();
+      break;
+    case Stage::wall_forces:
+      stage_wall_forces();
+      break;
+    case Stage::correct:
+      stage_correct();
+      break;
+    default:
+      break;
+  }
+  stage_seconds_[static_cast<std::size_t>(s)] +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The predictor, and the neighbour check's largest displacement since the last rebuild, taken
+// while the positions are in cache (stage_neighbours reads it).
+template <int D>
+void SimulationT<D>::stage_predict() {
+  PredictArgs a{};
+  a.s = state_arrays(p_);
+  a.x_ref = cfg_.simulation.detector != DetectorKind::all_pairs ? flat(x_ref_) : nullptr;
+  a.dt = d_.dt;
+  a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  constexpr double none = -std::numeric_limits<double>::infinity();
+  for (auto& d : disp_box_) d.store(none, std::memory_order_relaxed);
+  disp_bad_.store(false, std::memory_order_relaxed);
+  const auto kernel = state_kernels_->predict;
+  exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
+    const double inf = std::numeric_limits<double>::infinity();
+    double box[displacement_box_size<D>];
+    for (int c = 0; c < D; ++c) {
+      box[2 * c] = inf;
+      box[2 * c + 1] = -inf;
+    }
+    box[2 * D] = 0.0;
+    kernel(a, b, e, box);
+    if (!a.x_ref) return;
+    bool finite = true;
+    for (int c = 0; c < 2 * D; ++c) finite = finite && std::isfinite(box[c]);
+    if (!finite) disp_bad_.store(true, std::memory_order_relaxed);
+    for (int c = 0; c < D; ++c) {
+      atomic_max(disp_box_[static_cast<std::size_t>(2 * c)], -box[2 * c]);
+      atomic_max(disp_box_[static_cast<std::size_t>(2 * c + 1)], box[2 * c + 1]);
+    }
+    atomic_max(disp_box_[2 * D], box[2 * D]);
+  });
+}
+
+template <int D>
+SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
+  SlotOutputs<D> o{l.history_new.data(), l.fn.data(), l.ft2.data(), l.sliding.data()};
+  if (cfg_.simulation.energy_budget) {
+    o.bud_dn = l.bud_dn.data();
+    o.bud_ds = l.bud_ds.data();
+    o.bud_ft = flat(l.bud_ft);
+    o.bud_n = flat(l.bud_n);
+  }
+  return o;
+}
+
+// A particle's contact force is U + L: U sums the pairs in which it is the higher id, L those in
+// which it is the lower id, each in ascending partner id. Both force modes form exactly these
+// sums, so they agree bit for bit whatever the backend and thread count.
+//
+// Slots (default): each contact evaluated once; the lower id sums it at once (L, into p.f),
+// the higher id gathers it from the slot in stage_correct (U). An open slot holds +0 force and
+// -0 torque, which leave the gather's sums bit-for-bit unchanged, so the gather needs no
+// branch. The contact test is fused in. Pair-twice (the paper's): each particle evaluates all
+// of its contacts, the contact test is the detect stage's.
+template <int D>
+void SimulationT<D>::stage_forces() {
+  auto& l = *list_;
+  if (cfg_.parallel.force_mode == ForceMode::pair_twice) {
+    PairTwiceArgs<D> a{};
+    a.x = flat(p_.x);
+    a.v = flat(p_.v);
+    a.w = flat(p_.w);
+    a.r = p_.radius.data();
+    a.adj_row = l.adj_row.data();
+    a.adj_partner = l.adj_partner.data();
+    a.adj_slot = l.adj_slot.data();
+    a.active = l.active.data();
+    a.constants = l.constants.data();
+    a.h_old = l.history_old.data();
+    a.pf = flat(p_.f);
+    a.pt = flat(p_.tau);
+    a.out = slot_outputs(l);
+    a.dt = d_.dt;
+    const ContactModel<D>& law = *law_;
+    exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) { law.pair_twice(a, b, e); });
+    return;
+  }
+  SlotForceArgs<D> a{};
+  a.x = flat(p_.x);
+  a.v = flat(p_.v);
+  a.w = flat(p_.w);
+  a.r = p_.radius.data();
+  a.row = l.row.data();
+  a.partner = l.partner.data();
+  a.constants = l.constants.data();
+  a.h_old = l.history_old.data();
+  a.force = flat(l.force);
+  a.tau_hi = flat(l.tau_hi);
+  a.active = l.active.data();
+  a.pf = flat(p_.f);
+  a.pt = flat(p_.tau);
+  a.out = slot_outputs(l);
+  a.dt = d_.dt;
+  a.max_overlap = cfg_.simulation.max_overlap;
+  const ContactModel<D>& law = *law_;
+  exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+    if (law.slot_forces(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+  });
+}
+
+// One pass per particle: gather U (slots mode), add walls and gravity, correct, check.
+template <int D>
+void SimulationT<D>::stage_correct() {
+  CorrectArgs<D> a{};
+  const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
+  a.in_row = list_->in_row.data();
+  a.in_slot = list_->in_slot.data();
+  a.slot_f = gather ? flat(list_->force) : nullptr;
+  a.slot_t = gather ? flat(list_->tau_hi) : nullptr;
+  a.f_wall = flat(f_wall_);
+  a.tau_wall = flat(tau_wall_);
+  a.mass = p_.mass.data();
+  a.inv_mass = p_.inv_mass.data();
+  a.inv_inertia = p_.inv_inertia.data();
+  a.pf = flat(p_.f);
+  a.pt = flat(p_.tau);
+  a.s = state_arrays(p_);
+  a.g[0] = cfg_.gravity[0];
+  a.g[1] = cfg_.gravity[1];
+  a.dt = d_.dt;
+  a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  const auto kernel = state_kernels_->correct;
+  exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+    if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+  });
+}
+
+template <int D>
+void SimulationT<D>::after_restore() {
+  set_pair_constants(*list_);
+  build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
+  wall_list_stale_ = true;
+  list_->history_new.resize(list_->history_old.size());
+  st_.time = static_cast<double>(st_.step) * d_.dt;
+  for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, st_.time);
+}
+
+template <int D>
+std::string SimulationT<D>::describe() const {
+  std::ostringstream os;
+  os.precision(6);
+  os << "grainflow: " << p_.size() << " particles, dt=" << d_.dt << ", t_c=" << d_.collision_time << " (dt = t_c/"
+     << d_.collision_time / d_.dt << "), A=" << d_.amplitude << ", omega=" << d_.omega << ", Gamma=" << d_.gamma
+     << ", g=" << d_.g << ", A/d=" << d_.amplitude / d_.mean_diameter << ", period=" << d_.period << " ("
+     << (d_.dt > 0 ? d_.period / d_.dt : 0) << " steps), skin=" << d_.skin
+     << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
+     << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads
+     << ", simd=" << state_kernels_->name;
+  return os.str();
+}
+
+template class SimulationT<2>;
+template class SimulationT<3>;
+
+}  // namespace grainflow

@@ -1,0 +1,197 @@
+// One DEM simulation in D dimensions (instantiated for disks, D = 2, and, compile-checked, for
+// spheres, D = 3): the state and the stages of one timestep (the paper's flowchart, the stage
+// table of stages.hpp). Backends schedule the stages; they never change the math. What the
+// stages do is split by job over files:
+//   simulation.cpp  set-up, step(), predict / forces / correct
+//   neighbours.cpp  candidate rebuilds, the drift-relative check, wall candidates, detect
+//   walls.cpp       wall motion and wall contacts
+//   observers.cpp   observables, energy budget, convection field, state hash, run-time guards
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "algorithms/detection/detection.hpp"
+#include "engine/core/box.hpp"
+#include "engine/core/executor.hpp"
+#include "engine/core/pair_list.hpp"
+#include "engine/core/particles.hpp"
+#include "engine/sim/contact_model.hpp"
+#include "engine/sim/kernels.hpp"
+#include "engine/sim/options.hpp"
+#include "engine/sim/stages.hpp"
+
+namespace grainflow {
+
+class StepRunner;
+
+// The largest time step accepted without simulation.allow_large_dt, as a fraction of the
+// shortest contact time (beyond it the explicit schemes lose stability).
+inline constexpr double max_dt_fraction = 0.2;
+
+// Derived run constants, logged at start.
+struct Derived {
+  double dt = 0.0;
+  double collision_time = 0.0;  // pi / omega_0 for the two lightest grains
+  double collision_time_wall = 0.0;
+  double amplitude = 0.0, omega = 0.0, gamma = 0.0, g = 0.0, period = 0.0;
+  double skin = 0.0;
+  double mean_diameter = 0.0;
+};
+
+struct EnergyBudget {
+  double wall_work = 0.0;       // work done by the walls on the grains
+  double normal_damping = 0.0;  // dissipated in normal damping
+  double tangential_damping = 0.0;
+  double sliding = 0.0;  // dissipated in Coulomb sliding
+};
+
+struct Observables {
+  long step = 0;
+  double time = 0.0;
+  double kinetic = 0.0, potential = 0.0, elastic = 0.0;
+  std::size_t contacts = 0, wall_contacts = 0, sliding = 0;
+  double floor_y = 0.0;
+  long cycle = 0;
+  double phase = 0.0;
+  bool has_intruder = false;
+  double intruder_x = 0.0, intruder_y = 0.0, intruder_height = 0.0;  // height in mean diameters
+  EnergyBudget energy;
+};
+
+// Everything besides particles and the config that a checkpoint must restore.
+struct DynamicState {
+  long step = 0;
+  double time = 0.0;
+  long steps_since_rebuild = 0;
+  long rebuilds = 0;
+  EnergyBudget energy;
+};
+
+// Mean velocity on a grid (see ObserveConfig), accumulated by sample_convection.
+struct ConvectionField {
+  int nx = 0, ny = 0;
+  double x0 = 0, y0 = 0, dx = 1, dy = 1;
+  std::vector<double> vx, vy, count;
+};
+
+template <int D>
+class SimulationT {
+ public:
+  static constexpr int dim = D;
+  static constexpr int walls = wall_count<D>;
+  using V = Vec<D>;
+  using Field = ConvectionField;
+
+  SimulationT(const Config& cfg, Particles<D> particles);
+  ~SimulationT();
+  SimulationT(const SimulationT&) = delete;
+  SimulationT& operator=(const SimulationT&) = delete;
+
+  void step();
+  void run_stage(Stage s);
+
+  const Config& config() const { return cfg_; }
+  const Derived& derived() const { return d_; }
+  const Particles<D>& particles() const { return p_; }
+  Particles<D>& particles_mut() { return p_; }
+  const PairListT<D>& pairs() const { return *list_; }
+  const Box<D>& box() const { return box_; }
+  const ContactModel<D>& law() const { return *law_; }
+  long step_count() const { return st_.step; }
+  double time() const { return st_.time; }
+  long rebuilds() const { return st_.rebuilds; }
+  Executor& executor() { return *exec_; }
+  const std::array<double, stage_count>& stage_seconds() const { return stage_seconds_; }
+  const char* kernels_name() const { return state_kernels_->name; }  // "avx2" or "sse2"
+  std::string describe() const;                                      // the start log line
+  // Wall contacts of the current step: bit w of wall_contacts()[i] = grain i touches wall w.
+  const std::vector<std::uint8_t>& wall_contacts() const { return wall_active_; }
+  const Wall<D>& wall(int w) const { return walls_[static_cast<std::size_t>(w)]; }
+  std::int32_t intruder() const { return intruder_; }
+
+  // Observers (observers.cpp).
+  Observables observe() const;
+  std::uint64_t state_hash() const;
+  std::size_t count_contacts() const;
+  // Run-time guard: empty when the state is sane, else a message naming particle and step.
+  std::string check_guards();
+  void sample_convection();
+  const Field& convection() const { return field_; }
+  Field& convection_mut() { return field_; }
+
+  // Checkpoint access (engine/io/checkpoint).
+  DynamicState& dynamic_state() { return st_; }
+  // The law's history of every (grain, wall) contact: history_stride doubles per pair, 2 D
+  // walls per grain.
+  std::vector<double>& wall_history() { return wall_history_; }
+  const std::vector<double>& wall_history() const { return wall_history_; }
+  std::vector<V>& reference_positions() { return x_ref_; }
+  PairListT<D>& pair_list_mut() { return *list_; }
+  void after_restore();  // rebuild adjacency etc. after the pair list was restored
+
+ private:
+  void stage_walls();
+  void stage_predict();
+  void stage_neighbours();
+  void stage_detect();
+  void stage_forces();
+  void stage_wall_forces();
+  void stage_correct();
+  void rebuild(double skin);
+  void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
+  void accumulate_budget();                  // after correct: the step's wall work and dissipation
+  void update_wall_list();                   // in stage_neighbours: grains that may touch a wall
+  SlotOutputs<D> slot_outputs(PairListT<D>& l);
+
+  Config cfg_;
+  Derived d_;
+  Particles<D> p_;
+  Box<D> box_;
+  std::unique_ptr<Executor> exec_;
+  std::unique_ptr<ContactModel<D>> law_;
+  const StateKernels<D>* state_kernels_ = nullptr;
+  std::unique_ptr<StepRunner> runner_;
+  std::unique_ptr<PairListT<D>> list_, next_;
+  std::unique_ptr<CellGrid<D>> grid_;
+  std::vector<V> x_ref_;
+  std::vector<double> wall_history_;    // history_stride per (grain, wall)
+  std::vector<double> wall_constants_;  // constant_stride per grain: the law against a wall
+  std::vector<V> f_wall_;
+  std::vector<Spin<D>> tau_wall_;
+  std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
+  std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
+  // Wall candidates (ascending id): every grain that may touch a wall before the list is
+  // rebuilt; see update_wall_list. wall_list_all_: no list, every grain is tested.
+  std::vector<std::uint32_t> wall_list_;
+  bool wall_list_all_ = false, wall_list_stale_ = true;
+  std::array<double, walls> wall_ref_offset_{};  // each wall's offset along its normal at the build
+  // Energy budget of the wall contacts (2 D per particle), as PairList::bud_* for pairs.
+  std::vector<double> wall_bud_dn_, wall_bud_ds_;
+  std::vector<V> wall_bud_ft_;
+  std::vector<std::uint8_t> wall_sliding_;
+  std::array<Wall<D>, walls> walls_{};
+  std::array<double, stage_count> stage_seconds_{};
+  DynamicState st_;
+  std::size_t grain_ = 256;
+  // Bounding box of the displacements from x_ref, as maxima of (-min d_0, max d_0, ...,
+  // |d|^2), filled by predict; disp_bad_: a non-finite displacement.
+  std::array<std::atomic<double>, displacement_box_size<D>> disp_box_{};
+  std::atomic<bool> disp_bad_{false};
+  V drift_ = V::Zero();                              // common displacement subtracted by the check
+  V wall_ref_drift_ = V::Zero();                     // drift_ when the wall list was built
+  std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape
+  std::uint64_t guard_escaped_ = ~std::uint64_t{0};  // (particle << 8 | wall) escaped (atomic_ref)
+  std::int32_t intruder_ = -1;
+  Field field_;
+};
+
+using Simulation = SimulationT<2>;
+
+enum GuardBits : int { guard_nan = 1, guard_overlap = 2, guard_escape = 4 };
+
+}  // namespace grainflow

@@ -1,0 +1,58 @@
+// The stages of one timestep, the paper's flowchart as data: each stage's name and the stages
+// it must follow. The serial and OpenMP runners run the table in order (it is listed in a
+// valid order); the TBB runner builds its flow graph from the same edges:
+//
+//   start -+- predict -- neighbours -- detect -- forces --+- correct
+//          +- walls ------------------- wall_forces ------+
+//             (wall_forces also waits for neighbours, which keeps its candidate list)
+#pragma once
+
+#include <array>
+#include <cstddef>
+
+namespace grainflow {
+
+enum class Stage : int { walls, predict, neighbours, detect, forces, wall_forces, correct, count };
+inline constexpr std::size_t stage_count = static_cast<std::size_t>(Stage::count);
+
+struct StageInfo {
+  Stage stage;
+  const char* name;
+  const char* does;
+  std::array<Stage, 2> after;  // the first `after_count` entries
+  int after_count;
+};
+
+inline constexpr std::array<StageInfo, stage_count> stage_table{{
+    {Stage::walls, "walls", "move the walls to t + dt", {}, 0},
+    {Stage::predict, "predict", "predict positions and velocities at t + dt", {}, 0},
+    {Stage::neighbours,
+     "neighbours",
+     "rebuild the candidate pairs when a grain moved half a skin",
+     {Stage::predict},
+     1},
+    {Stage::detect, "detect", "find the touching pairs among the candidates", {Stage::neighbours}, 1},
+    {Stage::forces, "forces", "contact forces and torques of the pairs", {Stage::detect}, 1},
+    {Stage::wall_forces, "wall_forces", "contact forces of the walls", {Stage::walls, Stage::neighbours}, 2},
+    {Stage::correct, "correct", "sum the forces, correct the state at t + dt", {Stage::forces, Stage::wall_forces}, 2},
+}};
+
+inline constexpr const char* stage_name(Stage s) { return stage_table[static_cast<std::size_t>(s)].name; }
+
+// The table lists every stage after the stages it follows (checked at compile time), so running
+// it in order is a valid schedule.
+constexpr bool stage_table_is_ordered() {
+  for (std::size_t k = 0; k < stage_count; ++k) {
+    if (static_cast<std::size_t>(stage_table[k].stage) != k) return false;
+    for (int a = 0; a < stage_table[k].after_count; ++a)
+      if (static_cast<std::size_t>(stage_table[k].after[static_cast<std::size_t>(a)]) >= k) return false;
+  }
+  return true;
+}
+static_assert(stage_table_is_ordered());
+
+// Compatibility with the summary's "stage_detail" names.
+inline constexpr std::array<const char*, stage_count> stage_names{"walls",  "predict",     "neighbours", "detect",
+                                                                  "forces", "wall_forces", "correct"};
+
+}  // namespace grainflow

@@ -1,0 +1,60 @@
+// Wall motion and wall contacts of a Simulation: the law's wall loop over the wall candidates.
+#include "engine/sim/simulation.hpp"
+
+namespace grainflow {
+
+template <int D>
+void SimulationT<D>::stage_walls() {
+  const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
+  for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, t_next);
+}
+
+template <int D>
+void SimulationT<D>::stage_wall_forces() {
+  WallForceArgs<D> a{};
+  for (int w = 0; w < walls; ++w) {
+    if (!box_.enabled[static_cast<std::size_t>(w)]) continue;
+    const Wall<D>& wall = walls_[static_cast<std::size_t>(w)];
+    a.wall_id[a.walls] = w;
+    for (int c = 0; c < D; ++c) {
+      a.point[a.walls][c] = wall.point[c];
+      a.normal[a.walls][c] = wall.normal[c];
+      a.velocity[a.walls][c] = wall.velocity[c];
+    }
+    ++a.walls;
+  }
+  a.x = flat(p_.x);
+  a.v = flat(p_.v);
+  a.w = flat(p_.w);
+  a.r = p_.radius.data();
+  a.ids = wall_list_all_ ? nullptr : wall_list_.data();
+  a.constants = wall_constants_.data();
+  a.history = wall_history_.data();
+  a.f_wall = flat(f_wall_);
+  a.tau_wall = flat(tau_wall_);
+  a.power = wall_power_.data();
+  a.active = wall_active_.data();
+  if (cfg_.simulation.energy_budget) {
+    a.bud_dn = wall_bud_dn_.data();
+    a.bud_ds = wall_bud_ds_.data();
+    a.bud_ft = flat(wall_bud_ft_);
+    a.sliding = wall_sliding_.data();
+  }
+  a.dt = d_.dt;
+  a.max_overlap = cfg_.simulation.max_overlap;
+  a.escaped = &guard_escaped_;
+  const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
+  const ContactModel<D>& law = *law_;
+  exec_->for_blocks(count, grain_, site_wall_forces, [&](std::size_t b, std::size_t e) {
+    if (const int flags = law.wall_forces(a, b, e)) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
+  });
+}
+
+#define GRAINFLOW_INSTANTIATE(D)               \
+  template void SimulationT<D>::stage_walls(); \
+  template void SimulationT<D>::stage_wall_forces();
+GRAINFLOW_INSTANTIATE(2)
+GRAINFLOW_INSTANTIATE(3)
+#undef GRAINFLOW_INSTANTIATE
+
+}  // namespace grainflow

@@ -1,0 +1,5 @@
+# System physics against formulas, each on every backend: collisions, incline, conservation.
+add_executable(test_system test_collision.cpp test_incline.cpp test_conservation.cpp)
+target_link_libraries(test_system PRIVATE grainflow_testkit)
+add_test(NAME system COMMAND test_system)
+set_tests_properties(system PROPERTIES LABELS "unit")
