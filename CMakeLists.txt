@@ -105,7 +105,7 @@ grainflow_layer(grainflow_io io
 )
 target_link_libraries(grainflow_io PUBLIC grainflow_engine PRIVATE grainflow_vtk)
 
-grainflow_layer(grainflow_app app engine/app/run.cpp)
+grainflow_layer(grainflow_app app engine/app/cli.cpp engine/app/run.cpp engine/app/run_dir.cpp)
 target_link_libraries(grainflow_app PUBLIC grainflow_io)
 
 # The umbrella target of an installed grainflow: grainflow::grainflow.

@@ -1,18 +1,25 @@
 // libFuzzer entry point over grainflow's input readers. The first byte picks the reader (its
-// value mod 4, so the seeds in fuzz/corpus start with an ASCII digit), the rest is its text:
+// value mod 6, so the seeds in fuzz/corpus start with an ASCII digit), the rest is its text:
 //   0  parse_config(text)
 //   1  parse_config(toml, overrides): text = TOML, a line "---", then one override per line
 //   2  read_particle_csv_text(text) and, when it parses, the start-up checks in the default box
 //   3  parse_config(text) and, for a small system, particles, start-up checks and 3 steps
+//   4  parse_command_line(one argument per line)
+//   5  read_checkpoint(the text as a checkpoint file), as resume reads it
 // Rejecting input with grainflow::Error (what the command line reports as exit 2..5) is fine;
 // anything else (another exception, a sanitizer report, a hang) is a bug.
+#include <unistd.h>
+
 #include <cstddef>
 #include <cstdint>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "engine/app/cli.hpp"
 #include "engine/core/errors.hpp"
+#include "engine/io/checkpoint.hpp"
 #include "engine/io/config.hpp"
 #include "engine/io/setup.hpp"
 #include "engine/sim/simulation.hpp"
@@ -57,11 +64,39 @@ void small_run(const std::string& text) {
   sim.observe();
 }
 
+// The command line: one argument per line.
+void command_line(const std::string& text) {
+  std::vector<std::string> args;
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line) && args.size() < 64) args.push_back(line);
+  parse_command_line(args);
+}
+
+// resume's reader on arbitrary bytes as a checkpoint file (and with an override).
+void checkpoint_file(const std::string& text) {
+  static const std::string path = [] {
+    char name[] = "/tmp/grainflow-fuzz-XXXXXX";
+    const int fd = ::mkstemp(name);
+    if (fd >= 0) ::close(fd);
+    return std::string(name);
+  }();
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    out << text;
+  }
+  try {
+    io::read_checkpoint(path, {});
+  } catch (const grainflow::Error&) {
+  }
+  io::read_checkpoint(path, {"parallel.threads=1"});
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  const int mode = data[0] % 4;
+  const int mode = data[0] % 6;
   const std::string text(reinterpret_cast<const char*>(data + 1), size - 1);
   try {
     switch (mode) {
@@ -74,8 +109,14 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       case 2:
         particles_csv(text);
         break;
-      default:
+      case 3:
         small_run(text);
+        break;
+      case 4:
+        command_line(text);
+        break;
+      default:
+        checkpoint_file(text);
         break;
     }
   } catch (const grainflow::Error&) {

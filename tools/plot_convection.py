@@ -71,7 +71,7 @@ def run_info(d):
                 try:
                     with open(os.path.join(d, "trace.csv"), newline="", encoding="utf-8") as f:
                         last = None
-                        for last in csv.DictReader(f):
+                        for last in csv.DictReader(line for line in f if not line.startswith("#")):
                             pass
                     if last:
                         floor = float(last["floor_y"])

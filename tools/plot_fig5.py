@@ -65,7 +65,7 @@ def run_settings(run, sweep_dir, manifest):
 def read_trace(path):
     t, h, ph, nc = [], [], [], []
     with open(path, newline="", encoding="utf-8") as f:
-        for row in csv.DictReader(f):
+        for row in csv.DictReader(line for line in f if not line.startswith("#")):
             try:
                 vals = float(row["time"]), float(row["intruder_height"]), float(row["phase"]), float(row["contacts"])
             except (KeyError, TypeError, ValueError):

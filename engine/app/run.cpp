@@ -6,9 +6,15 @@
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <iterator>
 #include <memory>
+#include <new>
+#include <sstream>
 
+#include "engine/app/run_dir.hpp"
+#include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/frame_output.hpp"
@@ -19,25 +25,120 @@
 namespace grainflow {
 namespace {
 
+namespace fs = std::filesystem;
+
 volatile std::sig_atomic_t g_stop_signal = 0;
 extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
 
-namespace fs = std::filesystem;
+// The signals that stop a run with a checkpoint: Ctrl-C, kill, a closed terminal, a closed
+// pipe on stderr (`grainflow run ... 2>&1 | head -1`).
+constexpr int stop_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
+const char* signal_name(int sig) {
+  switch (sig) {
+    case SIGINT:
+      return "SIGINT";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGHUP:
+      return "SIGHUP";
+    case SIGPIPE:
+      return "SIGPIPE";
+    default:
+      return "a signal";
+  }
+}
+
+// Installs on_stop_signal for stop_signals and restores the old handlers on destruction.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    for (std::size_t k = 0; k < std::size(stop_signals); ++k) old_[k] = std::signal(stop_signals[k], on_stop_signal);
+  }
+  ~StopSignals() {
+    for (std::size_t k = 0; k < std::size(stop_signals); ++k) std::signal(stop_signals[k], old_[k]);
+  }
+
+ private:
+  void (*old_[std::size(stop_signals)])(int);
+};
+
+// Progress and notes on stderr; stops quietly once stderr is gone (a closed pipe).
+class Log {
+ public:
+  explicit Log(bool quiet) : quiet_(quiet) {}
+  bool on() const { return !quiet_ && ok_; }
+  void line(const std::string& text) {
+    if (!on()) return;
+    ok_ = std::fprintf(stderr, "%s\n", text.c_str()) >= 0 && std::fflush(stderr) == 0;
+  }
+
+ private:
+  bool quiet_, ok_ = true;
+};
+
+// Memory of a run: particles (state, derivatives, properties), the pair list with its history
+// and per-slot results (about 6 candidates per grain), wall contacts, outputs. Measured 592 MiB
+// for 10^6 grains (docs/bench); this estimate errs high.
+constexpr double bytes_per_grain = 700.0;
+constexpr double bytes_fixed = 64.0 * 1024 * 1024;
+
+std::uint64_t available_memory() {
+  std::ifstream in("/proc/meminfo");
+  std::string key;
+  std::uint64_t kib = 0;
+  std::string unit;
+  while (in >> key >> kib >> unit)
+    if (key == "MemAvailable:") return kib * 1024;
+  return 0;  // unknown: no limit from the machine
+}
+
+std::string mib(double bytes) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.0f MiB", bytes / (1024.0 * 1024.0));
+  return buf;
+}
+
+// Grains a configuration asks for, before anything is allocated (a particle file: its rows).
+double requested_grains(const Config& c) {
+  if (c.particles.file.empty())
+    return static_cast<double>(c.particles.count) + (c.particles.intruder_factor > 0 ? 1 : 0);
+  std::error_code ec;
+  const auto size = fs::file_size(c.particles.file, ec);
+  return ec ? 0.0 : static_cast<double>(size) / 8.0;  // a row has at least "x,y,r\n"
+}
+
+void check_memory(double grains, std::uint64_t max_memory, const std::string& what) {
+  const double need = bytes_fixed + grains * bytes_per_grain;
+  const std::uint64_t limit = max_memory ? max_memory : available_memory();
+  if (limit > 0 && need > static_cast<double>(limit))
+    throw InputError(what + ": the run needs about " + mib(need) + ", more than the " +
+                     mib(static_cast<double>(limit)) + (max_memory ? " of --max-memory" : " of memory available") +
+                     " (a smaller run, or --max-memory to set the limit)");
+}
+
+// The first line of a trace.csv names its run: "# grainflow run_id <16 hex digits>".
+std::string trace_run_id(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  if (!std::getline(in, line)) return "";
+  const std::string tag = "# grainflow run_id ";
+  return line.rfind(tag, 0) == 0 ? line.substr(tag.size()) : "";
+}
+
+// The last step of a trace (for the message of a run that never checkpointed).
+long trace_last_step(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  long last = -1;
+  while (std::getline(in, line))
+    if (!line.empty() && line[0] >= '0' && line[0] <= '9') last = std::strtol(line.c_str(), nullptr, 10);
+  return last;
+}
 
 // Output cadences in simulated time compare times with this slack, so that a cadence of k dt
 // fires on the step it lands on despite rounding (times are step * dt).
 constexpr double time_epsilon = 1e-12;
-
-void prepare_out_dir(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw IoError("cannot create output directory " + dir + ": " + ec.message());
-  const std::string probe = dir + "/.grainflow-write-test";
-  std::FILE* f = std::fopen(probe.c_str(), "w");
-  if (!f) throw IoError("output directory " + dir + " is not writable");
-  std::fclose(f);
-  fs::remove(probe, ec);
-}
 
 // When to take VTK frames: every N steps, every T of simulated time, or once per shaking
 // cycle at a fixed phase (stroboscopic).
@@ -103,72 +204,142 @@ class CheckpointClock {
   double next_time_;
 };
 
-// The newest valid checkpoint, falling back to older ones with a warning naming what is wrong
-// (io::load_newest_checkpoint without the silence).
-std::unique_ptr<Simulation> load_for_resume(const std::string& dir, const std::vector<std::string>& overrides,
-                                            bool quiet) {
+// The newest valid checkpoint, falling back to older ones with a warning naming what is wrong.
+struct Resumed {
+  std::unique_ptr<Simulation> sim;
+  std::string path, run_id;
+};
+
+Resumed load_for_resume(const std::string& dir, const RunRequest& req, Log& log) {
   const auto all = io::list_checkpoints(dir);
-  if (all.empty()) return io::load_newest_checkpoint(dir, overrides);  // throws "no checkpoint"
+  if (all.empty()) {
+    const std::string trace = dir + "/trace.csv";
+    if (fs::exists(trace))
+      throw CheckpointError(dir + ": the run stopped before its first checkpoint (trace.csv reaches step " +
+                            std::to_string(trace_last_step(trace)) +
+                            "): nothing to resume; run it again (with --overwrite), with output.checkpoint_every "
+                            "or output.checkpoint_interval for checkpoints");
+    throw CheckpointError(dir + ": no checkpoint to resume from (set output.checkpoint_every)");
+  }
   std::string errors;
   for (const auto& path : all) {
-    std::unique_ptr<Simulation> sim;
+    Resumed r;
     try {
-      sim = io::read_checkpoint(path, overrides);
+      r.sim = io::read_checkpoint(path, req.overrides, &r.run_id, req.origins);
     } catch (const CheckpointError& e) {
       errors += std::string(errors.empty() ? "" : "; ") + e.what();
       continue;
     }
-    if (!errors.empty() && !quiet)
-      std::cerr << "grainflow: warning: skipped " << errors << "; resuming from " << path << "\n";
-    return sim;
+    if (!errors.empty()) log.line("grainflow: warning: skipped " + errors + "; resuming from " + path);
+    r.path = path;
+    return r;
   }
   throw CheckpointError("no valid checkpoint in " + dir + ": " + errors);
 }
 
-}  // namespace
+// Time cadences below the step would fire every step and make the catch-up loops spin: refused.
+void check_cadences(const Simulation& sim) {
+  const auto& o = sim.config().output;
+  const double dt = sim.derived().dt;
+  auto check = [&](const char* key, double v, const char* instead) {
+    if (v > 0 && v < dt) {
+      std::ostringstream os;
+      os << sim.config().source << ": key '" << key << "' = " << v << ": shorter than the time step dt = " << dt << " ("
+         << instead << ")";
+      throw InputError(os.str());
+    }
+  };
+  check("output.interval", o.interval, "for a frame every step use output.every = 1");
+  check("output.checkpoint_interval", o.checkpoint_interval,
+        "for a checkpoint every step use output.checkpoint_every = 1");
+}
 
-int run(const RunRequest& req) {
-  // 1. Everything that can be wrong with the input is found before the directory is touched.
-  std::unique_ptr<Simulation> sim;
+int run_checked(const RunRequest& req, std::string& stage) {
+  Log log(req.quiet || req.config.simulation.quiet);
   const std::string& dir = req.out_dir;
+  std::unique_ptr<RunDirectory> rd;
+  std::unique_ptr<Simulation> sim;
+  std::string run_id, resumed_from;
+  // 1. Everything that can be wrong with the input is found before the directory is touched.
   if (req.resume) {
-    sim = load_for_resume(dir, req.overrides, req.quiet);  // throws CheckpointError
+    if (!fs::is_directory(dir)) throw CheckpointError(dir + ": no such run directory (nothing to resume)");
+    stage = "locking the run directory";
+    rd = std::make_unique<RunDirectory>(dir);
+    stage = "reading the checkpoint";
+    Resumed r = load_for_resume(dir, req, log);
+    sim = std::move(r.sim);
+    run_id = r.run_id.empty() || r.run_id.find('-') != std::string::npos ? new_run_id() : r.run_id;
+    resumed_from = r.path;
+    const std::string trace_id = trace_run_id(dir + "/trace.csv");
+    if (!trace_id.empty() && !r.run_id.empty() && trace_id != r.run_id)
+      throw InputError(dir + "/trace.csv belongs to run " + trace_id + ", the checkpoint " + r.path + " to run " +
+                       r.run_id + ": two runs are mixed in " + dir + " (start a new run with --overwrite)");
   } else {
+    stage = "checking the memory";
+    check_memory(requested_grains(req.config), req.max_memory,
+                 req.config.source + ": key 'particles." + (req.config.particles.file.empty() ? "count" : "file") +
+                     "' = " +
+                     (req.config.particles.file.empty() ? std::to_string(req.config.particles.count)
+                                                        : req.config.particles.file));
+    stage = "setting up the particles";
     Particles<2> particles = make_particles(req.config);
     validate_particles(particles, req.config);
+    stage = "setting up the simulation";
     sim = std::make_unique<Simulation>(req.config, std::move(particles));
   }
+  check_cadences(*sim);
   const Config& cfg = sim->config();
   const bool quiet = req.quiet || cfg.simulation.quiet;
+  Log out_log(quiet);
   long target = cfg.simulation.steps;
   if (req.resume && req.extra_steps >= 0) target = sim->step_count() + req.extra_steps;
   if (req.resume && sim->step_count() >= target) {
     // Nothing to run: leave the directory as it is (rewriting the summary from a restored state
     // would lose the contact counts of the last step).
-    if (!quiet)
-      std::cerr << "grainflow: " << dir << " is at step " << sim->step_count() << " (target " << target
-                << "): nothing to run; to go on: grainflow resume " << dir << " --steps N\n";
+    out_log.line("grainflow: " + dir + " is at step " + std::to_string(sim->step_count()) + " (target " +
+                 std::to_string(target) + "): nothing to run; to go on: grainflow resume " + dir + " --steps N");
     return exit_ok;
   }
 
-  prepare_out_dir(dir);
-  if (!quiet) std::cerr << sim->describe() << "\n";
+  // 2. The directory: ours alone (lock), holding no other run's files.
+  if (!rd) {
+    stage = "locking the run directory";
+    rd = std::make_unique<RunDirectory>(dir);
+    const auto others = rd->run_files();
+    if (!others.empty()) {
+      if (!req.overwrite) {
+        std::string list;
+        for (std::size_t k = 0; k < others.size() && k < 4; ++k) list += (k ? ", " : "") + others[k];
+        if (others.size() > 4) list += ", ...";
+        throw InputError("--out " + dir + " holds the files of another run (" + list +
+                         "): use --overwrite to replace them, or another --out");
+      }
+      stage = "removing the old run's files";
+      rd->remove_run_files();
+    }
+    run_id = new_run_id();
+  }
+  rd->clean_stray();
+  std::ostringstream start;
+  start << sim->describe() << ", memory~"
+        << mib(bytes_fixed + bytes_per_grain * static_cast<double>(sim->particles().size())) << ", run " << run_id;
+  out_log.line(start.str());
+  if (req.resume) {
+    std::ostringstream os;
+    os << "grainflow: resuming " << dir << " from " << fs::path(resumed_from).filename().string() << " at step "
+       << sim->step_count() << " (t = " << sim->time() << "), to step " << target;
+    out_log.line(os.str());
+  } else {
+    write_file_atomically(dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " + run_id +
+                                                    ": the effective configuration (grainflow run this file)\n" +
+                                                    config_to_toml(cfg));
+  }
 
-  io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count());
+  stage = "opening the outputs";
+  io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count(), run_id);
   FrameClock frames(cfg.output, *sim);
   auto frame_out = frames.enabled() ? io::make_frame_output(dir, cfg.output, req.resume, sim->time()) : nullptr;
   CheckpointClock checkpoints(cfg.output, sim->time());
-
-  g_stop_signal = 0;
-  auto old_int = std::signal(SIGINT, on_stop_signal);
-  auto old_term = std::signal(SIGTERM, on_stop_signal);
-  struct RestoreSignals {
-    decltype(old_int) a, b;
-    ~RestoreSignals() {
-      std::signal(SIGINT, a);
-      std::signal(SIGTERM, b);
-    }
-  } restore{old_int, old_term};
 
   // A checkpoint is taken only when every frame before it is on disk, so a run killed after it
   // resumes with a complete series: wait for the frame writer, then start a new one.
@@ -179,7 +350,7 @@ int run(const RunRequest& req) {
       frame_out = io::make_frame_output(dir, cfg.output, true, sim->time());
     }
     trace.sync();
-    io::write_checkpoint(dir, *sim);
+    io::write_checkpoint(dir, *sim, run_id);
     checkpointed_step = sim->step_count();
   };
 
@@ -189,7 +360,9 @@ int run(const RunRequest& req) {
     if (frame_out) frame_out->submit(io::make_frame(*sim));
   }
 
+  stage = "stepping";
   io::RunTiming timing;
+  timing.run_id = run_id;
   const auto t_start = std::chrono::steady_clock::now();
   auto t_last_progress = t_start;
   const long first_step = sim->step_count();
@@ -210,35 +383,37 @@ int run(const RunRequest& req) {
     if (frame_out && frames.due()) frame_out->submit(io::make_frame(*sim));
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
     if (g_stop_signal) {
-      failure = std::string("stopped by signal ") + (g_stop_signal == SIGINT ? "SIGINT" : "SIGTERM") + " at step " +
-                std::to_string(s);
+      failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);
       exit_code = exit_interrupted;
       break;
     }
-    if (!quiet && (s & 63) == 0) {
+    if (out_log.on() && (s & 63) == 0) {
       const auto now = std::chrono::steady_clock::now();
       if (now - t_last_progress > std::chrono::seconds(5)) {
         t_last_progress = now;
         const double el = std::chrono::duration<double>(now - t_start).count();
         const double done = static_cast<double>(s - first_step);
         const double rate = done / el;
-        std::fprintf(stderr, "step %ld/%ld (%.0f%%), %.3g particle-steps/s, %.0f s left\n", s, target,
-                     100.0 * static_cast<double>(s) / static_cast<double>(target),
-                     rate * static_cast<double>(sim->particles().size()), static_cast<double>(target - s) / rate);
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "step %ld/%ld (%.0f%%), %.3g particle-steps/s, %.0f s left", s, target,
+                      100.0 * static_cast<double>(s) / static_cast<double>(target),
+                      rate * static_cast<double>(sim->particles().size()), static_cast<double>(target - s) / rate);
+        out_log.line(buf);
       }
     }
   }
+  stage = "writing the results";
   timing.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   timing.steps_run = sim->step_count() - first_step;
   if (frame_out) frame_out->finish();
   trace.sync();
   if (exit_code == exit_ok && checkpoints.enabled() && checkpointed_step != sim->step_count()) {
     // The end state too, so that `resume --steps N` continues a finished run where it stopped.
-    io::write_checkpoint(dir, *sim);
+    io::write_checkpoint(dir, *sim, run_id);
   } else if (exit_code == exit_interrupted) {
     // After a signal: a checkpoint to continue from.
     try {
-      if (checkpointed_step != sim->step_count()) io::write_checkpoint(dir, *sim);
+      if (checkpointed_step != sim->step_count()) io::write_checkpoint(dir, *sim, run_id);
       failure += "; a checkpoint was written, continue with: grainflow resume " + dir;
     } catch (const std::exception& e) {
       failure += "; could not write a checkpoint: " + std::string(e.what());
@@ -249,7 +424,7 @@ int run(const RunRequest& req) {
     try {
       std::error_code ec;
       fs::create_directories(failed_dir, ec);
-      io::write_checkpoint(failed_dir, *sim);
+      io::write_checkpoint(failed_dir, *sim, run_id);
       failure += "; last state in " + io::list_checkpoints(failed_dir).front();
     } catch (const std::exception& e) {
       failure += "; could not write the last state: " + std::string(e.what());
@@ -261,10 +436,20 @@ int run(const RunRequest& req) {
   io::write_summary(dir + "/summary.json", *sim, timing);
   if (exit_code == exit_runtime) throw RuntimeGuardError(failure);
   if (exit_code == exit_interrupted) throw Error(exit_interrupted, failure);
-  if (!quiet)
-    std::cerr << "grainflow: done, state_hash " << io::hex64(sim->state_hash()) << ", summary in " << dir
-              << "/summary.json\n";
+  out_log.line("grainflow: done, state_hash " + io::hex64(sim->state_hash()) + ", summary in " + dir + "/summary.json");
   return exit_ok;
+}
+
+}  // namespace
+
+int run(const RunRequest& req) {
+  StopSignals signals;
+  std::string stage = "starting";
+  try {
+    return run_checked(req, stage);
+  } catch (const std::bad_alloc&) {
+    throw IoError("out of memory while " + stage + " (see --max-memory and the memory estimate of the start line)");
+  }
 }
 
 }  // namespace grainflow

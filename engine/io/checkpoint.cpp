@@ -1,5 +1,7 @@
-// Checkpoint format v1 (little-endian, native doubles):
-//   magic "GFCKPT01" | u32 version | u64 payload bytes | payload | u64 FNV-1a of payload
+// Checkpoint format (little-endian, native doubles):
+//   v2: magic "GFCKPT01" | u32 version = 2 | u64 payload bytes | 16-byte run id | payload
+//       | u64 FNV-1a of run id + payload
+//   v1: magic | u32 version = 1 | u64 payload bytes | payload | u64 FNV-1a of payload (still read)
 // payload: config TOML | dynamic state | particle arrays | pair list (rows, partners, springs)
 //          | wall springs | neighbour reference positions | convection accumulators
 #include "engine/io/checkpoint.hpp"
@@ -100,12 +102,20 @@ class In {
   std::size_t at_ = 0;
 };
 
+// checkpoint-000000001234.gfc (12 digits): the step; -1 for any other name (a user's
+// checkpoint-mybackup.gfc is not one of ours).
 long step_of(const std::string& name) {
-  // checkpoint-000000001234.gfc
-  const auto a = name.find('-'), b = name.rfind(".gfc");
-  if (a == std::string::npos || b == std::string::npos || b <= a) return -1;
-  return std::strtol(name.substr(a + 1, b - a - 1).c_str(), nullptr, 10);
+  constexpr std::size_t digits = 12;
+  if (name.size() != std::strlen("checkpoint-") + digits + 4 || name.rfind("checkpoint-", 0) != 0 ||
+      name.substr(name.size() - 4) != ".gfc")
+    return -1;
+  const std::string num = name.substr(std::strlen("checkpoint-"), digits);
+  if (num.find_first_not_of("0123456789") != std::string::npos) return -1;
+  return std::strtol(num.c_str(), nullptr, 10);
 }
+
+constexpr std::size_t header_v1 = sizeof checkpoint_magic + sizeof(std::uint32_t) + sizeof(std::uint64_t);
+constexpr std::size_t header_v2 = header_v1 + run_id_length;
 
 }  // namespace
 
@@ -114,8 +124,8 @@ std::vector<std::string> list_checkpoints(const std::string& dir) {
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("checkpoint-", 0) == 0 && name.size() > 4 && name.substr(name.size() - 4) == ".gfc")
-      found.emplace_back(step_of(name), e.path().string());
+    const long step = step_of(name);
+    if (step >= 0) found.emplace_back(step, e.path().string());
   }
   std::sort(found.begin(), found.end(), [](auto& a, auto& b) { return a.first > b.first; });
   std::vector<std::string> out;
@@ -123,7 +133,29 @@ std::vector<std::string> list_checkpoints(const std::string& dir) {
   return out;
 }
 
-void write_checkpoint(const std::string& dir, Simulation& sim) {
+std::string checkpoint_run_id(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[header_v2];
+  if (!in.read(head, sizeof head)) return "";
+  if (std::memcmp(head, checkpoint_magic, sizeof checkpoint_magic) != 0) return "";
+  std::uint32_t ver;
+  std::memcpy(&ver, head + 8, sizeof ver);
+  if (ver < 2) return "";
+  return std::string(head + header_v1, run_id_length);
+}
+
+bool resume_may_change(const std::string& key) {
+  static const char* const keys[] = {
+      "simulation.steps",     "simulation.trace_every", "simulation.quiet",        "output.every",
+      "output.interval",      "output.strobe_phase",    "output.checkpoint_every", "output.checkpoint_interval",
+      "parallel.backend",     "parallel.threads",       "parallel.schedule",       "parallel.chunk",
+      "parallel.partitioner", "parallel.grain",         "parallel.simd",           "parallel.force_mode"};
+  for (const char* k : keys)
+    if (key == k) return true;
+  return false;
+}
+
+void write_checkpoint(const std::string& dir, Simulation& sim, const std::string& run_id) {
   Out o;
   const auto& p = sim.particles();
   o.str(sim.config().toml_text);
@@ -154,39 +186,60 @@ void write_checkpoint(const std::string& dir, Simulation& sim) {
   const std::uint64_t len = payload.size();
   file.append(reinterpret_cast<const char*>(&ver), sizeof ver);
   file.append(reinterpret_cast<const char*>(&len), sizeof len);
+  std::string id = run_id.substr(0, run_id_length);
+  id.resize(run_id_length, '-');
+  file += id;
   file += payload;
-  const std::uint64_t sum = grainflow::fnv1a(payload.data(), payload.size());
+  // The checksum covers the run id and the payload.
+  const std::uint64_t sum = grainflow::fnv1a(file.data() + header_v1, run_id_length + payload.size());
   file.append(reinterpret_cast<const char*>(&sum), sizeof sum);
 
   char name[64];
   std::snprintf(name, sizeof name, "checkpoint-%012ld.gfc", st.step);
   write_file_atomically(dir + "/" + name, file);
-  const auto all = list_checkpoints(dir);
-  for (std::size_t k = 2; k < all.size(); ++k) std::remove(all[k].c_str());
+  // Keep the newest two of this run's; never another run's or a file of another name.
+  std::size_t kept = 0;
+  for (const auto& p : list_checkpoints(dir)) {
+    if (checkpoint_run_id(p) != id) continue;
+    if (++kept > 2) std::remove(p.c_str());
+  }
 }
 
-std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides) {
+std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides,
+                                            std::string* run_id, const std::vector<std::string>& origins) {
+  for (std::size_t k = 0; k < overrides.size(); ++k) {
+    const std::string& o = overrides[k];
+    const std::string key = o.substr(0, o.find('='));
+    if (!resume_may_change(key))
+      throw InputError((k < origins.size() && !origins[k].empty() ? origins[k] : "--set " + o) + ": cannot change " +
+                       key +
+                       " on resume (resume may change simulation.steps, simulation.trace_every, the output "
+                       "cadences and parallel.*; start a new run for anything else)");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw CheckpointError(path + ": cannot open checkpoint");
   std::ostringstream ss;
   ss << in.rdbuf();
   const std::string file = ss.str();
-  const std::size_t head = sizeof checkpoint_magic + sizeof(std::uint32_t) + sizeof(std::uint64_t);
-  if (file.size() < head + sizeof(std::uint64_t) ||
+  if (file.size() < header_v1 + sizeof(std::uint64_t) ||
       std::memcmp(file.data(), checkpoint_magic, sizeof checkpoint_magic) != 0)
     throw CheckpointError(path + ": not a grainflow checkpoint (bad header)");
   std::uint32_t ver;
   std::uint64_t len;
   std::memcpy(&ver, file.data() + 8, sizeof ver);
   std::memcpy(&len, file.data() + 12, sizeof len);
-  if (ver != checkpoint_version)
-    throw CheckpointError(path + ": checkpoint format version " + std::to_string(ver) + ", this grainflow reads " +
-                          std::to_string(checkpoint_version));
+  if (ver != 1 && ver != checkpoint_version)
+    throw CheckpointError(path + ": checkpoint format version " + std::to_string(ver) +
+                          ", this grainflow reads 1 and " + std::to_string(checkpoint_version));
+  const std::size_t head = ver >= 2 ? header_v2 : header_v1;
+  if (file.size() < head + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
+  if (run_id) *run_id = ver >= 2 ? file.substr(header_v1, run_id_length) : "";
   if (file.size() != head + len + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
   const std::string payload = file.substr(head, len);
   std::uint64_t sum;
   std::memcpy(&sum, file.data() + head + len, sizeof sum);
-  if (sum != grainflow::fnv1a(payload.data(), payload.size()))
+  if (sum != (ver >= 2 ? grainflow::fnv1a(file.data() + header_v1, run_id_length + len)
+                       : grainflow::fnv1a(payload.data(), payload.size())))
     throw CheckpointError(path + ": checksum mismatch (damaged checkpoint)");
 
   In r(payload, path);
@@ -194,7 +247,7 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   const std::string source = r.str();
   Config cfg;
   try {
-    cfg = parse_config(toml, source, overrides);
+    cfg = parse_config(toml, source, overrides, origins);
   } catch (const InputError& e) {
     throw;  // a bad override is an input error, not a damaged checkpoint
   }

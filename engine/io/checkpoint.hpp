@@ -13,13 +13,27 @@
 namespace grainflow::io {
 
 inline constexpr char checkpoint_magic[8] = {'G', 'F', 'C', 'K', 'P', 'T', '0', '1'};
-inline constexpr unsigned checkpoint_version = 1;
+// Version 2 adds the run id (16 hex digits) to the header; version 1 files (no run id) still read.
+inline constexpr unsigned checkpoint_version = 2;
+inline constexpr std::size_t run_id_length = 16;
 
-void write_checkpoint(const std::string& dir, Simulation& sim);
-// Reads one checkpoint file; throws CheckpointError naming the file and what is wrong.
-std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides);
+// Writes DIR/checkpoint-<step>.gfc and keeps the newest two checkpoints of this run (run_id);
+// other files, and checkpoints of other runs, are never removed.
+void write_checkpoint(const std::string& dir, Simulation& sim, const std::string& run_id = "");
+// Reads one checkpoint file; throws CheckpointError naming the file and what is wrong, and
+// InputError for an override that may not change on resume (resume_keys) or is invalid.
+// run_id (optional) receives the file's run id ("" for a version-1 file).
+std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides,
+                                            std::string* run_id = nullptr,
+                                            const std::vector<std::string>& origins = {});
 // The newest valid checkpoint of a run directory, falling back to the older one.
 std::unique_ptr<Simulation> load_newest_checkpoint(const std::string& dir, const std::vector<std::string>& overrides);
-std::vector<std::string> list_checkpoints(const std::string& dir);  // newest first
+// The checkpoints of DIR (checkpoint-<12 digits>.gfc only), newest first.
+std::vector<std::string> list_checkpoints(const std::string& dir);
+// The run id in a checkpoint's header ("" for version 1, or when the file is not a checkpoint).
+std::string checkpoint_run_id(const std::string& path);
+// The keys that may change on resume: step count, output cadences, and the parallel settings
+// that give bit-identical results.
+bool resume_may_change(const std::string& key);
 
 }  // namespace grainflow::io

@@ -2,9 +2,13 @@
 // records what it consumed; whatever is left over is reported as an unknown key.
 #include "engine/io/config.hpp"
 
+#include <sys/stat.h>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -14,6 +18,11 @@
 
 namespace grainflow {
 namespace {
+
+constexpr long max_threads = 1024;
+constexpr long max_convection_bins = 4096;
+// The largest configuration file read (a real one is a few KiB; /dev/zero is not one).
+constexpr std::uintmax_t max_config_bytes = 16u << 20;
 
 // Choice tables from the registries (name, value).
 template <std::size_t N>
@@ -54,10 +63,17 @@ std::string show(const toml::node& n) {
 
 class Reader {
  public:
-  Reader(toml::table& root, std::string source) : root_(root), source_(std::move(source)) {}
+  // origins: "section.key" -> what the user typed to set it (an override), for the messages.
+  Reader(toml::table& root, std::string source, std::map<std::string, std::string> origins)
+      : root_(root), source_(std::move(source)), origins_(std::move(origins)) {}
 
+  // Where a key's value came from: the --set (or option) that gave it, else the file.
+  std::string where(const std::string& key) const {
+    const auto it = origins_.find(key);
+    return it != origins_.end() ? it->second : source_;
+  }
   [[noreturn]] void fail(const std::string& key, const std::string& value, const std::string& why) const {
-    throw InputError(source_ + ": key '" + key + "' = " + value + ": " + why);
+    throw InputError(where(key) + ": key '" + key + "' = " + value + ": " + why);
   }
 
   const toml::node* find(const std::string& section, const std::string& key) {
@@ -87,6 +103,13 @@ class Reader {
     if (!n) return def;
     if (auto i = n->as_integer()) return static_cast<long>(i->get());
     fail(s + "." + k, show(*n), "must be an integer");
+  }
+  // An integer in [lo, hi], checked on the 64-bit value before any narrowing.
+  long integer_in(const std::string& s, const std::string& k, long def, long lo, long hi) {
+    const long v = integer(s, k, def);
+    if (v < lo || v > hi)
+      fail(s + "." + k, std::to_string(v), "must be in " + std::to_string(lo) + ".." + std::to_string(hi));
+    return v;
   }
   bool boolean(const std::string& s, const std::string& k, bool def) {
     const auto* n = find(s, k);
@@ -139,7 +162,12 @@ class Reader {
       bool known_section = false;
       for (auto& u : used_)
         if (u.rfind(s + ".", 0) == 0) known_section = true;
-      if (!known_section) throw InputError(source_ + ": unknown section [" + s + "]");
+      if (!known_section) {
+        std::string origin = source_;
+        for (auto& [key, o] : origins_)
+          if (key.rfind(s + ".", 0) == 0) origin = o;
+        throw InputError(origin + ": unknown section [" + s + "]");
+      }
       for (auto& [key, val] : *t) {
         const std::string full = s + "." + std::string(key.str());
         if (!used_.count(full)) fail(full, show(val), "unknown key");
@@ -150,6 +178,7 @@ class Reader {
  private:
   toml::table& root_;
   std::string source_;
+  std::map<std::string, std::string> origins_;
   std::set<std::string> used_;
 };
 
@@ -271,7 +300,9 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
   }
 }
 
-void apply_override(toml::table& root, const std::string& item, const std::string& source) {
+// Returns "section.key" of the item.
+std::string apply_override(toml::table& root, const std::string& item, const std::string& source,
+                           const std::string& origin) {
   const auto eq = item.find('=');
   const auto dot = item.find('.');
   if (eq == std::string::npos || dot == std::string::npos || dot > eq)
@@ -291,13 +322,15 @@ void apply_override(toml::table& root, const std::string& item, const std::strin
     root.insert(section, toml::table{});
     sec = root.get(section);
   }
-  if (!sec->is_table()) throw InputError(source + ": --set " + item + ": '" + section + "' is not a section");
+  if (!sec->is_table()) throw InputError(origin + ": '" + section + "' is not a section (in " + source + ")");
   sec->as_table()->insert_or_assign(key, *parsed.get("v"));
+  return section + "." + key;
 }
 
 }  // namespace
 
-Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides) {
+Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
+                    const std::vector<std::string>& origins) {
   toml::table root;
   reject_unsafe_non_ascii(text, source);
   try {
@@ -307,18 +340,26 @@ Config parse_config(const std::string& text, const std::string& source, const st
     throw InputError(source + ":" + std::to_string(b.line) + ":" + std::to_string(b.column) +
                      ": malformed TOML: " + std::string(e.description()));
   }
-  for (auto& o : overrides) apply_override(root, o, source);
+  std::map<std::string, std::string> origin_of;
+  for (std::size_t k = 0; k < overrides.size(); ++k) {
+    const std::string origin = k < origins.size() && !origins[k].empty() ? origins[k] : "--set " + overrides[k];
+    origin_of[apply_override(root, overrides[k], source, origin)] = origin;
+  }
 
   for (auto& [sec, node] : root) {
     static const std::set<std::string> sections = {"simulation", "particles", "material", "walls",
                                                    "box",        "shaking",   "gravity",  "neighbours",
                                                    "parallel",   "output",    "observe"};
-    if (!sections.count(std::string(sec.str())))
-      throw InputError(source + ": unknown section [" + std::string(sec.str()) + "]");
+    if (!sections.count(std::string(sec.str()))) {
+      std::string origin = source;
+      for (auto& [key, o] : origin_of)
+        if (key.rfind(std::string(sec.str()) + ".", 0) == 0) origin = o;
+      throw InputError(origin + ": unknown section [" + std::string(sec.str()) + "]");
+    }
   }
   Config c;
   c.source = source;
-  Reader r(root, source);
+  Reader r(root, source, origin_of);
   Check ck{r};
 
   auto& sim = c.simulation;
@@ -435,15 +476,11 @@ Config parse_config(const std::string& text, const std::string& source, const st
 
   auto& par = c.parallel;
   par.backend = r.choice("parallel", "backend", par.backend, backend_names);
-  par.threads = static_cast<int>(r.integer("parallel", "threads", par.threads));
-  if (par.threads < 1 || par.threads > 1024)
-    r.fail("parallel.threads", std::to_string(par.threads), "must be in 1..1024");
+  par.threads = static_cast<int>(r.integer_in("parallel", "threads", par.threads, 1, max_threads));
   par.schedule = r.choice("parallel", "schedule", par.schedule, string_choices(schedule_names));
-  par.chunk = static_cast<int>(r.integer("parallel", "chunk", par.chunk));
-  if (par.chunk < 0) r.fail("parallel.chunk", std::to_string(par.chunk), "must be >= 0");
+  par.chunk = static_cast<int>(r.integer_in("parallel", "chunk", par.chunk, 0, std::numeric_limits<int>::max()));
   par.partitioner = r.choice("parallel", "partitioner", par.partitioner, string_choices(partitioner_names));
-  par.grain = r.integer("parallel", "grain", par.grain);
-  if (par.grain < 1) r.fail("parallel.grain", std::to_string(par.grain), "must be >= 1");
+  par.grain = r.integer_in("parallel", "grain", par.grain, 1, std::numeric_limits<std::uint32_t>::max());
   par.force_mode = r.choice("parallel", "force_mode", par.force_mode, force_mode_names);
   par.simd = r.choice("parallel", "simd", par.simd, string_choices(simd_names));
 
@@ -464,12 +501,17 @@ Config parse_config(const std::string& text, const std::string& source, const st
   o.final_state = r.boolean("output", "final_state", o.final_state);
 
   auto& ob = c.observe;
-  ob.convection_nx = static_cast<int>(r.integer("observe", "convection_nx", ob.convection_nx));
-  ob.convection_ny = static_cast<int>(r.integer("observe", "convection_ny", ob.convection_ny));
-  if (ob.convection_nx < 0 || ob.convection_nx > 4096)
-    r.fail("observe.convection_nx", std::to_string(ob.convection_nx), "must be in 0..4096");
-  if (ob.convection_ny < 0 || ob.convection_ny > 4096)
-    r.fail("observe.convection_ny", std::to_string(ob.convection_ny), "must be in 0..4096");
+  ob.convection_nx =
+      static_cast<int>(r.integer_in("observe", "convection_nx", ob.convection_nx, 0, max_convection_bins));
+  ob.convection_ny =
+      static_cast<int>(r.integer_in("observe", "convection_ny", ob.convection_ny, 0, max_convection_bins));
+  if ((ob.convection_nx > 0) != (ob.convection_ny > 0)) {
+    const bool nx_set = ob.convection_nx > 0;
+    r.fail(nx_set ? "observe.convection_ny" : "observe.convection_nx", "0",
+           std::string("the convection grid needs both observe.convection_nx and observe.convection_ny (") +
+               (nx_set ? "observe.convection_nx" : "observe.convection_ny") + " = " +
+               std::to_string(nx_set ? ob.convection_nx : ob.convection_ny) + ")");
+  }
   ob.convection_every = r.integer("observe", "convection_every", ob.convection_every);
   if (ob.convection_every < 1) r.fail("observe.convection_every", std::to_string(ob.convection_every), "must be >= 1");
   ob.convection_phase = r.number("observe", "convection_phase", ob.convection_phase);
@@ -483,12 +525,23 @@ Config parse_config(const std::string& text, const std::string& source, const st
   return c;
 }
 
-Config load_config(const std::string& path, const std::vector<std::string>& overrides) {
+Config load_config(const std::string& path, const std::vector<std::string>& overrides,
+                   const std::vector<std::string>& origins) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw InputError(path + ": cannot open config file");
+  if (S_ISDIR(st.st_mode)) throw InputError(path + ": is a directory, not a config file");
+  if (!S_ISREG(st.st_mode)) throw InputError(path + ": not a regular file (a config file is a TOML text file)");
+  if (static_cast<std::uintmax_t>(st.st_size) > max_config_bytes)
+    throw InputError(path + ": " + std::to_string(st.st_size) + " bytes, more than a config file may have (" +
+                     std::to_string(max_config_bytes >> 20) + " MiB)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open config file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_config(ss.str(), path, overrides);
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.find_first_not_of(" \t\r\n") == std::string::npos)
+    throw InputError(path + ": the config file is empty (it needs at least [particles] count or file)");
+  return parse_config(text, path, overrides, origins);
 }
 
 namespace {

@@ -11,8 +11,13 @@
 namespace grainflow {
 
 // Parse TOML text (source names it in errors) with overrides "section.key=value" applied.
-Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides = {});
-Config load_config(const std::string& path, const std::vector<std::string>& overrides = {});
+// origins[k] is what the user typed for overrides[k] ("--threads 2"; default "--set ITEM"):
+// an error in an overridden value names it instead of the file.
+Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides = {},
+                    const std::vector<std::string>& origins = {});
+// Reads a regular file of at most 16 MiB (a directory, a device or an empty file is an error).
+Config load_config(const std::string& path, const std::vector<std::string>& overrides = {},
+                   const std::vector<std::string>& origins = {});
 
 // The configuration of an empty file, with the defaults resolved (the integrator's dt fraction).
 // (particles.count stays 0: a run needs a count or a file.)

@@ -53,7 +53,8 @@ std::string hex64(unsigned long long v) {
   return buf;
 }
 
-TraceWriter::TraceWriter(const std::string& path, bool append, long after_step) : path_(path) {
+TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
+    : path_(path) {
   std::string keep;
   if (append) {
     // Keep the header and complete rows up to after_step; a partial last line is dropped.
@@ -61,7 +62,8 @@ TraceWriter::TraceWriter(const std::string& path, bool append, long after_step) 
     std::string line;
     bool first = true;
     while (std::getline(in, line)) {
-      if (in.eof()) break;  // no newline: an incomplete row
+      if (in.eof()) break;                            // no newline: an incomplete row
+      if (!line.empty() && line[0] == '#') continue;  // the run id line
       if (first) {
         first = false;
         continue;
@@ -70,7 +72,8 @@ TraceWriter::TraceWriter(const std::string& path, bool append, long after_step) 
       if (step <= after_step) keep += line + "\n";
     }
   }
-  const std::string text = std::string(trace_header) + keep;
+  const std::string text =
+      (run_id.empty() ? std::string() : "# grainflow run_id " + run_id + "\n") + std::string(trace_header) + keep;
   write_file_atomically(path, text);
   fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND);
   if (fd_ < 0) throw IoError("cannot write " + path + ": " + std::strerror(errno));
@@ -128,6 +131,7 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   os << "{\n";
   os << "  \"grainflow_version\": " << str(version()) << ",\n";
   os << "  \"status\": " << str(timing.status) << ",\n";
+  if (!timing.run_id.empty()) os << "  \"run_id\": " << str(timing.run_id) << ",\n";
   os << "  \"config\": " << str(c.source) << ",\n";
   os << "  \"particles\": " << sim.particles().size() << ",\n";
   os << "  \"steps\": " << sim.step_count() << ",\n";

@@ -12,7 +12,8 @@ namespace grainflow::io {
 class TraceWriter {
  public:
   // append: keep existing rows (resume), dropping any after `after_step` and any partial line.
-  TraceWriter(const std::string& path, bool append, long after_step);
+  // run_id (optional) is written as the first line, "# grainflow run_id ID".
+  TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "");
   ~TraceWriter();
   void write(const Observables& o);
   void sync();
@@ -28,6 +29,7 @@ struct RunTiming {
   double wall_seconds = 0.0;
   long steps_run = 0;
   std::string status = "ok";
+  std::string run_id;
 };
 void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing);
 

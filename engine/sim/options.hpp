@@ -46,10 +46,12 @@ struct ParticlesConfig {
   std::string layout = "lattice";  // lattice | random
   double gap = 0.05;               // lattice spacing = 2 r_max (1 + gap)
   std::uint64_t seed = 1;
-  double velocity_spread = 0.0;    // initial velocity components uniform in +- this
-  std::string file;                // CSV x,y,radius[,vx,vy,omega]; replaces the generator
-  double intruder_factor = 0.0;    // intruder radius / largest grain radius; 0 = none
-  double max_start_overlap = 0.1;  // start-up check: overlap / smaller radius allowed (settled beds overlap)
+  double velocity_spread = 0.0;  // initial velocity components uniform in +- this
+  std::string file;              // CSV x,y,radius[,vx,vy,omega]; replaces the generator
+  double intruder_factor = 0.0;  // intruder radius / largest grain radius; 0 = none
+  // Start-up check: overlap / smaller radius allowed. Settled beds overlap: the sample's settled
+  // bed presses its bottom row 0.19 r into the floor (measured), so its final_state.csv must load.
+  double max_start_overlap = 0.25;
 };
 inline constexpr std::array<const char*, 2> layout_names{"lattice", "random"};
 

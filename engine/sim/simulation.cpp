@@ -83,6 +83,28 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     d_.gamma = sh.gamma;
     d_.amplitude = d_.omega > 0 ? sh.gamma * d_.g / (d_.omega * d_.omega) : 0.0;
   }
+  // Derived shaking values must be finite and resolvable by the step (named by the keys they
+  // came from): Gamma = 1e308 or a period of 1e300 give an infinite amplitude, a period of
+  // 1e-300 a sine no step can follow.
+  if (d_.omega > 0 || d_.amplitude > 0) {
+    const char* amp_key = sh.amplitude >= 0 ? "shaking.amplitude" : "shaking.gamma";
+    const double amp_val = sh.amplitude >= 0 ? sh.amplitude : sh.gamma;
+    const char* period_key = sh.period > 0 ? "shaking.period" : "shaking.period_steps";
+    const double period_val = sh.period > 0 ? sh.period : static_cast<double>(sh.period_steps);
+    std::ostringstream os;
+    if (!(d_.period >= 2.0 * d_.dt)) {
+      os << cfg_.source << ": key '" << period_key << "' = " << period_val << ": the period " << d_.period
+         << " is shorter than two time steps (dt = " << d_.dt << ")";
+      throw InputError(os.str());
+    }
+    if (!std::isfinite(d_.amplitude) || !std::isfinite(d_.amplitude * d_.omega * d_.omega) ||
+        !std::isfinite(d_.gamma)) {
+      os << cfg_.source << ": key '" << amp_key << "' = " << amp_val
+         << ": gives a shaking amplitude A = " << d_.amplitude << " (with " << period_key << " = " << period_val
+         << "), not a finite number";
+      throw InputError(os.str());
+    }
+  }
   box_.shaking.amplitude = d_.amplitude;
   box_.shaking.omega = d_.omega;
   box_.shaking.start_time = sh.start_time + static_cast<double>(sh.start_steps) * d_.dt;

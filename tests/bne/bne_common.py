@@ -32,7 +32,7 @@ def compact_heights(trace_path, start_time, period):
     the shaking start, with the height at the start first: [(cycles, height), ...]."""
     rows = []
     with open(trace_path, newline="", encoding="utf-8") as f:
-        for r in csv.DictReader(f):
+        for r in csv.DictReader(line for line in f if not line.startswith("#")):  # skip the run id line
             try:
                 rows.append(((float(r["time"]) - start_time) / period, float(r["intruder_height"]),
                              int(r["contacts"])))

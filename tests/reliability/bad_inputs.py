@@ -5,6 +5,7 @@ here and that the exit codes agree."""
 import os
 import re
 import shutil
+import time
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -87,13 +88,13 @@ def cases():
     add(Case("B22", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.count' = 1000: only 171 grains fit in the box "
              r"\(box\.height = 40, box\.top = true\)$",
              toml=BASE.replace("count = 50", "count = 1000").replace("height = 40.0", "height = 40.0\ntop = true")))
-    add(Case("B23", 2, r"^grainflow: \S+/bad\.toml: key 'material\.kn' = -1: must be > 0$", args=["--set", "material.kn=-1"]))
+    add(Case("B23", 2, r"^grainflow: --set material\.kn=-1: key 'material\.kn' = -1: must be > 0$", args=["--set", "material.kn=-1"]))
     add(Case("B24", 2, r"^grainflow: --set 'material\.kn': expected section\.key=value$", args=["--set", "material.kn"]))
-    add(Case("B25", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.layout' = \"x\\ny\": must be one of lattice, random$",
+    add(Case("B25", 2, r"^grainflow: --set particles\.layout=\"x\\ny\": key 'particles\.layout' = \"x\\ny\": must be one of lattice, random$",
              args=["--set", 'particles.layout="x\\ny"']))
     add(Case("B26", 2, r"^grainflow: \S+/missing\.toml: cannot open config file$", extra="missing-config"))
     add(Case("B27", 2, r"^grainflow: unknown option '--frobnicate' \(see grainflow --help\)$", args=["--frobnicate"]))
-    add(Case("B28", 2, r"^grainflow: \S+/bad\.toml: key 'parallel\.threads' = 0: must be in 1\.\.1024$",
+    add(Case("B28", 2, r"^grainflow: --threads 0: key 'parallel\.threads' = 0: must be in 1\.\.1024$",
              args=["--threads", "0"]))
     add(Case("B29", 2, r"^grainflow: \S+/bad\.toml:12:2: non-ASCII character in a quoted key$",
              toml=BASE + '[particles]\n"\u00ed" = 1\n'))
@@ -101,7 +102,7 @@ def cases():
     add(Case("B30", 2, r"^grainflow: \S+/beds\.csv: particle 1 at \(-5, 3\) radius 1 is outside the box "
              r"\(box\.width = 20, box\.height = 40\)$", csv="x,y,radius\n3,3,1\n-5,3,1\n"))
     add(Case("B31", 2, r"^grainflow: \S+/beds\.csv: particles 0 and 1 overlap by 1\.5 at start \(more than "
-             r"particles\.max_start_overlap = 0\.1 of a radius\)$", csv="x,y,radius\n3,3,1\n3.5,3,1\n"))
+             r"particles\.max_start_overlap = 0\.25 of a radius\)$", csv="x,y,radius\n3,3,1\n3.5,3,1\n"))
     add(Case("B32", 2, r"^grainflow: \S+/nothere\.csv: cannot open particle file \(key 'particles\.file'\)$",
              csv=None, extra="missing-csv"))
     add(Case("B33", 2, r"^grainflow: \S+/beds\.csv:1: empty particle file \(expected a header x,y,radius\)$", csv=""))
@@ -126,9 +127,61 @@ def cases():
              r"\(bad header\)$", extra="truncate-both"))
     add(Case("B53", 5, r"^grainflow: \S+/empty: no checkpoint to resume from \(set output\.checkpoint_every\)$",
              extra="resume-empty"))
-    add(Case("B54", 2, r"^grainflow: \S+/bad\.toml: key 'material\.kn' = -1: must be > 0$", extra="resume-bad-override"))
-    add(Case("B55", 2, r"^grainflow: \S+/bad\.toml: key 'observe\.convection_nx' = 9: the convection grid cannot change on "
-             r"resume \(\S+ holds 0 cells, the configuration asks for 27\)$", extra="resume-convection"))
+    add(Case("B54", 2, r"^grainflow: --set material\.kn=-1: cannot change material\.kn on resume \(resume may change "
+             r"simulation\.steps, simulation\.trace_every, the output cadences and parallel\.\*; start a new run for anything "
+             r"else\)$", extra="resume-bad-override"))
+    add(Case("B55", 2, r"^grainflow: --set observe\.convection_nx=9: cannot change observe\.convection_nx on resume",
+             extra="resume-convection"))
+    # --- issue 13: run directories, bounds, exact integers, resume overrides, messages ----------
+    add(Case("B57", 2, r"^grainflow: --out \S+/run holds the files of another run \(checkpoint-000000000010\.gfc, "
+             r"checkpoint-000000000020\.gfc, config\.toml, final_state\.csv, \.\.\.\): use --overwrite to replace them, or "
+             r"another --out$", extra="run-into-run"))
+    add(Case("B58", 0, None, extra="overwrite", lines=0, args=["--quiet"], out_must_not_exist=False))
+    add(Case("B60", 2, r"^grainflow: \S+/run/trace\.csv belongs to run [0-9a-f]{16}, the checkpoint \S+ to run [0-9a-f]{16}: "
+             r"two runs are mixed in \S+/run \(start a new run with --overwrite\)$", extra="mixed-trace"))
+    add(Case("B61", 0, None, extra="user-checkpoint", lines=0, args=["--quiet"], out_must_not_exist=False))
+    add(Case("B62", 0, None, extra="stray-tmp", lines=0, args=["--quiet"], out_must_not_exist=False))
+    add(Case("B63", 2, r"^grainflow: \S+/bad\.toml: key 'output\.interval' = 1e-15: shorter than the time step dt = \S+ "
+             r"\(for a frame every step use output\.every = 1\)$", toml=BASE + "interval = 1e-15\n", extra="timed"))
+    add(Case("B64", 2, r"^grainflow: \S+/bad\.toml: key 'output\.checkpoint_interval' = 1e-300: shorter than the time step",
+             toml=BASE.replace("checkpoint_every = 10", "checkpoint_interval = 1e-300"), extra="timed"))
+    add(Case("B65", 2, r"^grainflow: /dev/zero: not a regular file \(a config file is a TOML text file\)$", extra="config-dev-zero"))
+    add(Case("B66", 2, r"^grainflow: \S+: is a directory, not a config file$", extra="config-dir"))
+    add(Case("B67", 2, r"^grainflow: \S+/bad\.toml: the config file is empty \(it needs at least \[particles\] count or file\)$",
+             toml=""))
+    add(Case("B68", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.count' = 200000000: the run needs about \d+ MiB, more than "
+             r"the \d+ MiB of (memory available|--max-memory) \(a smaller run, or --max-memory to set the limit\)$",
+             toml=BASE.replace("count = 50", "count = 200000000").replace("height = 40.0", "height = 4e7"), extra="timed"))
+    add(Case("B69", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.count' = 50: the run needs about \d+ MiB, more than the 1 MiB "
+             r"of --max-memory", args=["--max-memory", "1M"]))
+    add(Case("B70", 2, r"^grainflow: --set parallel\.threads=4294967298: key 'parallel\.threads' = 4294967298: must be in 1\.\.1024$",
+             args=["--set", "parallel.threads=4294967298"]))
+    add(Case("B71", 2, r"^grainflow: \S+/bad\.toml: key 'observe\.convection_nx' = 4294967300: must be in 0\.\.4096$",
+             toml=BASE + "[observe]\nconvection_nx = 4294967300\nconvection_ny = 4\n"))
+    add(Case("B72", 2, r"^grainflow: --set parallel\.chunk=3000000000: key 'parallel\.chunk' = 3000000000: must be in 0\.\.2147483647$",
+             args=["--set", "parallel.chunk=3000000000"]))
+    add(Case("B73", 2, r"^grainflow: option --steps: bad value '99999999999999999999' \(a whole number of steps in "
+             r"0\.\.9223372036854775807\)$", args=["--steps", "99999999999999999999"]))
+    add(Case("B74", 2, r"^grainflow: \S+/bad\.toml: key 'shaking\.gamma' = 1e\+308: gives a shaking amplitude A = inf \(with "
+             r"shaking\.period = 10\), not a finite number$", toml=BASE + "[shaking]\ngamma = 1e308\nperiod = 10.0\n"))
+    add(Case("B75", 2, r"^grainflow: \S+/bad\.toml: key 'shaking\.period' = 1e-300: the period 1e-300 is shorter than two time "
+             r"steps \(dt = \S+\)$", toml=BASE + "[shaking]\ngamma = 1.5\nperiod = 1e-300\n"))
+    add(Case("B76", 2, r"^grainflow: \S+/bad\.toml: key 'shaking\.gamma' = 1\.5: gives a shaking amplitude A = inf \(with "
+             r"shaking\.period = 1e\+300\), not a finite number$", toml=BASE + "[shaking]\ngamma = 1.5\nperiod = 1e300\n"))
+    add(Case("B77", 2, r"^grainflow: --set particles\.count=10: cannot change particles\.count on resume", extra="resume-particles"))
+    add(Case("B78", 2, r"^grainflow: option --out \S+: resume continues the run in DIR itself \(grainflow resume DIR\)$",
+             extra="resume-out"))
+    add(Case("B79", 2, r"^grainflow: --set box\.width=5: cannot change box\.width on resume", extra="resume-box"))
+    add(Case("B80", 2, r"^grainflow: \S+/bad\.toml: key 'observe\.convection_ny' = 0: the convection grid needs both "
+             r"observe\.convection_nx and observe\.convection_ny \(observe\.convection_nx = 8\)$",
+             toml=BASE + "[observe]\nconvection_nx = 8\n"))
+    add(Case("B81", 2, r"^grainflow: --threads -1: key 'parallel\.threads' = -1: must be in 1\.\.1024$", args=["--threads", "-1"]))
+    add(Case("B82", 2, r"^grainflow: --set unknown\.key=1: unknown section \[unknown\]$", args=["--set", "unknown.key=1"]))
+    add(Case("B83", 5, r"^grainflow: \S+/run: the run stopped before its first checkpoint \(trace\.csv reaches step \d+\): "
+             r"nothing to resume; run it again \(with --overwrite\), with output\.checkpoint_every or "
+             r"output\.checkpoint_interval for checkpoints$", extra="no-checkpoint-yet"))
+    add(Case("B84", 0, None, extra="settled-roundtrip", lines=0, out_must_not_exist=False))
+    add(Case("B85", 0, None, extra="sample-gear", lines=0, out_must_not_exist=False))
     return c
 
 
@@ -214,7 +267,63 @@ def run_case(a, c, case):
         os.makedirs(os.path.join(case_dir, "empty"))
         argv = ["resume", os.path.join(case_dir, "empty")]
         out = None
+    elif case.extra in ("run-into-run", "overwrite", "user-checkpoint"):
+        run_dir, (older, newer) = make_run(a.grainflow, case_dir)
+        old_id = gftest.summary(run_dir)["run_id"]
+        if case.extra == "user-checkpoint":
+            write(os.path.join(run_dir, "checkpoint-mybackup.gfc"), open(older, "rb").read())
+            argv = ["resume", run_dir, "--steps", "30", "--quiet"]
+        else:
+            before = tree(run_dir) if case.extra == "run-into-run" else None
+            argv = ["run", cfg, "--out", run_dir] + (["--overwrite", "--quiet"] if case.extra == "overwrite" else [])
+        out = None
+    elif case.extra == "mixed-trace":
+        run_dir, _ = make_run(a.grainflow, case_dir)
+        trace = os.path.join(run_dir, "trace.csv")
+        text = open(trace).read().split("\n", 1)
+        write(trace, "# grainflow run_id 0123456789abcdef\n" + text[1])
+        before = tree(run_dir)
+        argv = ["resume", run_dir, "--steps", "5"]
+        out = None
+    elif case.extra == "stray-tmp":
+        os.makedirs(out)
+        write(os.path.join(out, "summary.json.tmp"), "{half")
+    elif case.extra == "config-dev-zero":
+        argv = ["run", "/dev/zero", "--out", out]
+    elif case.extra == "config-dir":
+        argv = ["run", case_dir, "--out", out]
+    elif case.extra in ("resume-particles", "resume-out", "resume-box"):
+        run_dir, _ = make_run(a.grainflow, case_dir)
+        before = tree(run_dir)
+        argv = ["resume", run_dir] + {"resume-particles": ["--set", "particles.count=10"],
+                                      "resume-out": ["--out", os.path.join(case_dir, "elsewhere")],
+                                      "resume-box": ["--set", "box.width=5"]}[case.extra]
+        out = None
+    elif case.extra == "no-checkpoint-yet":
+        run_dir = os.path.join(case_dir, "run")
+        write(cfg, BASE.replace("checkpoint_every = 10", "checkpoint_every = 0"))
+        rc0, _, err0 = gftest.run(a.grainflow, ["run", cfg, "--out", run_dir, "--quiet"])
+        assert rc0 == 0, err0
+        argv = ["resume", run_dir]
+        out = None
+    elif case.extra == "settled-roundtrip":
+        # The sample's bed settled, then fed back from its own final_state.csv with the defaults.
+        sample = os.path.join(a.source, "samples", "brazil_nut.toml")
+        settled = os.path.join(case_dir, "settled")
+        rc0, _, err0 = gftest.run(a.grainflow, ["run", sample, "--out", settled, "--quiet", "--steps", "8000",
+                                                "--set", "output.vtk=false", "--set", "shaking.gamma=0"])
+        assert rc0 == 0, err0
+        argv = ["run", sample, "--out", out, "--quiet", "--steps", "10", "--set", "output.vtk=false",
+                "--set", 'particles.file="%s"' % os.path.join(settled, "final_state.csv")]
+    elif case.extra == "sample-gear":
+        sample = os.path.join(a.source, "samples", "brazil_nut.toml")
+        argv = ["run", sample, "--out", out, "--quiet", "--steps", "300", "--integrator", "gear",
+                "--set", "output.vtk=false"]
+    started = time.monotonic()
     rc, _, err = gftest.run(a.grainflow, argv)
+    elapsed = time.monotonic() - started
+    if case.extra == "timed":
+        c.check(elapsed < 1.0, "%s: refused within a second (took %.2f s)" % (case.cid, elapsed))
     tag = "%s %s" % (case.cid, " ".join(argv[:1] + argv[3:] if argv[0] == "run" else argv))
     c.equal(rc, case.code, tag + ": exit code (stderr: %r)" % err)
     lines = gftest.stderr_lines(err)
@@ -237,6 +346,20 @@ def run_case(a, c, case):
         c.check(tree(run_dir) == before, tag + ": the run directory is left as it was")
     if case.cid == "B21":
         c.equal(gftest.summary(out)["steps"], 20, tag + ": ran with allow_large_dt")
+    if case.extra == "overwrite":
+        s = gftest.summary(run_dir)
+        c.check(s["run_id"] != old_id, tag + ": a new run id")
+        c.equal(gftest.checkpoints(run_dir), ["checkpoint-000000000010.gfc", "checkpoint-000000000020.gfc"],
+                tag + ": only the new run's checkpoints")
+        c.check(not os.path.exists(os.path.join(run_dir, ".grainflow-old")), tag + ": no leftovers")
+    if case.extra == "user-checkpoint":
+        c.check(os.path.exists(os.path.join(run_dir, "checkpoint-mybackup.gfc")), tag + ": a user's checkpoint survives pruning")
+        c.equal([n for n in gftest.checkpoints(run_dir) if n != "checkpoint-mybackup.gfc"],
+                ["checkpoint-000000000040.gfc", "checkpoint-000000000050.gfc"], tag + ": the run keeps its newest two")
+    if case.extra == "stray-tmp":
+        c.check(not os.path.exists(os.path.join(out, "summary.json.tmp")), tag + ": stray .tmp removed at start")
+    if case.extra in ("settled-roundtrip", "sample-gear"):
+        c.equal(gftest.summary(out)["status"], "ok", tag + ": runs")
 
 
 def main():

@@ -74,6 +74,17 @@ def summary(run_dir):
         return json.load(f)
 
 
+def trace_rows_text(path):
+    """trace.csv without its first line, the run id ("# grainflow run_id ..."), which differs
+    between two runs that are otherwise bit for bit the same; and that run id."""
+    with open(path) as f:
+        text = f.read()
+    if text.startswith("# grainflow run_id "):
+        first, _, rest = text.partition("\n")
+        return rest, first[len("# grainflow run_id "):]
+    return text, None
+
+
 def read_trace(path):
     """(header columns, rows as lists of strings, problems found)."""
     problems = []
@@ -84,6 +95,11 @@ def read_trace(path):
     lines = text.split("\n")
     if lines and lines[-1] == "":
         lines.pop()
+    # The first line names the run: "# grainflow run_id <16 hex digits>".
+    if lines and lines[0].startswith("#"):
+        if not re.match(r"^# grainflow run_id [0-9a-f]{16}$", lines[0]):
+            problems.append("%s:1: bad run id line %r" % (path, lines[0]))
+        lines = lines[1:]
     if not lines:
         return [], [], [path + ": empty"]
     header = lines[0].split(",")

@@ -60,8 +60,7 @@ def main():
     if not c.equal(rc, 0, "reference run (" + err.strip() + ")"):
         c.finish()
     want = gftest.summary(ref)["state_hash"]
-    with open(os.path.join(ref, "trace.csv")) as f:
-        ref_trace = f.read()
+    ref_trace, _ = gftest.trace_rows_text(os.path.join(ref, "trace.csv"))
     ref_frames = gftest.pvd_frames(os.path.join(ref, "grains.pvd"))
 
     # --- SIGKILL, twice --------------------------------------------------------------------
@@ -89,8 +88,8 @@ def main():
     c.equal(s["steps"], STEPS, "steps after the final resume")
     c.equal(s["state_hash"], want, "state_hash after two kills and resumes")
     gftest.check_trace(c, os.path.join(run_dir, "trace.csv"), 0, STEPS)
-    with open(os.path.join(run_dir, "trace.csv")) as f:
-        c.check(f.read() == ref_trace, "trace.csv equals the uninterrupted run's")
+    c.check(gftest.trace_rows_text(os.path.join(run_dir, "trace.csv"))[0] == ref_trace,
+            "trace.csv equals the uninterrupted run's (but for the run id)")
     frames = gftest.check_pvd(c, os.path.join(run_dir, "grains.pvd"), STEPS // 250 + 1)
     c.check(frames == ref_frames, "grains.pvd lists the frames of the uninterrupted run")
     # A finished run: resume has nothing to do and changes nothing.

@@ -46,8 +46,10 @@ def main():
             c.check(s1["energy"]["dissipated_sliding"] > 0, tag + ": grains slid")
             steps = gftest.check_trace(c, os.path.join(split, "trace.csv"), 0, 2 * T)
             c.equal(len(steps), 2 * T // 100 + 1, tag + ": trace rows")
-            with open(os.path.join(straight, "trace.csv")) as f1, open(os.path.join(split, "trace.csv")) as f2:
-                c.check(f1.read() == f2.read(), tag + ": trace.csv equals the uninterrupted run's")
+            (t1, id1), (t2, id2) = (gftest.trace_rows_text(os.path.join(d, "trace.csv")) for d in (straight, split))
+            c.check(t1 == t2, tag + ": trace.csv equals the uninterrupted run's (but for the run id)")
+            c.check(id2 is not None and id2 == gftest.summary(split).get("run_id"),
+                    tag + ": the resumed run keeps its run id in trace.csv and summary.json")
             for stream in ("grains", "box", "contacts"):
                 fr_split = gftest.check_pvd(c, os.path.join(split, stream + ".pvd"), 2 * T // 250 + 1)
                 fr_straight = gftest.pvd_frames(os.path.join(straight, stream + ".pvd"))

@@ -12,7 +12,7 @@ set_tests_properties(vtk_roundtrip PROPERTIES LABELS "unit;tsan")
 
 # The rendering test draws a real (short) grainflow run.
 add_test(NAME vtk_demo_run
-  COMMAND grainflow run ${CMAKE_CURRENT_SOURCE_DIR}/render_run.toml --out ${CMAKE_CURRENT_BINARY_DIR}/demo_run --quiet)
+  COMMAND grainflow run ${CMAKE_CURRENT_SOURCE_DIR}/render_run.toml --out ${CMAKE_CURRENT_BINARY_DIR}/demo_run --overwrite --quiet)
 set_tests_properties(vtk_demo_run PROPERTIES FIXTURES_SETUP vtk_demo_run LABELS "unit")
 add_test(NAME vtk_render
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_render.sh

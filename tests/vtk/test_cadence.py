@@ -30,7 +30,7 @@ def frame_times(exe, work, name, *sets):
     with open(cfg, "w") as f:
         f.write(CONFIG)
     out = os.path.join(work, name)
-    args = [exe, "run", cfg, "--out", out, "--quiet"]
+    args = [exe, "run", cfg, "--out", out, "--overwrite", "--quiet"]
     for s in sets:
         args += ["--set", s]
     subprocess.run(args, check=True)

@@ -75,7 +75,7 @@ def settle(ctx, dirname, toml_text, n, max_steps, segment, threads):
         f.write(toml_text)
     run = os.path.join(dirname, "run")
     backend = ["--backend", "tbb", "--threads", str(threads)] if threads > 1 else []
-    cmd = [ctx.grainflow, "run", cfg, "--out", run, "--quiet", "--steps", str(segment)] + backend
+    cmd = [ctx.grainflow, "run", cfg, "--out", run, "--overwrite", "--quiet", "--steps", str(segment)] + backend
     done = 0
     while True:
         rc, wall, _, _ = run_timed(cmd, threads, ctx.pin, os.path.join(dirname, "settle.log"))

@@ -59,7 +59,8 @@ class Job:
             r[k] = s["stages"][k]
         try:
             with open(os.path.join(out, "trace.csv")) as f:
-                tr = [float(row["contacts"]) for row in csv.DictReader(f)]
+                # (the first line, "# grainflow run_id ...", is a comment)
+                tr = [float(row["contacts"]) for row in csv.DictReader(l for l in f if not l.startswith("#"))]
             r["mean_contacts"] = sum(tr[1:]) / len(tr[1:]) if len(tr) > 1 else (tr[0] if tr else 0.0)
         except (OSError, KeyError, ValueError):
             r["mean_contacts"] = 0.0
