@@ -19,6 +19,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
 find_package(OpenMP REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)  # summary.json (io)
+find_package(CLI11 2 REQUIRED)          # the command line (app)
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -68,6 +70,7 @@ grainflow_layer(grainflow_core core
   engine/core/atomic_file.cpp
   engine/core/executor.cpp
   engine/core/pair_list.cpp
+  engine/core/suggest.cpp
   engine/core/version.cpp
 )
 target_compile_definitions(grainflow_core PUBLIC EIGEN_MPL2_ONLY PRIVATE GRAINFLOW_VERSION_STRING="${PROJECT_VERSION}")
@@ -103,10 +106,10 @@ grainflow_layer(grainflow_io io
   engine/io/setup.cpp
   engine/io/text_output.cpp
 )
-target_link_libraries(grainflow_io PUBLIC grainflow_engine PRIVATE grainflow_vtk)
+target_link_libraries(grainflow_io PUBLIC grainflow_engine PRIVATE grainflow_vtk nlohmann_json::nlohmann_json)
 
 grainflow_layer(grainflow_app app engine/app/cli.cpp engine/app/run.cpp engine/app/run_dir.cpp)
-target_link_libraries(grainflow_app PUBLIC grainflow_io)
+target_link_libraries(grainflow_app PUBLIC grainflow_io PRIVATE CLI11::CLI11)
 
 # The umbrella target of an installed grainflow: grainflow::grainflow.
 add_library(grainflow_all INTERFACE)

@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (a.command == "help") {
-      std::cout << grainflow::usage_text;
+      std::cout << a.help;
       return 0;
     }
     if (a.command == "config") {

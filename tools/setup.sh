@@ -4,9 +4,9 @@
 # viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
 # unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
 set -eu
-pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format"
+pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev"
 with_pv=0
-[ "${1:-}" = "--with-paraview" ] && { with_pv=1; pkgs="$pkgs paraview xvfb"; }
+[ "${1:-}" = "--with-paraview" ] && { with_pv=1; pkgs="$pkgs paraview xvfb ffmpeg"; }
 missing=""
 for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -11,6 +11,7 @@
 //     template <int D> static ContactForce<D> evaluate(const Params&, const PairConstants&,
 //         const ContactGeometry<D>&, const History<D>& old, History<D>& next, double dt);
 //     static double contact_time(const Params&, double m_eff);        // the time-step choice
+//     static bool can_slide(const Params&);                            // observables
 //     static double elastic_normal_force(const Params&, double delta);  // energy budget
 //     template <int D> static double tangential_energy(const Params&, const History<D>&);
 //     template <int D> static double stored_energy(const Params&, double delta, const History<D>&);

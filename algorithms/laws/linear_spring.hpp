@@ -42,6 +42,10 @@ struct LinearSpringDashpot {
   // Collision time of the undamped spring for an effective mass: pi / omega_0.
   static double contact_time(const Params& p, double m_eff) { return pi / std::sqrt(p.kn / m_eff); }
 
+  // Whether a contact can slide (a Coulomb cap above zero): frictionless contacts are not
+  // counted as sliding in the observables.
+  static bool can_slide(const Params& p) { return p.mu > 0; }
+
   // The elastic (conservative) part of the normal force; fn minus it is dissipative.
   static double elastic_normal_force(const Params& p, double delta) { return p.kn * delta; }
 

@@ -1,29 +1,31 @@
-// The grainflow command line (see usage_text). Hand-written: nine options that are
-// shorthands for config keys, three commands; every value is checked here or by the config
-// reader, which names the option the user typed.
+// The grainflow command line, parsed with CLI11 (Debian libcli11-dev): subcommands run, resume
+// and config, every option with its help text (`grainflow run --help`). Options that are
+// shorthands for a config key become overrides, in the order given, each remembering what the
+// user typed so that the config reader can name it in a message. Unknown options and commands
+// get a "did you mean".
 #include "engine/app/cli.hpp"
 
+#include <CLI/CLI.hpp>
+
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
+#include <map>
 #include <utility>
 
 #include "engine/core/errors.hpp"
+#include "engine/core/suggest.hpp"
+#include "engine/core/version.hpp"
+#include "engine/sim/options.hpp"
 
 namespace grainflow {
 
 const char* const usage_text =
-    "usage: grainflow run CONFIG.toml [--out DIR] [--overwrite] [--set SECTION.KEY=VALUE]... [--steps N]\n"
-    "                 [--backend serial|tbb|openmp] [--threads N] [--detector all-pairs|verlet-list|cells]\n"
-    "                 [--integrator gear|verlet] [--schedule static|dynamic|guided] [--chunk N]\n"
-    "                 [--partitioner auto|simple|static|affinity] [--force-mode pair-twice|slots]\n"
-    "                 [--max-memory SIZE] [--quiet]\n"
-    "       grainflow resume DIR [--steps N] [--set KEY=VALUE] [--backend B] [--threads N] [--quiet]\n"
+    "usage: grainflow run CONFIG.toml [--out DIR] [--overwrite] [--set SECTION.KEY=VALUE]... [--steps N] [options]\n"
+    "       grainflow resume DIR [--steps N] [--set KEY=VALUE]... [--backend B] [--threads N] [--quiet]\n"
     "       grainflow config CONFIG.toml [--set SECTION.KEY=VALUE]...   (the effective configuration as TOML)\n"
     "       grainflow config --defaults                                (every key with its default)\n"
-    "       grainflow --version\n"
-    "--out DIR belongs to one run: a directory holding another run's files is refused unless --overwrite.\n"
-    "--max-memory SIZE (bytes, or with K, M, G): refuse a run whose estimated memory exceeds it (default: the\n"
-    "machine's available memory). resume may change only steps, output cadences and parallel.* settings.\n";
+    "       grainflow --version | --help | COMMAND --help\n";
 
 namespace {
 
@@ -55,90 +57,206 @@ std::uint64_t parse_size(const std::string& opt, const std::string& v) {
   return static_cast<std::uint64_t>(x * mult);
 }
 
+template <std::size_t N, class E>
+std::string names_of(const std::array<std::pair<const char*, E>, N>& table) {
+  std::string s;
+  for (const auto& [name, e] : table) s += std::string(s.empty() ? "" : "|") + name;
+  return s;
+}
+template <std::size_t N>
+std::string names_of(const std::array<const char*, N>& table) {
+  std::string s;
+  for (const char* name : table) s += std::string(s.empty() ? "" : "|") + name;
+  return s;
+}
+std::string integrator_names() {
+  std::string s;
+  for (const auto& i : integrators) s += std::string(s.empty() ? "" : "|") + i.name;
+  return s;
+}
+
+struct Keyed {
+  const char* option;
+  const char* key;
+  std::string help;
+  bool on_resume;
+};
+
+std::vector<Keyed> keyed_options() {
+  return {
+      {"--backend", "parallel.backend", "backend: " + names_of(backend_names) + " (parallel.backend)", true},
+      {"--threads", "parallel.threads", "worker threads, 1..1024 (parallel.threads)", true},
+      {"--detector", "simulation.detector", "contact detector: " + names_of(detector_names) + " (simulation.detector)",
+       false},
+      {"--integrator", "simulation.integrator", "integrator: " + integrator_names() + " (simulation.integrator)",
+       false},
+      {"--schedule", "parallel.schedule", "OpenMP schedule: " + names_of(schedule_names) + " (parallel.schedule)",
+       true},
+      {"--chunk", "parallel.chunk", "OpenMP chunk in blocks, 0 = default (parallel.chunk)", true},
+      {"--partitioner", "parallel.partitioner",
+       "TBB partitioner: " + names_of(partitioner_names) + " (parallel.partitioner)", true},
+      {"--force-mode", "parallel.force_mode", "force loop: " + names_of(force_mode_names) + " (parallel.force_mode)",
+       true},
+      {"--grain", "parallel.grain", "particles per parallel block (parallel.grain)", true},
+  };
+}
+
+// The override for a keyed option: a number as a TOML integer (its range is checked as the
+// key's), anything else as a string (checked against the key's names).
+std::string keyed_override(const char* key, const std::string& v) {
+  long n = 0;
+  if (parse_long(v, n)) return std::string(key) + "=" + v;
+  std::string quoted;
+  for (char ch : v) {
+    if (ch == '"' || ch == '\\') quoted += '\\';
+    quoted += ch;
+  }
+  return std::string(key) + "=\"" + quoted + "\"";
+}
+
 }  // namespace
 
 Command parse_command_line(const std::vector<std::string>& args) {
   Command a;
   if (args.empty()) throw InputError("missing command (see grainflow --help)");
-  a.command = args[0];
-  if (a.command == "--version" || a.command == "version") {
+  const std::vector<std::string> commands = {"run", "resume", "config"};
+  const std::string& first = args[0];
+  if (first == "--version" || first == "version") {
     a.command = "version";
     return a;
   }
-  if (a.command == "--help" || a.command == "-h" || a.command == "help") {
+  if (first == "--help" || first == "-h" || first == "help") {
     a.command = "help";
+    a.help = usage_text;
     return a;
   }
-  if (a.command != "run" && a.command != "resume" && a.command != "config")
-    throw InputError("unknown command '" + a.command + "' (see grainflow --help)");
-  // Options that are shorthands for a config key.
-  static const std::pair<const char*, const char*> keyed[] = {{"--backend", "parallel.backend"},
-                                                              {"--threads", "parallel.threads"},
-                                                              {"--detector", "simulation.detector"},
-                                                              {"--integrator", "simulation.integrator"},
-                                                              {"--schedule", "parallel.schedule"},
-                                                              {"--chunk", "parallel.chunk"},
-                                                              {"--partitioner", "parallel.partitioner"},
-                                                              {"--force-mode", "parallel.force_mode"},
-                                                              {"--grain", "parallel.grain"}};
+  if (std::find(commands.begin(), commands.end(), first) == commands.end())
+    throw InputError("unknown command '" + first + "'" + did_you_mean(first, commands) + " (see grainflow --help)");
+  a.command = first;
+
+  CLI::App app("grainflow " + std::string(version()) + ": " +
+                   (a.command == "run"      ? "run CONFIG.toml into a run directory"
+                    : a.command == "resume" ? "continue the run in DIR from its newest valid checkpoint"
+                                            : "print the effective configuration (file, --set, defaults) as TOML"),
+               "grainflow " + a.command);
+  app.set_help_flag("-h,--help", "print this help and exit");
+  std::vector<std::string> names = {"--help", "-h"};
+  auto add = [&](CLI::Option* o, const std::string& name) {
+    names.push_back(name);
+    return o;
+  };
+  const bool is_run = a.command == "run", is_resume = a.command == "resume", is_config = a.command == "config";
+  add(app.add_option(is_resume ? "DIR" : "CONFIG", a.target,
+                     is_resume ? "the run directory to continue" : "the configuration file (TOML)"),
+      is_resume ? "DIR" : "CONFIG")
+      ->type_name("");
+  std::vector<std::string> sets;
+  CLI::Option* set_opt = add(app.add_option("--set", sets,
+                                            is_resume ? "change a key on resume: simulation.steps, trace_every, the "
+                                                        "output cadences, parallel.* (repeatable)"
+                                                      : "override a key of the file: SECTION.KEY=VALUE (repeatable)")
+                                 ->type_name("SECTION.KEY=VALUE")
+                                 ->expected(1)
+                                 ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
+                             "--set");
+  std::string steps, max_memory;
+  add(app.add_option("--steps", steps,
+                     is_resume ? "run N more steps from the checkpoint (default: up to simulation.steps)"
+                               : "steps to run (simulation.steps)")
+          ->type_name("N"),
+      "--steps");
+  add(app.add_flag("--quiet", a.quiet, "no start line, progress or closing line on stderr"), "--quiet");
+  std::string out_resume;
+  if (is_run) {
+    add(app.add_option("--out", a.out, "the run directory (default out/<config name>); it belongs to this run")
+            ->type_name("DIR"),
+        "--out");
+    add(app.add_flag("--overwrite", a.overwrite, "replace another run's files in --out (they are deleted)"),
+        "--overwrite");
+    add(app.add_option("--max-memory", max_memory,
+                       "refuse a run estimated above SIZE (bytes, or with K, M, G; default: the available memory)")
+            ->type_name("SIZE"),
+        "--max-memory");
+  }
+  if (is_resume) add(app.add_option("--out", out_resume, "(not with resume: the run stays in DIR)"), "--out");
+  if (is_config)
+    add(app.add_flag("--defaults", a.defaults, "print every key with its default (no CONFIG)"), "--defaults");
+  std::map<CLI::Option*, const Keyed*> keyed_of;
+  const std::vector<Keyed> keyed = keyed_options();
+  std::vector<std::string> keyed_values(keyed.size());
+  for (std::size_t k = 0; k < keyed.size(); ++k) {
+    if (is_resume && !keyed[k].on_resume) continue;
+    CLI::Option* o = add(app.add_option(keyed[k].option, keyed_values[k], keyed[k].help)
+                             ->type_name("VALUE")
+                             ->expected(1)
+                             ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
+                         keyed[k].option);
+    keyed_of[o] = &keyed[k];
+  }
+  app.footer(
+      "Every option but --out, --overwrite, --max-memory and --quiet is a shorthand for a config key "
+      "(--threads 2 is --set parallel.threads=2) and is validated like the file. grainflow config --defaults lists "
+      "every key; README.md documents them.");
+
+  // Unknown options first, with a suggestion (CLI11 would only say they were not expected).
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& s = args[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= args.size()) throw InputError("option " + s + " needs a value");
-      return args[++i];
-    };
-    bool matched = false;
-    for (auto& [opt, key] : keyed)
-      if (s == opt) {
-        const std::string v = value();
-        long n = 0;
-        // A number goes in as a TOML integer (so its range is checked as the key's), anything
-        // else as a string (so a choice is checked against the key's names).
-        const bool numeric = parse_long(v, n);
-        std::string quoted;
-        for (char ch : v) {
-          if (ch == '"' || ch == '\\') quoted += '\\';
-          quoted += ch;
+    if (s.size() < 2 || s[0] != '-' || (s[1] >= '0' && s[1] <= '9')) continue;
+    const std::string name = s.substr(0, s.find('='));
+    if (std::find(names.begin(), names.end(), name) == names.end())
+      throw InputError("unknown option '" + s + "'" + did_you_mean(name, names) + " (see grainflow " + a.command +
+                       " --help)");
+  }
+  try {
+    std::vector<std::string> rev(args.rbegin(), args.rend() - 1);  // CLI11 takes them reversed
+    app.parse(rev);
+  } catch (const CLI::CallForHelp&) {
+    a.help = app.help();
+    a.command = "help";
+    return a;
+  } catch (const CLI::ParseError& e) {
+    std::string what = e.what();
+    if (what.find("not expected") != std::string::npos) {
+      for (std::size_t i = 1; i < args.size(); ++i)
+        if (!args[i].empty() && args[i] != a.target && args[i][0] != '-') {
+          // A second positional argument.
+          throw InputError("unexpected argument '" + args[i] + "' (see grainflow " + a.command + " --help)");
         }
-        a.overrides.push_back(std::string(key) + "=" + (numeric ? v : "\"" + quoted + "\""));
-        a.origins.push_back(s + " " + v);
-        matched = true;
-      }
-    if (matched) continue;
-    if (s == "--out") {
-      a.out = value();
-      if (a.out.empty()) throw InputError("option --out: empty directory name");
-    } else if (s == "--set") {
-      const std::string v = value();
+    }
+    // "--steps: 1 required N missing" -> "option --steps needs a value"
+    if (what.rfind("--", 0) == 0 && what.find("required") != std::string::npos &&
+        what.find("missing") != std::string::npos)
+      throw InputError("option " + what.substr(0, what.find(':')) + " needs a value (see grainflow " + a.command +
+                       " --help)");
+    throw InputError(what + " (see grainflow " + a.command + " --help)");
+  }
+  // Overrides in the order given (--set and the shorthands interleaved: the later one wins).
+  std::map<CLI::Option*, std::size_t> taken;
+  for (CLI::Option* o : app.parse_order()) {
+    const std::size_t k = taken[o]++;
+    if (o == set_opt) {
+      const std::string& v = o->results().at(k);
       a.overrides.push_back(v);
       a.origins.push_back("--set " + v);
-    } else if (s == "--steps") {
-      const std::string v = value();
-      if (!parse_long(v, a.steps) || a.steps < 0)
-        throw InputError("option --steps: bad value '" + v + "' (a whole number of steps in 0..9223372036854775807)");
-    } else if (s == "--max-memory") {
-      a.max_memory = parse_size(s, value());
-    } else if (s == "--quiet") {
-      a.quiet = true;
-    } else if (s == "--overwrite") {
-      a.overwrite = true;
-    } else if (s == "--defaults" && a.command == "config") {
-      a.defaults = true;
-    } else if (!s.empty() && s[0] == '-') {
-      throw InputError("unknown option '" + s + "' (see grainflow --help)");
-    } else if (a.target.empty()) {
-      a.target = s;
-    } else {
-      throw InputError("unexpected argument '" + s + "'");
+    } else if (auto it = keyed_of.find(o); it != keyed_of.end()) {
+      const std::string& v = o->results().at(k);
+      a.overrides.push_back(keyed_override(it->second->key, v));
+      a.origins.push_back(std::string(it->second->option) + " " + v);
     }
   }
+  if (!steps.empty() || app.count("--steps")) {
+    if (!parse_long(steps, a.steps) || a.steps < 0)
+      throw InputError("option --steps: bad value '" + steps + "' (a whole number of steps in 0..9223372036854775807)");
+  }
+  if (!max_memory.empty()) a.max_memory = parse_size("--max-memory", max_memory);
+  if (is_run && app.count("--out") && a.out.empty()) throw InputError("option --out: empty directory name");
+  if (is_resume && app.count("--out"))
+    throw InputError("option --out " + out_resume + ": resume continues the run in DIR itself (grainflow resume DIR)");
   if (a.defaults && (!a.target.empty() || !a.overrides.empty()))
     throw InputError("config --defaults takes no CONFIG and no --set");
-  if (a.command == "resume" && !a.out.empty())
-    throw InputError("option --out " + a.out + ": resume continues the run in DIR itself (grainflow resume DIR)");
-  if (a.command == "resume" && a.overwrite) throw InputError("option --overwrite: not with resume");
   if (a.target.empty() && !a.defaults)
-    throw InputError(std::string("missing ") + (a.command == "resume" ? "DIR" : "CONFIG") + " (see grainflow --help)");
+    throw InputError(std::string("missing ") + (is_resume ? "DIR" : "CONFIG") + " (see grainflow " + a.command +
+                     " --help)");
   return a;
 }
 

@@ -19,10 +19,11 @@ struct Command {
   bool overwrite = false;        // --overwrite: replace another run's files in --out
   bool defaults = false;         // config --defaults
   std::uint64_t max_memory = 0;  // --max-memory in bytes (0: the machine's available memory)
+  std::string help;              // command "help": the text to print
 };
 
 Command parse_command_line(const std::vector<std::string>& args);  // args without argv[0]
 
-extern const char* const usage_text;
+extern const char* const usage_text;  // grainflow --help
 
 }  // namespace grainflow

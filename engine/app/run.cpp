@@ -183,6 +183,24 @@ class FrameClock {
   double last_cycles_ = -1.0;
 };
 
+// Whether the cadence (not the first/last-state rule) took a frame at this step: a resumed run
+// drops a last-state frame at its checkpoint so that its series equals an uninterrupted run's.
+bool cadence_frame_at(const OutputConfig& o, const Shaking& sh, long step, double dt) {
+  if (step == 0) return true;
+  const double t = static_cast<double>(step) * dt, t_prev = static_cast<double>(step - 1) * dt;
+  if (o.every > 0 && step % o.every == 0) return true;
+  if (o.interval > 0) {
+    double next = o.interval;
+    while (next <= t_prev + time_epsilon) next += o.interval;  // bounded: interval >= dt (checked)
+    if (t + time_epsilon >= next) return true;
+  }
+  if (o.strobe_phase >= 0) {
+    const double c = sh.cycles(t), last = sh.cycles(t_prev);
+    if (c >= 0 && last >= 0 && std::floor(c - o.strobe_phase) != std::floor(last - o.strobe_phase)) return true;
+  }
+  return false;
+}
+
 class CheckpointClock {
  public:
   CheckpointClock(const OutputConfig& o, double t0) : o_(o), next_time_(o.checkpoint_interval) {
@@ -338,7 +356,17 @@ int run_checked(const RunRequest& req, std::string& stage) {
   stage = "opening the outputs";
   io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count(), run_id);
   FrameClock frames(cfg.output, *sim);
-  auto frame_out = frames.enabled() ? io::make_frame_output(dir, cfg.output, req.resume, sim->time()) : nullptr;
+  // With VTK on, the first and the last state are always frames, besides the cadence.
+  const double keep_frames_to =
+      req.resume && !cadence_frame_at(cfg.output, sim->box().shaking, sim->step_count(), sim->derived().dt)
+          ? sim->time() - 0.5 * sim->derived().dt
+          : sim->time();
+  auto frame_out = cfg.output.vtk ? io::make_frame_output(dir, cfg.output, req.resume, keep_frames_to) : nullptr;
+  long last_frame_step = req.resume ? sim->step_count() : -1;
+  auto submit_frame = [&] {
+    frame_out->submit(io::make_frame(*sim));
+    last_frame_step = sim->step_count();
+  };
   CheckpointClock checkpoints(cfg.output, sim->time());
 
   // A checkpoint is taken only when every frame before it is on disk, so a run killed after it
@@ -357,7 +385,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   const long trace_every = cfg.simulation.trace_every;
   if (!req.resume) {
     trace.write(sim->observe());
-    if (frame_out) frame_out->submit(io::make_frame(*sim));
+    if (frame_out) submit_frame();
   }
 
   stage = "stepping";
@@ -380,7 +408,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
     // After the guards: binning a non-finite position would convert it to int.
     if (cfg.observe.convection_nx > 0) sim->sample_convection();
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
-    if (frame_out && frames.due()) frame_out->submit(io::make_frame(*sim));
+    if (frame_out && frames.due()) submit_frame();
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
     if (g_stop_signal) {
       failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);
@@ -405,6 +433,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   stage = "writing the results";
   timing.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   timing.steps_run = sim->step_count() - first_step;
+  if (frame_out && exit_code == exit_ok && last_frame_step != sim->step_count()) submit_frame();
   if (frame_out) frame_out->finish();
   trace.sync();
   if (exit_code == exit_ok && checkpoints.enabled() && checkpointed_step != sim->step_count()) {

@@ -305,7 +305,7 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   PairList& l = sim->pair_list_mut();
   l.row = std::move(row);
   l.partner = std::move(partner);
-  l.size_slots(cfg.simulation.energy_budget, cfg.parallel.force_mode == ForceMode::slots);
+  l.size_slots(cfg.simulation.energy_budget, sim->keeps_slot_forces());
   l.history_old = std::move(springs);
   sim->wall_history() = std::move(wall_springs);
   sim->reference_positions() = std::move(x_ref);

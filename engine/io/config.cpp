@@ -6,6 +6,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -15,6 +16,7 @@
 #include <toml++/toml.h>
 
 #include "engine/core/errors.hpp"
+#include "engine/core/suggest.hpp"
 
 namespace grainflow {
 namespace {
@@ -170,7 +172,12 @@ class Reader {
       }
       for (auto& [key, val] : *t) {
         const std::string full = s + "." + std::string(key.str());
-        if (!used_.count(full)) fail(full, show(val), "unknown key");
+        if (!used_.count(full)) {
+          std::vector<std::string> known;
+          for (const auto& u : used_)
+            if (u.rfind(s + ".", 0) == 0) known.push_back(u);
+          fail(full, show(val), "unknown key" + did_you_mean(full, known));
+        }
       }
     }
   }
@@ -354,7 +361,9 @@ Config parse_config(const std::string& text, const std::string& source, const st
       std::string origin = source;
       for (auto& [key, o] : origin_of)
         if (key.rfind(std::string(sec.str()) + ".", 0) == 0) origin = o;
-      throw InputError(origin + ": unknown section [" + std::string(sec.str()) + "]");
+      throw InputError(
+          origin + ": unknown section [" + std::string(sec.str()) + "]" +
+          did_you_mean(std::string(sec.str()), std::vector<std::string>(sections.begin(), sections.end())));
     }
   }
   Config c;
@@ -541,7 +550,12 @@ Config load_config(const std::string& path, const std::vector<std::string>& over
   text.resize(static_cast<std::size_t>(in.gcount()));
   if (text.find_first_not_of(" \t\r\n") == std::string::npos)
     throw InputError(path + ": the config file is empty (it needs at least [particles] count or file)");
-  return parse_config(text, path, overrides, origins);
+  Config c = parse_config(text, path, overrides, origins);
+  // A relative particle file is found next to the configuration, not in the working directory.
+  namespace fs = std::filesystem;
+  if (!c.particles.file.empty() && fs::path(c.particles.file).is_relative())
+    c.particles.file = (fs::path(path).parent_path() / c.particles.file).lexically_normal().string();
+  return c;
 }
 
 namespace {

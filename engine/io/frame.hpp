@@ -17,6 +17,9 @@ struct GrainFrame {
   std::vector<std::array<double, 3>> force;
   std::vector<std::int32_t> coordination;  // number of active contacts
   std::vector<std::uint8_t> type;          // 0 grain, 1 intruder
+  // Optional (empty: not written).
+  std::vector<double> angle;                  // rotation angle about z (2D)
+  std::vector<std::array<double, 9>> stress;  // Love-Weber stress, row-major 3x3 (see make_frame)
 };
 
 // The box as line segments (2D) at its current, shaken position.
@@ -34,6 +37,20 @@ struct ContactFrame {
   std::vector<double> tangential_force;  // magnitude
   std::vector<double> overlap;
   std::vector<std::uint8_t> sliding;  // 1 when the Coulomb cap is active
+  // Optional vectors (empty: not written): the force on i and its normal and tangential parts,
+  // and the branch vector x_j - x_i.
+  std::vector<std::array<double, 3>> force, normal_force_vector, tangential_force_vector, branch;
+};
+
+// One vertex per grain-wall contact, at the contact point on the wall.
+struct WallContactFrame {
+  std::vector<std::array<double, 3>> point;
+  std::vector<std::int32_t> grain;           // index into GrainFrame arrays
+  std::vector<std::int32_t> wall;            // 0 bottom, 1 top, 2 left, 3 right (3D: 4 back, 5 front)
+  std::vector<std::array<double, 3>> force;  // on the grain
+  std::vector<double> normal_force;
+  std::vector<double> tangential_force;
+  std::vector<double> overlap;
 };
 
 struct Frame {
@@ -42,6 +59,7 @@ struct Frame {
   GrainFrame grains;
   BoxFrame box;
   ContactFrame contacts;
+  WallContactFrame wall_contacts;
 };
 
 }  // namespace grainflow::io

@@ -6,6 +6,7 @@
 
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
+#include "engine/core/math.hpp"
 #include "engine/io/vtk/vtk_series.hpp"
 
 namespace grainflow::io {
@@ -99,20 +100,76 @@ Frame make_frame(const SimulationT<D>& sim) {
     g.type[i] = static_cast<std::uint8_t>(p.type[i]);
     g.coordination[i] = __builtin_popcount(wall_active[i]);
   }
+  if constexpr (D == 2) g.angle = p.q;
+  // Love-Weber stress of each grain, sigma = (1/V) sum_c r_c (x) f_c over its contacts (grain and
+  // wall), r_c from the centre to the contact point, f_c the force on the grain; V = pi r^2 (2D,
+  // per unit thickness) or 4/3 pi r^3. Row-major sigma_ab = (1/V) sum r_a f_b; tension positive
+  // (a compressed grain has a negative trace). Contact point: r_i - delta/2 from each centre
+  // along the line of centres; on the wall plane for a wall contact.
+  g.stress.assign(n, std::array<double, 9>{});
+  auto add_stress = [&](std::size_t i, const Vec<D>& r, const Vec<D>& f) {
+    for (int a = 0; a < D; ++a)
+      for (int b = 0; b < D; ++b) g.stress[i][static_cast<std::size_t>(3 * a + b)] += r[a] * f[b];
+  };
   const auto& l = sim.pairs();
+  const bool forces = l.force.size() == l.slots();
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       if (!l.active[k]) continue;
       const std::uint32_t j = l.partner[k];
       ++g.coordination[i];
       ++g.coordination[j];
+      const Vec<D> d = p.x[i] - p.x[j];
+      const double dist = std::sqrt(d.squaredNorm());
+      const double overlap = p.radius[i] + p.radius[j] - dist;
       fr.contacts.i.push_back(static_cast<std::int32_t>(i));
       fr.contacts.j.push_back(static_cast<std::int32_t>(j));
       fr.contacts.normal_force.push_back(l.fn[k]);
       fr.contacts.tangential_force.push_back(std::sqrt(l.ft2[k]));
-      fr.contacts.overlap.push_back(p.radius[i] + p.radius[j] - std::sqrt((p.x[i] - p.x[j]).squaredNorm()));
+      fr.contacts.overlap.push_back(overlap);
       fr.contacts.sliding.push_back(l.sliding[k]);
+      fr.contacts.branch.push_back(three(-d));
+      if (!forces || !(dist > 0)) continue;
+      const Vec<D> nrm = d / dist;  // from j to i
+      const Vec<D> f = l.force[k];  // on i
+      const Vec<D> fn = l.fn[k] * nrm;
+      fr.contacts.force.push_back(three(f));
+      fr.contacts.normal_force_vector.push_back(three(fn));
+      fr.contacts.tangential_force_vector.push_back(three(f - fn));
+      add_stress(i, -(p.radius[i] - 0.5 * overlap) * nrm, f);
+      add_stress(j, (p.radius[j] - 0.5 * overlap) * nrm, -f);
     }
+  if (!forces) {
+    fr.contacts.force.clear();
+    fr.contacts.normal_force_vector.clear();
+    fr.contacts.tangential_force_vector.clear();
+  }
+  const auto& wf = sim.wall_contact_forces();
+  constexpr int W = SimulationT<D>::walls;
+  for (std::size_t i = 0; i < n; ++i)
+    for (int w = 0; w < W; ++w) {
+      if (!(wall_active[i] >> w & 1)) continue;
+      const Wall<D>& wall = sim.wall(w);
+      const double dist = (p.x[i] - wall.point).dot(wall.normal);
+      Vec<D> f = Vec<D>::Zero();
+      if (!wf.empty())
+        for (int c = 0; c < D; ++c) f[c] = wf[static_cast<std::size_t>(D) * (W * i + static_cast<std::size_t>(w)) + c];
+      const double fnorm = f.dot(wall.normal);
+      auto& wc = fr.wall_contacts;
+      wc.point.push_back(three(p.x[i] - dist * wall.normal));
+      wc.grain.push_back(static_cast<std::int32_t>(i));
+      wc.wall.push_back(w);
+      wc.force.push_back(three(f));
+      wc.normal_force.push_back(fnorm);
+      wc.tangential_force.push_back(std::sqrt((f - fnorm * wall.normal).squaredNorm()));
+      wc.overlap.push_back(p.radius[i] - dist);
+      add_stress(i, -dist * wall.normal, f);
+    }
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = p.radius[i];
+    const double volume = D == 2 ? pi * r * r : 4.0 / 3.0 * pi * r * r * r;
+    for (double& s : g.stress[i]) s /= volume;
+  }
   const auto& box = sim.box();
   const double y0 = box.floor_y(sim.time()), w = box.width, h = box.height;
   auto seg = [&](int id, double ax, double ay, double bx, double by) {

@@ -12,6 +12,7 @@
 #include <map>
 #include <random>
 #include <sstream>
+#include <string_view>
 
 #include "algorithms/detection/detection.hpp"
 #include "engine/core/errors.hpp"
@@ -98,11 +99,26 @@ Particles<2> read_particle_csv(const std::string& path, double density) {
   return read_particle_csv_text(text.str(), path, density);
 }
 
-Particles<2> read_particle_csv_text(const std::string& text, const std::string& path, double density) {
+Particles<2> read_particle_csv_text(const std::string& text_in, const std::string& path, double density) {
+  // What spreadsheets and editors write: a UTF-8 byte order mark, CRLF line ends, '#' comment
+  // lines (before the header too), blank lines.
+  const std::string_view bom = "\xEF\xBB\xBF";
+  const std::string text = text_in.rfind(bom, 0) == 0 ? text_in.substr(bom.size()) : text_in;
   std::istringstream in(text);
   std::string line;
-  if (!std::getline(in, line) || line.find_first_not_of(" \t\r") == std::string::npos)
-    throw InputError(path + ":1: empty particle file (expected a header x,y,radius)");
+  long lineno = 0;
+  auto next_line = [&]() {
+    while (std::getline(in, line)) {
+      ++lineno;
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      const auto first = line.find_first_not_of(" \t");
+      if (first == std::string::npos || line[first] == '#') continue;
+      return true;
+    }
+    return false;
+  };
+  if (!next_line()) throw InputError(path + ":1: empty particle file (expected a header x,y,radius)");
+  const long header_line = lineno;
   std::map<std::string, int> col;
   std::size_t ncol = 0;
   {
@@ -113,17 +129,16 @@ Particles<2> read_particle_csv_text(const std::string& text, const std::string& 
                                 [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }),
                  name.end());
       if (!col.emplace(name, static_cast<int>(ncol)).second)
-        throw InputError(path + ":1: column '" + name + "' appears twice in the header");
+        throw InputError(path + ":" + std::to_string(header_line) + ": column '" + name +
+                         "' appears twice in the header");
       ++ncol;
     }
   }
   for (const char* need : {"x", "y", "radius"})
-    if (!col.count(need)) throw InputError(path + ":1: header lacks column '" + std::string(need) + "'");
+    if (!col.count(need))
+      throw InputError(path + ":" + std::to_string(header_line) + ": header lacks column '" + std::string(need) + "'");
   Particles<2> p;
-  long lineno = 1;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+  while (next_line()) {
     std::vector<std::string> cells;
     std::stringstream ss(line);
     std::string cell;

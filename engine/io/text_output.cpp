@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "engine/core/atomic_file.hpp"
@@ -22,28 +23,6 @@ namespace {
 const char* trace_header =
     "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
     "intruder_x,intruder_y,intruder_height,wall_work,dissipated_normal,dissipated_tangential,dissipated_sliding\n";
-
-// A failed run can hold NaN / inf observables, which JSON has no numbers for: write null.
-std::string json_non_finite_as_null(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (std::size_t k = 0; k < text.size();) {
-    if (k >= 2 && text[k - 2] == ':' && text[k - 1] == ' ') {
-      std::size_t e = k + (text[k] == '-' ? 1 : 0);
-      const std::size_t b = e;
-      while (e < text.size() && std::isalpha(static_cast<unsigned char>(text[e]))) ++e;
-      const std::string word = text.substr(b, e - b);
-      if ((word == "nan" || word == "inf") && e < text.size() &&
-          (text[e] == ',' || text[e] == '}' || text[e] == '\n')) {
-        out += "null";
-        k = e;
-        continue;
-      }
-    }
-    out += text[k++];
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -112,73 +91,66 @@ void write_final_state(const std::string& path, const Simulation& sim) {
   write_file_atomically(path, text);
 }
 
+// summary.json through nlohmann::json (Debian nlohmann-json3-dev): every string escaped as JSON
+// says (a tab in a file name is "\t", not dropped), NaN and infinity of a failed run as null.
 void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing) {
+  using json = nlohmann::ordered_json;
   const Config& c = sim.config();
   const Derived& d = sim.derived();
   const Observables o = sim.observe();
   const auto n = static_cast<double>(sim.particles().size());
-  std::ostringstream os;
-  os.precision(17);
-  auto str = [](const std::string& s) {
-    std::string out = "\"";
-    for (char ch : s) {
-      if (ch == '"' || ch == '\\') out += '\\';
-      if (static_cast<unsigned char>(ch) < 0x20) continue;
-      out += ch;
-    }
-    return out + "\"";
-  };
-  os << "{\n";
-  os << "  \"grainflow_version\": " << str(version()) << ",\n";
-  os << "  \"status\": " << str(timing.status) << ",\n";
-  if (!timing.run_id.empty()) os << "  \"run_id\": " << str(timing.run_id) << ",\n";
-  os << "  \"config\": " << str(c.source) << ",\n";
-  os << "  \"particles\": " << sim.particles().size() << ",\n";
-  os << "  \"steps\": " << sim.step_count() << ",\n";
-  os << "  \"steps_this_run\": " << timing.steps_run << ",\n";
-  os << "  \"dt\": " << d.dt << ",\n";
-  os << "  \"collision_time\": " << d.collision_time << ",\n";
-  os << "  \"simulated_time\": " << sim.time() << ",\n";
-  os << "  \"wall_seconds\": " << timing.wall_seconds << ",\n";
-  os << "  \"particle_steps_per_second\": "
-     << (timing.wall_seconds > 0 ? n * static_cast<double>(timing.steps_run) / timing.wall_seconds : 0.0) << ",\n";
-  os << "  \"backend\": " << str(to_string(c.parallel.backend)) << ",\n";
-  os << "  \"threads\": " << c.parallel.threads << ",\n";
-  os << "  \"schedule\": " << str(c.parallel.schedule) << ",\n";
-  os << "  \"chunk\": " << c.parallel.chunk << ",\n";
-  os << "  \"partitioner\": " << str(c.parallel.partitioner) << ",\n";
-  os << "  \"grain\": " << c.parallel.grain << ",\n";
-  os << "  \"force_mode\": " << str(to_string(c.parallel.force_mode)) << ",\n";
-  os << "  \"simd\": " << str(sim.kernels_name()) << ",\n";
-  os << "  \"cell_insertion\": " << str(to_string(c.neighbours.insertion)) << ",\n";
-  os << "  \"detector\": " << str(to_string(c.simulation.detector)) << ",\n";
-  os << "  \"integrator\": " << str(to_string(c.simulation.integrator)) << ",\n";
-  os << "  \"contact_law\": " << str(sim.law().name()) << ",\n";
-  os << "  \"skin\": " << d.skin << ",\n";
-  os << "  \"neighbour_rebuilds\": " << sim.rebuilds() << ",\n";
-  os << "  \"contacts\": " << o.contacts << ",\n";
-  os << "  \"wall_contacts\": " << o.wall_contacts << ",\n";
-  os << "  \"kinetic_energy\": " << o.kinetic << ",\n";
-  os << "  \"shaking\": {\"amplitude\": " << d.amplitude << ", \"omega\": " << d.omega << ", \"gamma\": " << d.gamma
-     << ", \"period\": " << d.period << ", \"g\": " << d.g << "},\n";
-  if (o.has_intruder) os << "  \"intruder_height\": " << o.intruder_height << ",\n";
-  os << "  \"energy\": {\"wall_work\": " << o.energy.wall_work << ", \"dissipated_normal\": " << o.energy.normal_damping
-     << ", \"dissipated_tangential\": " << o.energy.tangential_damping
-     << ", \"dissipated_sliding\": " << o.energy.sliding << "},\n";
+  json j;
+  j["grainflow_version"] = version();
+  j["status"] = timing.status;
+  if (!timing.run_id.empty()) j["run_id"] = timing.run_id;
+  j["config"] = c.source;
+  j["particles"] = sim.particles().size();
+  j["steps"] = sim.step_count();
+  j["steps_this_run"] = timing.steps_run;
+  j["dt"] = d.dt;
+  j["collision_time"] = d.collision_time;
+  j["simulated_time"] = sim.time();
+  j["wall_seconds"] = timing.wall_seconds;
+  j["particle_steps_per_second"] =
+      timing.wall_seconds > 0 ? n * static_cast<double>(timing.steps_run) / timing.wall_seconds : 0.0;
+  j["backend"] = to_string(c.parallel.backend);
+  j["threads"] = c.parallel.threads;
+  j["schedule"] = c.parallel.schedule;
+  j["chunk"] = c.parallel.chunk;
+  j["partitioner"] = c.parallel.partitioner;
+  j["grain"] = c.parallel.grain;
+  j["force_mode"] = to_string(c.parallel.force_mode);
+  j["simd"] = sim.kernels_name();
+  j["cell_insertion"] = to_string(c.neighbours.insertion);
+  j["detector"] = to_string(c.simulation.detector);
+  j["integrator"] = to_string(c.simulation.integrator);
+  j["contact_law"] = sim.law().name();
+  j["skin"] = d.skin;
+  j["neighbour_rebuilds"] = sim.rebuilds();
+  j["contacts"] = o.contacts;
+  j["wall_contacts"] = o.wall_contacts;
+  j["kinetic_energy"] = o.kinetic;
+  j["shaking"] = {{"amplitude", d.amplitude}, {"omega", d.omega}, {"gamma", d.gamma}, {"period", d.period}, {"g", d.g}};
+  if (o.has_intruder) j["intruder_height"] = o.intruder_height;
+  j["energy"] = {{"wall_work", o.energy.wall_work},
+                 {"dissipated_normal", o.energy.normal_damping},
+                 {"dissipated_tangential", o.energy.tangential_damping},
+                 {"dissipated_sliding", o.energy.sliding}};
   const auto& st = sim.stage_seconds();
-  os << "  \"stages\": {";
+  auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
   // The paper's five routines; wall motion is in predict and wall forces in forces.
-  os << "\"predict\": " << st[static_cast<std::size_t>(Stage::predict)] + st[static_cast<std::size_t>(Stage::walls)]
-     << ", \"neighbours\": " << st[static_cast<std::size_t>(Stage::neighbours)]
-     << ", \"detect\": " << st[static_cast<std::size_t>(Stage::detect)] << ", \"forces\": "
-     << st[static_cast<std::size_t>(Stage::forces)] + st[static_cast<std::size_t>(Stage::wall_forces)]
-     << ", \"correct\": " << st[static_cast<std::size_t>(Stage::correct)] << "},\n";
-  os << "  \"stage_detail\": {";
-  for (std::size_t s = 0; s < stage_count; ++s) os << (s ? ", " : "") << "\"" << stage_table[s].name << "\": " << st[s];
-  os << "},\n";
-  os << "  \"state_hash\": " << str(hex64(sim.state_hash())) << "\n";
-  os << "}\n";
-  write_file_atomically(path, json_non_finite_as_null(os.str()));
+  j["stages"] = {{"predict", at(Stage::predict) + at(Stage::walls)},
+                 {"neighbours", at(Stage::neighbours)},
+                 {"detect", at(Stage::detect)},
+                 {"forces", at(Stage::forces) + at(Stage::wall_forces)},
+                 {"correct", at(Stage::correct)}};
+  json detail = json::object();
+  for (std::size_t k = 0; k < stage_count; ++k) detail[stage_table[k].name] = st[k];
+  j["stage_detail"] = detail;
+  j["state_hash"] = hex64(sim.state_hash());
+  // dump: 4 spaces would change nothing a reader needs; 2 as before. Invalid UTF-8 in a path
+  // is replaced (U+FFFD) rather than throwing.
+  write_file_atomically(path, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
 }
 
 }  // namespace grainflow::io

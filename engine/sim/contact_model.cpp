@@ -78,6 +78,7 @@ class ContactModelFor final : public ContactModel<D> {
     std::memcpy(&h, history, sizeof h);
     return Law::stored_energy(wall ? wall_ : grain_, delta, h);
   }
+  bool can_slide(bool wall) const override { return Law::can_slide(wall ? wall_ : grain_); }
   bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {
     return k_.slot_forces(a, grain_, b, e);
   }

@@ -28,6 +28,7 @@ class ContactModel {
   virtual void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
                                    std::size_t b, std::size_t e, double* out) const = 0;
   virtual double stored_energy(bool wall, double delta, const double* history) const = 0;
+  virtual bool can_slide(bool wall) const = 0;
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;

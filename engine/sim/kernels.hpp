@@ -29,6 +29,7 @@ struct SlotOutputs {
   double* bud_ds = nullptr;
   double* bud_ft = nullptr;  // D per slot
   double* bud_n = nullptr;   // D per slot
+  double* force = nullptr;   // pair-twice mode with outputs: D per slot, the force on the lower id
 };
 
 // Pair forces of rows [b, e) of the half list (slots mode).
@@ -86,12 +87,13 @@ struct WallForceArgs {
   double point[2 * D][D]{};
   double normal[2 * D][D]{};
   double velocity[2 * D][D]{};
-  const double* constants;  // the law's wall constants, constant_stride per particle
-  double* history;          // history_stride per (particle, wall id), 2 D walls per particle
-  double* f_wall;           // D per particle
-  double* tau_wall;         // rot_dofs per particle
-  double* power;            // per particle: F_wall . v_wall
-  std::uint8_t* active;     // per particle: bit w = touching wall w
+  const double* constants;          // the law's wall constants, constant_stride per particle
+  double* history;                  // history_stride per (particle, wall id), 2 D walls per particle
+  double* f_wall;                   // D per particle
+  double* tau_wall;                 // rot_dofs per particle
+  double* power;                    // per particle: F_wall . v_wall
+  double* contact_force = nullptr;  // null, or D per (particle, wall id): each wall's force (outputs)
+  std::uint8_t* active;             // per particle: bit w = touching wall w
   // Energy budget (null: off): per (particle, wall id).
   double* bud_dn = nullptr;
   double* bud_ds = nullptr;

@@ -119,6 +119,8 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
                                    const PairEval<D>& e, const History<Law, D>& old, const History<Law, D>& next) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   store_history<Law, D>(out.h_new + hs * k, next);
+  if (out.force)
+    for (int c = 0; c < D; ++c) out.force[D * k + c] = e.c.f[c];
   out.sliding[k] = e.c.sliding;
   out.fn[k] = e.c.fn;
   double ft2 = e.c.ft[0] * e.c.ft[0];
@@ -307,6 +309,8 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
       }
       store_history<Law, D>(hist, next);
       for (int k = 0; k < D; ++k) f[k] += cf.f[k];
+      if (a.contact_force)
+        for (int k = 0; k < D; ++k) a.contact_force[D * slot + k] = cf.f[k];
       const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
       if constexpr (D == 2) {
         tau[0] += -(r * t.t);

@@ -18,7 +18,7 @@ void SimulationT<D>::rebuild(double skin) {
     grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
   else
     build_all_pairs(p_, skin, *exec_, grain_, next);
-  next.size_slots(cfg_.simulation.energy_budget, cfg_.parallel.force_mode == ForceMode::slots);
+  next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces());
   merge_history(*list_, next, *exec_, grain_);
   set_pair_constants(next);
   build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
@@ -128,6 +128,30 @@ void SimulationT<D>::update_wall_list() {
   wall_list_stale_ = false;
 }
 
+// The contacts of the start state, for the observables of step 0 (trace row 0, frame 0): the
+// touching candidate pairs and the grains touching a wall. The step recomputes both before it
+// uses them (a wall contact only adds its grain to the wall candidates, whose results do not
+// depend on the list), so no result changes.
+template <int D>
+void SimulationT<D>::initial_contacts() {
+  auto& l = *list_;
+  if (l.active.size() == l.slots())
+    for (std::size_t i = 0; i < p_.size(); ++i)
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+        const std::uint32_t j = l.partner[k];
+        l.active[k] = std::sqrt((p_.x[i] - p_.x[j]).squaredNorm()) < p_.radius[i] + p_.radius[j];
+      }
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    std::uint8_t bits = 0;
+    for (int w = 0; w < walls; ++w) {
+      const auto wu = static_cast<std::size_t>(w);
+      if (box_.enabled[wu] && p_.radius[i] - (p_.x[i] - walls_[wu].point).dot(walls_[wu].normal) > 0.0)
+        bits |= static_cast<std::uint8_t>(1u << w);
+    }
+    wall_active_[i] = bits;
+  }
+}
+
 template <int D>
 void SimulationT<D>::stage_detect() {
   // The simplest search: all pairs, every step, no skin; history merged like any rebuild.
@@ -157,7 +181,8 @@ void SimulationT<D>::stage_detect() {
   template void SimulationT<D>::set_pair_constants(PairListT<D>&); \
   template void SimulationT<D>::stage_neighbours();                \
   template void SimulationT<D>::update_wall_list();                \
-  template void SimulationT<D>::stage_detect();
+  template void SimulationT<D>::stage_detect();                    \
+  template void SimulationT<D>::initial_contacts();
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)
 #undef GRAINFLOW_INSTANTIATE

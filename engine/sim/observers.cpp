@@ -194,11 +194,12 @@ Observables SimulationT<D>::observe() const {
   }
   const auto& l = *list_;
   const ContactModel<D>& law = *law_;
+  const bool can_slide = law.can_slide(false);  // frictionless contacts never count as sliding
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       if (!l.active[k]) continue;
       ++o.contacts;
-      o.sliding += l.sliding[k];
+      if (can_slide) o.sliding += l.sliding[k];
       const std::uint32_t j = l.partner[k];
       const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
       o.elastic += law.stored_energy(false, ov, l.history(k));

@@ -119,6 +119,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
   wall_active_.assign(n, 0);
+  if (cfg_.output.vtk) wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
   if (cfg_.simulation.energy_budget) {
     wall_bud_dn_.assign(walls * n, 0.0);
     wall_bud_ds_.assign(walls * n, 0.0);
@@ -155,6 +156,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     if (cfg_.simulation.detector != DetectorKind::all_pairs) rebuild(d_.skin);
   });
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
+  initial_contacts();
 }
 
 template <int D>
@@ -237,8 +239,16 @@ void SimulationT<D>::stage_predict() {
 }
 
 template <int D>
+bool SimulationT<D>::keeps_slot_forces() const {
+  return cfg_.parallel.force_mode == ForceMode::slots || cfg_.output.vtk;
+}
+
+template <int D>
 SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
   SlotOutputs<D> o{l.history_new.data(), l.fn.data(), l.ft2.data(), l.sliding.data()};
+  // The slots kernel writes each slot's force itself; in pair-twice mode the lower id books it
+  // for the outputs.
+  if (cfg_.parallel.force_mode == ForceMode::pair_twice && keeps_slot_forces()) o.force = flat(l.force);
   if (cfg_.simulation.energy_budget) {
     o.bud_dn = l.bud_dn.data();
     o.bud_ds = l.bud_ds.data();

@@ -113,6 +113,11 @@ class SimulationT {
   const std::vector<std::uint8_t>& wall_contacts() const { return wall_active_; }
   const Wall<D>& wall(int w) const { return walls_[static_cast<std::size_t>(w)]; }
   std::int32_t intruder() const { return intruder_; }
+  // The force of each (grain, wall) contact of the step (D doubles per grain and wall id; kept
+  // only with VTK output on, else empty).
+  const std::vector<double>& wall_contact_forces() const { return wall_force_; }
+  // Whether the pair list keeps each slot's force (slots mode, or frames in pair-twice mode).
+  bool keeps_slot_forces() const;
 
   // Observers (observers.cpp).
   Observables observe() const;
@@ -146,6 +151,7 @@ class SimulationT {
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
   void update_wall_list();                   // in stage_neighbours: grains that may touch a wall
+  void initial_contacts();                   // contact flags of the start state (trace row 0, frame 0)
   SlotOutputs<D> slot_outputs(PairListT<D>& l);
 
   Config cfg_;
@@ -164,6 +170,7 @@ class SimulationT {
   std::vector<V> f_wall_;
   std::vector<Spin<D>> tau_wall_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
+  std::vector<double> wall_force_;         // D per (grain, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   // Wall candidates (ascending id): every grain that may touch a wall before the list is
   // rebuilt; see update_wall_list. wall_list_all_: no list, every grain is tested.

@@ -49,9 +49,9 @@ def cases():
              toml="[simulation]\nsteps = 5\nsteps = 6\n"))
     add(Case("B03", 2, r"^grainflow: \S+/bad\.toml:3:\d+: malformed TOML: .*invalid utf-8",
              toml=BASE.replace("steps = 20", 'steps = 20\nintegrator = "\xff\xfe"').encode("latin-1")))
-    add(Case("B04", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.stepz' = 10: unknown key$",
+    add(Case("B04", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.stepz' = 10: unknown key \(did you mean simulation\.steps\?\)$",
              toml=BASE.replace("steps = 20", "steps = 20\nstepz = 10")))
-    add(Case("B05", 2, r"^grainflow: \S+/bad\.toml: unknown section \[simulatoin\]$", toml=BASE + "[simulatoin]\nsteps = 1\n"))
+    add(Case("B05", 2, r"^grainflow: \S+/bad\.toml: unknown section \[simulatoin\] \(did you mean simulation\?\)$", toml=BASE + "[simulatoin]\nsteps = 1\n"))
     add(Case("B06", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.steps' = \"ten\": must be an integer$",
              toml=BASE.replace("steps = 20", 'steps = "ten"')))
     add(Case("B07", 2, r"^grainflow: \S+/bad\.toml: key 'box\.top' = 1: must be true or false$", toml=BASE.replace("height = 40.0", "height = 40.0\ntop = 1")))
@@ -93,7 +93,7 @@ def cases():
     add(Case("B25", 2, r"^grainflow: --set particles\.layout=\"x\\ny\": key 'particles\.layout' = \"x\\ny\": must be one of lattice, random$",
              args=["--set", 'particles.layout="x\\ny"']))
     add(Case("B26", 2, r"^grainflow: \S+/missing\.toml: cannot open config file$", extra="missing-config"))
-    add(Case("B27", 2, r"^grainflow: unknown option '--frobnicate' \(see grainflow --help\)$", args=["--frobnicate"]))
+    add(Case("B27", 2, r"^grainflow: unknown option '--frobnicate' \(see grainflow run --help\)$", args=["--frobnicate"]))
     add(Case("B28", 2, r"^grainflow: --threads 0: key 'parallel\.threads' = 0: must be in 1\.\.1024$",
              args=["--threads", "0"]))
     add(Case("B29", 2, r"^grainflow: \S+/bad\.toml:12:2: non-ASCII character in a quoted key$",
@@ -133,9 +133,8 @@ def cases():
     add(Case("B55", 2, r"^grainflow: --set observe\.convection_nx=9: cannot change observe\.convection_nx on resume",
              extra="resume-convection"))
     # --- issue 13: run directories, bounds, exact integers, resume overrides, messages ----------
-    add(Case("B57", 2, r"^grainflow: --out \S+/run holds the files of another run \(checkpoint-000000000010\.gfc, "
-             r"checkpoint-000000000020\.gfc, config\.toml, final_state\.csv, \.\.\.\): use --overwrite to replace them, or "
-             r"another --out$", extra="run-into-run"))
+    add(Case("B57", 2, r"^grainflow: --out \S+/run holds the files of another run \([^()]*checkpoint-000000000010\.gfc, "
+             r"checkpoint-000000000020\.gfc, [^()]*\.\.\.\): use --overwrite to replace them, or another --out$", extra="run-into-run"))
     add(Case("B58", 0, None, extra="overwrite", lines=0, args=["--quiet"], out_must_not_exist=False))
     add(Case("B60", 2, r"^grainflow: \S+/run/trace\.csv belongs to run [0-9a-f]{16}, the checkpoint \S+ to run [0-9a-f]{16}: "
              r"two runs are mixed in \S+/run \(start a new run with --overwrite\)$", extra="mixed-trace"))

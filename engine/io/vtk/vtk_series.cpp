@@ -121,6 +121,16 @@ vtkSmartPointer<vtkDoubleArray> make_vec3(const char* name, const Vec3s& values)
   return a;
 }
 
+// A 3x3 tensor per tuple (row-major): ParaView shows it as a tensor (eigenvalues, glyphs).
+vtkSmartPointer<vtkDoubleArray> make_tensor(const char* name, const std::vector<std::array<double, 9>>& values) {
+  auto a = vtkSmartPointer<vtkDoubleArray>::New();
+  a->SetName(name);
+  a->SetNumberOfComponents(9);
+  a->SetNumberOfTuples(static_cast<vtkIdType>(values.size()));
+  for (std::size_t k = 0; k < values.size(); ++k) a->SetTypedTuple(static_cast<vtkIdType>(k), values[k].data());
+  return a;
+}
+
 // TimeValue is what ParaView shows as the time of a single opened file.
 void add_time(vtkDataObject* data, const Frame& frame) {
   data->GetFieldData()->AddArray(make_array<vtkDoubleArray>("TimeValue", std::vector{frame.time}));
@@ -171,6 +181,14 @@ void write_grains_vtp(const std::string& path, const Frame& frame) {
   pd->AddArray(make_vec3("force", g.force));
   pd->AddArray(make_array<vtkTypeInt32Array>("coordination", g.coordination));
   pd->AddArray(make_array<vtkTypeUInt8Array>("type", g.type));
+  if (!g.angle.empty()) {
+    check_size(n, g.angle.size(), "angle");
+    pd->AddArray(make_array<vtkDoubleArray>("angle", g.angle));
+  }
+  if (!g.stress.empty()) {
+    check_size(n, g.stress.size(), "stress");
+    pd->AddArray(make_tensor("stress", g.stress));
+  }
   add_time(poly, frame);
   write_poly(path, poly);
 }
@@ -224,6 +242,41 @@ void write_contacts_vtp(const std::string& path, const Frame& frame) {
   cd->AddArray(make_array<vtkDoubleArray>("tangential_force", c.tangential_force));
   cd->AddArray(make_array<vtkDoubleArray>("overlap", c.overlap));
   cd->AddArray(make_array<vtkTypeUInt8Array>("sliding", c.sliding));
+  const std::pair<const char*, const Vec3s*> vectors[] = {{"force", &c.force},
+                                                          {"normal_force_vector", &c.normal_force_vector},
+                                                          {"tangential_force_vector", &c.tangential_force_vector},
+                                                          {"branch", &c.branch}};
+  for (const auto& [name, v] : vectors)
+    if (!v->empty()) {
+      check_size(m, v->size(), name);
+      cd->AddArray(make_vec3(name, *v));
+    }
+  add_time(poly, frame);
+  write_poly(path, poly);
+}
+
+void write_wall_contacts_vtp(const std::string& path, const Frame& frame) {
+  const WallContactFrame& w = frame.wall_contacts;
+  const std::size_t m = w.point.size();
+  check_size(m, w.grain.size(), "wall_contacts.grain");
+  check_size(m, w.wall.size(), "wall_contacts.wall");
+  check_size(m, w.force.size(), "wall_contacts.force");
+  check_size(m, w.normal_force.size(), "wall_contacts.normal_force");
+  check_size(m, w.tangential_force.size(), "wall_contacts.tangential_force");
+  check_size(m, w.overlap.size(), "wall_contacts.overlap");
+  auto poly = vtkSmartPointer<vtkPolyData>::New();
+  poly->SetPoints(make_points(w.point));
+  auto verts = vtkSmartPointer<vtkCellArray>::New();
+  verts->AllocateExact(static_cast<vtkIdType>(m), static_cast<vtkIdType>(m));
+  for (vtkIdType k = 0; k < static_cast<vtkIdType>(m); ++k) verts->InsertNextCell(1, &k);
+  poly->SetVerts(verts);
+  vtkPointData* pd = poly->GetPointData();
+  pd->AddArray(make_array<vtkTypeInt32Array>("grain", w.grain));
+  pd->AddArray(make_array<vtkTypeInt32Array>("wall", w.wall));
+  pd->SetVectors(make_vec3("force", w.force));
+  pd->AddArray(make_array<vtkDoubleArray>("normal_force", w.normal_force));
+  pd->AddArray(make_array<vtkDoubleArray>("tangential_force", w.tangential_force));
+  pd->AddArray(make_array<vtkDoubleArray>("overlap", w.overlap));
   add_time(poly, frame);
   write_poly(path, poly);
 }
@@ -334,26 +387,31 @@ SeriesWriter::SeriesWriter(std::string dir, SeriesOptions options)
       options_(options),
       grains_(dir_, "grains"),
       box_(dir_, "box"),
-      contacts_(dir_, "contacts") {}
+      contacts_(dir_, "contacts"),
+      wall_contacts_(dir_, "wall_contacts") {}
 
 void SeriesWriter::write(const Frame& frame) {
   try {
     write_grains_vtp(grains_.add(frame.step, frame.time), frame);
     if (options_.write_box) write_box_vtp(box_.add(frame.step, frame.time), frame);
-    if (options_.write_contacts) write_contacts_vtp(contacts_.add(frame.step, frame.time), frame);
+    if (options_.write_contacts) {
+      write_contacts_vtp(contacts_.add(frame.step, frame.time), frame);
+      write_wall_contacts_vtp(wall_contacts_.add(frame.step, frame.time), frame);
+    }
   } catch (...) {
-    grains_.discard_pending();
-    box_.discard_pending();
-    contacts_.discard_pending();
+    for (PvdCollection* c : {&grains_, &box_, &contacts_, &wall_contacts_}) c->discard_pending();
     throw;
   }
   grains_.commit();
   if (options_.write_box) box_.commit();
-  if (options_.write_contacts) contacts_.commit();
+  if (options_.write_contacts) {
+    contacts_.commit();
+    wall_contacts_.commit();
+  }
 }
 
 void SeriesWriter::resume_after(double time) {
-  for (PvdCollection* c : {&grains_, &box_, &contacts_}) {
+  for (PvdCollection* c : {&grains_, &box_, &contacts_, &wall_contacts_}) {
     c->load_existing();
     c->truncate_after(time);
   }

@@ -23,6 +23,8 @@ namespace grainflow::io {
 void write_grains_vtp(const std::string& path, const Frame& frame);
 void write_box_vtp(const std::string& path, const Frame& frame);
 void write_contacts_vtp(const std::string& path, const Frame& frame);
+// Grain-wall contacts as vertices at the contact points (force vector, wall id).
+void write_wall_contacts_vtp(const std::string& path, const Frame& frame);
 
 // nx*ny bins as CELL data of a vtkImageData: bin (ix, iy) = [x0+ix*dx, x0+(ix+1)*dx) x [...],
 // stored at index ix + nx*iy. vx, vy are the (already averaged) bin velocities, count the samples.
@@ -68,7 +70,8 @@ struct SeriesOptions {
   bool write_contacts = true;
 };
 
-// grains.pvd, box.pvd, contacts.pvd in one output directory; frame files named by Frame::step.
+// grains.pvd, box.pvd, contacts.pvd, wall_contacts.pvd in one output directory; frame files
+// named by Frame::step.
 class SeriesWriter {
  public:
   explicit SeriesWriter(std::string dir, SeriesOptions options = {});
@@ -83,7 +86,7 @@ class SeriesWriter {
  private:
   std::string dir_;
   SeriesOptions options_;
-  PvdCollection grains_, box_, contacts_;
+  PvdCollection grains_, box_, contacts_, wall_contacts_;
 };
 
 // A SeriesWriter on one background thread fed through a bounded queue. After the first error

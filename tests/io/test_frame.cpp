@@ -1,0 +1,44 @@
+// The richer VTK frame (issue 14) against statics: a disk resting on the floor under gravity.
+// Its wall contact carries the weight, F = m g (Newton), at the contact point on the floor,
+// and its Love-Weber stress sigma = (1/V) sum_c r_c (x) f_c (Love 1927; Weber 1966; e.g.
+// Andreotti, Forterre & Pouliquen, Granular Media (2013), eq. 2.41) is sigma_yy = -(r - delta)
+// m g / (pi r^2), every other component 0 (tension positive).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "engine/io/frame_output.hpp"
+#include "testkit.hpp"
+
+using namespace grainflow;
+
+TEST_CASE("frame: a resting disk's wall force and stress tensor", "[io][unit]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+[particles]
+count = 1
+[box]
+width = 10.0
+height = 10.0
+[material]
+kn = 1000.0
+)");
+  Particles<2> p;
+  p.add(Vec<2>(5.0, 0.6), Vec<2>::Zero(), 0.0, 0.5, c.particles.density, ParticleType::grain);
+  auto sim = testkit::simulation(c, std::move(p));
+  testkit::run(*sim, static_cast<long>(std::ceil(40.0 / sim->derived().dt)));
+  const io::Frame f = io::make_frame(*sim);
+  const double m = sim->particles().mass[0], r = 0.5, y = sim->particles().x[0].y();
+  REQUIRE(f.wall_contacts.point.size() == 1);
+  CHECK(f.wall_contacts.wall[0] == wall_bottom);
+  CHECK(f.wall_contacts.force[0][1] == Approx(m * 1.0).epsilon(1e-9));
+  CHECK(std::abs(f.wall_contacts.force[0][0]) < 1e-9);
+  CHECK(f.wall_contacts.point[0][1] == Approx(0.0).margin(1e-12));
+  CHECK(f.wall_contacts.overlap[0] == Approx(r - y).epsilon(1e-9));
+  REQUIRE(f.grains.stress.size() == 1);
+  const auto& s = f.grains.stress[0];
+  CHECK(s[4] == Approx(-y * m * 1.0 / (M_PI * r * r)).epsilon(1e-9));  // yy; the arm is the centre's height
+  for (int k : {0, 1, 2, 3, 5, 6, 7, 8}) CHECK(std::abs(s[static_cast<std::size_t>(k)]) < 1e-9);
+  CHECK(f.grains.coordination[0] == 1);
+}
