@@ -1,6 +1,6 @@
 // Checkpoint format (little-endian, native doubles):
-//   v2: magic "GFCKPT01" | u32 version = 2 | u64 payload bytes | 16-byte run id | payload
-//       | u64 FNV-1a of run id + payload
+//   v2: magic "GFCKPT01" | u32 version = 2 | u64 payload bytes | 16-byte run id | u32 dimension
+//       | payload | u64 FNV-1a of run id + dimension + payload
 //   v1: magic | u32 version = 1 | u64 payload bytes | payload | u64 FNV-1a of payload (still read)
 // payload: config TOML | dynamic state | particle arrays | pair list (rows, partners, springs)
 //          | wall springs | neighbour reference positions | convection accumulators
@@ -115,7 +115,7 @@ long step_of(const std::string& name) {
 }
 
 constexpr std::size_t header_v1 = sizeof checkpoint_magic + sizeof(std::uint32_t) + sizeof(std::uint64_t);
-constexpr std::size_t header_v2 = header_v1 + run_id_length;
+constexpr std::size_t header_v2 = header_v1 + run_id_length + sizeof(std::uint32_t);  // + run id, dimension
 
 }  // namespace
 
@@ -135,7 +135,7 @@ std::vector<std::string> list_checkpoints(const std::string& dir) {
 
 std::string checkpoint_run_id(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  char head[header_v2];
+  char head[header_v1 + run_id_length];
   if (!in.read(head, sizeof head)) return "";
   if (std::memcmp(head, checkpoint_magic, sizeof checkpoint_magic) != 0) return "";
   std::uint32_t ver;
@@ -155,7 +155,8 @@ bool resume_may_change(const std::string& key) {
   return false;
 }
 
-void write_checkpoint(const std::string& dir, Simulation& sim, const std::string& run_id) {
+template <int D>
+void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::string& run_id) {
   Out o;
   const auto& p = sim.particles();
   o.str(sim.config().toml_text);
@@ -167,7 +168,7 @@ void write_checkpoint(const std::string& dir, Simulation& sim, const std::string
   for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) o.vec(*a);
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) o.vec(*a);
   o.vec(p.type);
-  const PairList& l = sim.pairs();
+  const auto& l = sim.pairs();
   o.vec(l.row);
   o.vec(l.partner);
   // The law's histories, as records of history_stride doubles (for the linear law these bytes
@@ -189,9 +190,11 @@ void write_checkpoint(const std::string& dir, Simulation& sim, const std::string
   std::string id = run_id.substr(0, run_id_length);
   id.resize(run_id_length, '-');
   file += id;
+  const std::uint32_t dim = D;
+  file.append(reinterpret_cast<const char*>(&dim), sizeof dim);
   file += payload;
-  // The checksum covers the run id and the payload.
-  const std::uint64_t sum = grainflow::fnv1a(file.data() + header_v1, run_id_length + payload.size());
+  // The checksum covers the run id, the dimension and the payload.
+  const std::uint64_t sum = grainflow::fnv1a(file.data() + header_v1, header_v2 - header_v1 + payload.size());
   file.append(reinterpret_cast<const char*>(&sum), sizeof sum);
 
   char name[64];
@@ -205,8 +208,9 @@ void write_checkpoint(const std::string& dir, Simulation& sim, const std::string
   }
 }
 
-std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides,
-                                            std::string* run_id, const std::vector<std::string>& origins) {
+template <int D>
+std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const std::vector<std::string>& overrides,
+                                                  std::string* run_id, const std::vector<std::string>& origins) {
   for (std::size_t k = 0; k < overrides.size(); ++k) {
     const std::string& o = overrides[k];
     const std::string key = o.substr(0, o.find('='));
@@ -234,11 +238,15 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   const std::size_t head = ver >= 2 ? header_v2 : header_v1;
   if (file.size() < head + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
   if (run_id) *run_id = ver >= 2 ? file.substr(header_v1, run_id_length) : "";
+  std::uint32_t dim = 2;  // version 1: 2D
+  if (ver >= 2) std::memcpy(&dim, file.data() + header_v1 + run_id_length, sizeof dim);
+  if (dim != static_cast<std::uint32_t>(D))
+    throw CheckpointError(path + ": holds a " + std::to_string(dim) + "D simulation, not " + std::to_string(D) + "D");
   if (file.size() != head + len + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
   const std::string payload = file.substr(head, len);
   std::uint64_t sum;
   std::memcpy(&sum, file.data() + head + len, sizeof sum);
-  if (sum != (ver >= 2 ? grainflow::fnv1a(file.data() + header_v1, run_id_length + len)
+  if (sum != (ver >= 2 ? grainflow::fnv1a(file.data() + header_v1, header_v2 - header_v1 + len)
                        : grainflow::fnv1a(payload.data(), payload.size())))
     throw CheckpointError(path + ": checksum mismatch (damaged checkpoint)");
 
@@ -253,7 +261,7 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   }
   const auto st = r.pod<DynamicState>();
   const auto n = r.pod<std::uint64_t>();
-  Particles<2> p;
+  Particles<D> p;
   for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) r.vec(*a, n);
   for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) r.vec(*a, n);
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) r.vec(*a, n);
@@ -264,11 +272,11 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   r.vec(partner);
   // The history layout of the configured law (a checkpoint of another law fails here).
   const std::size_t hs =
-      make_contact_model<2>(cfg.material.law, cfg.material.grain, cfg.material.wall, false)->history_stride();
+      make_contact_model<D>(cfg.material.law, cfg.material.grain, cfg.material.wall, false)->history_stride();
   std::vector<double> springs, wall_springs;
-  std::vector<Vec<2>> x_ref;
+  std::vector<Vec<D>> x_ref;
   r.records(springs, hs, partner.size());
-  r.records(wall_springs, hs, Simulation::walls * n);
+  r.records(wall_springs, hs, SimulationT<D>::walls * n);
   r.vec(x_ref, n);
   std::vector<double> fvx, fvy, fcount;
   r.vec(fvx);
@@ -283,8 +291,11 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
         throw CheckpointError(path + ": inconsistent pair list");
   }
   for (std::size_t i = 0; i < n; ++i) {
-    const bool finite = std::isfinite(p.x[i][0]) && std::isfinite(p.x[i][1]) && std::isfinite(p.v[i][0]) &&
-                        std::isfinite(p.v[i][1]) && std::isfinite(p.q[i]) && std::isfinite(p.w[i]);
+    bool finite = p.x[i].allFinite() && p.v[i].allFinite();
+    if constexpr (D == 2)
+      finite = finite && std::isfinite(p.q[i]) && std::isfinite(p.w[i]);
+    else
+      finite = finite && p.q[i].allFinite() && p.w[i].allFinite();
     if (!finite)
       throw CheckpointError(path + ": particle " + std::to_string(i) +
                             " has a non-finite state (the last state of a failed run?)");
@@ -301,8 +312,8 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
                      ": the convection grid cannot change on resume (" + path + " holds " +
                      std::to_string(fcount.size()) + " cells, the configuration asks for " + std::to_string(cells) +
                      ")");
-  auto sim = std::make_unique<Simulation>(cfg, std::move(p));
-  PairList& l = sim->pair_list_mut();
+  auto sim = std::make_unique<SimulationT<D>>(cfg, std::move(p));
+  auto& l = sim->pair_list_mut();
   l.row = std::move(row);
   l.partner = std::move(partner);
   l.size_slots(cfg.simulation.energy_budget, sim->keeps_slot_forces());
@@ -317,6 +328,18 @@ std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::
   sim->after_restore();
   return sim;
 }
+
+std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides,
+                                            std::string* run_id, const std::vector<std::string>& origins) {
+  return read_checkpoint_d<2>(path, overrides, run_id, origins);
+}
+
+template void write_checkpoint(const std::string&, SimulationT<2>&, const std::string&);
+template void write_checkpoint(const std::string&, SimulationT<3>&, const std::string&);
+template std::unique_ptr<SimulationT<2>> read_checkpoint_d<2>(const std::string&, const std::vector<std::string>&,
+                                                              std::string*, const std::vector<std::string>&);
+template std::unique_ptr<SimulationT<3>> read_checkpoint_d<3>(const std::string&, const std::vector<std::string>&,
+                                                              std::string*, const std::vector<std::string>&);
 
 std::unique_ptr<Simulation> load_newest_checkpoint(const std::string& dir, const std::vector<std::string>& overrides) {
   const auto all = list_checkpoints(dir);

@@ -13,19 +13,26 @@
 namespace grainflow::io {
 
 inline constexpr char checkpoint_magic[8] = {'G', 'F', 'C', 'K', 'P', 'T', '0', '1'};
-// Version 2 adds the run id (16 hex digits) to the header; version 1 files (no run id) still read.
+// Version 2 adds the run id (16 hex digits) and the dimension to the header; version 1 files (2D,
+// no run id) still read.
 inline constexpr unsigned checkpoint_version = 2;
 inline constexpr std::size_t run_id_length = 16;
 
 // Writes DIR/checkpoint-<step>.gfc and keeps the newest two checkpoints of this run (run_id);
 // other files, and checkpoints of other runs, are never removed.
-void write_checkpoint(const std::string& dir, Simulation& sim, const std::string& run_id = "");
+template <int D>
+void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::string& run_id = "");
 // Reads one checkpoint file; throws CheckpointError naming the file and what is wrong, and
 // InputError for an override that may not change on resume (resume_keys) or is invalid.
 // run_id (optional) receives the file's run id ("" for a version-1 file).
 std::unique_ptr<Simulation> read_checkpoint(const std::string& path, const std::vector<std::string>& overrides,
                                             std::string* run_id = nullptr,
                                             const std::vector<std::string>& origins = {});
+// The same for D dimensions (a checkpoint records its dimension; another one is refused).
+template <int D>
+std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const std::vector<std::string>& overrides,
+                                                  std::string* run_id = nullptr,
+                                                  const std::vector<std::string>& origins = {});
 // The newest valid checkpoint of a run directory, falling back to the older one.
 std::unique_ptr<Simulation> load_newest_checkpoint(const std::string& dir, const std::vector<std::string>& overrides);
 // The checkpoints of DIR (checkpoint-<12 digits>.gfc only), newest first.

@@ -41,7 +41,8 @@ std::unique_ptr<FrameOutput> make_frame_output(const std::string& dir, const Out
   return std::make_unique<VtkFrameOutput>(std::move(w));
 }
 
-void write_convection(const std::string& dir, const Simulation& sim) {
+template <int D>
+void write_convection(const std::string& dir, const SimulationT<D>& sim) {
   const auto& f = sim.convection();
   const std::size_t cells = f.count.size();
   std::vector<double> vx(cells, 0.0), vy(cells, 0.0);
@@ -185,6 +186,8 @@ Frame make_frame(const SimulationT<D>& sim) {
   return fr;
 }
 
+template void write_convection(const std::string&, const SimulationT<2>&);
+template void write_convection(const std::string&, const SimulationT<3>&);
 template Frame make_frame(const SimulationT<2>&);
 template Frame make_frame(const SimulationT<3>&);
 

@@ -25,6 +25,7 @@ template <int D>
 Frame make_frame(const SimulationT<D>& sim);
 
 // Mean grain velocity (box frame) per bin: convection.vti and convection.csv.
-void write_convection(const std::string& dir, const Simulation& sim);
+template <int D>
+void write_convection(const std::string& dir, const SimulationT<D>& sim);
 
 }  // namespace grainflow::io

@@ -78,14 +78,23 @@ void TraceWriter::sync() {
   if (fd_ >= 0) ::fsync(fd_);
 }
 
-void write_final_state(const std::string& path, const Simulation& sim) {
+// 2D: id,x,y,vx,vy,omega,radius; 3D: id,x,y,z,vx,vy,vz,wx,wy,wz,radius (full precision).
+template <int D>
+void write_final_state(const std::string& path, const SimulationT<D>& sim) {
   const auto& p = sim.particles();
-  std::string text = "id,x,y,vx,vy,omega,radius\n";
-  text.reserve(p.size() * 130 + 32);
-  char buf[256];
+  std::string text = D == 2 ? "id,x,y,vx,vy,omega,radius\n" : "id,x,y,z,vx,vy,vz,wx,wy,wz,radius\n";
+  text.reserve(p.size() * (D == 2 ? 130 : 200) + 32);
+  char buf[512];
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const int n = std::snprintf(buf, sizeof buf, "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i, p.x[i][0], p.x[i][1],
-                                p.v[i][0], p.v[i][1], p.w[i], p.radius[i]);
+    int n;
+    if constexpr (D == 2) {
+      n = std::snprintf(buf, sizeof buf, "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i, p.x[i][0], p.x[i][1],
+                        p.v[i][0], p.v[i][1], p.w[i], p.radius[i]);
+    } else {
+      n = std::snprintf(buf, sizeof buf, "%zu,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g\n", i,
+                        p.x[i][0], p.x[i][1], p.x[i][2], p.v[i][0], p.v[i][1], p.v[i][2], p.w[i][0], p.w[i][1],
+                        p.w[i][2], p.radius[i]);
+    }
     text.append(buf, static_cast<std::size_t>(n));
   }
   write_file_atomically(path, text);
@@ -93,7 +102,8 @@ void write_final_state(const std::string& path, const Simulation& sim) {
 
 // summary.json through nlohmann::json (Debian nlohmann-json3-dev): every string escaped as JSON
 // says (a tab in a file name is "\t", not dropped), NaN and infinity of a failed run as null.
-void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing) {
+template <int D>
+void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming& timing) {
   using json = nlohmann::ordered_json;
   const Config& c = sim.config();
   const Derived& d = sim.derived();
@@ -104,6 +114,7 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   j["status"] = timing.status;
   if (!timing.run_id.empty()) j["run_id"] = timing.run_id;
   j["config"] = c.source;
+  j["dimension"] = D;
   j["particles"] = sim.particles().size();
   j["steps"] = sim.step_count();
   j["steps_this_run"] = timing.steps_run;
@@ -152,5 +163,10 @@ void write_summary(const std::string& path, Simulation& sim, const RunTiming& ti
   // is replaced (U+FFFD) rather than throwing.
   write_file_atomically(path, j.dump(2, ' ', false, json::error_handler_t::replace) + "\n");
 }
+
+template void write_final_state(const std::string&, const SimulationT<2>&);
+template void write_final_state(const std::string&, const SimulationT<3>&);
+template void write_summary(const std::string&, SimulationT<2>&, const RunTiming&);
+template void write_summary(const std::string&, SimulationT<3>&, const RunTiming&);
 
 }  // namespace grainflow::io

@@ -23,7 +23,8 @@ class TraceWriter {
   std::string path_;
 };
 
-void write_final_state(const std::string& path, const Simulation& sim);
+template <int D>
+void write_final_state(const std::string& path, const SimulationT<D>& sim);
 
 struct RunTiming {
   double wall_seconds = 0.0;
@@ -31,7 +32,8 @@ struct RunTiming {
   std::string status = "ok";
   std::string run_id;
 };
-void write_summary(const std::string& path, Simulation& sim, const RunTiming& timing);
+template <int D>
+void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming& timing);
 
 std::string hex64(unsigned long long v);
 

@@ -41,3 +41,55 @@ TEST_CASE("D = 3: two spheres collide head-on with the 2D restitution and exact 
   CHECK(sim.rebuilds() >= 1);
   CHECK(sim.state_hash() != 0);
 }
+
+#include <filesystem>
+#include <fstream>
+
+#include "engine/core/errors.hpp"
+#include "engine/io/checkpoint.hpp"
+#include "engine/io/frame_output.hpp"
+#include "engine/io/text_output.hpp"
+
+TEST_CASE("D = 3: checkpoint, restart, final state and frame", "[dimension][unit]") {
+  namespace fs = std::filesystem;
+  Config c = default_config();
+  c.gravity = {0.0, -1.0};
+  c.box.width = 8.0;
+  c.box.height = 20.0;
+  c.simulation.integrator = IntegratorKind::verlet;
+  c.simulation.dt_fraction = 0.02;
+  c.particles.count = 8;
+  c.toml_text = config_to_toml(c);  // what a checkpoint stores and reads back
+  auto make = [&] {
+    Particles<3> p;
+    for (int k = 0; k < 8; ++k)
+      p.add(Vec<3>(1.5 + 1.7 * (k % 4), 1.2 + 2.1 * (k / 4), 4.0 + 0.1 * k), Vec<3>(0.1 * k, 0.0, -0.05 * k),
+            Vec<3>(0.0, 0.2 * k, 0.0), 0.6, 1.0, ParticleType::grain);
+    return std::make_unique<SimulationT<3>>(c, std::move(p));
+  };
+  const fs::path dir = fs::temp_directory_path() / "grainflow_test_dimension3";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto straight = make();
+  for (int s = 0; s < 400; ++s) straight->step();
+  auto first = make();
+  for (int s = 0; s < 200; ++s) first->step();
+  io::write_checkpoint(dir.string(), *first, "0123456789abcdef");
+  const auto files = io::list_checkpoints(dir.string());
+  REQUIRE(files.size() == 1);
+  CHECK_THROWS_AS(io::read_checkpoint(files[0], {}), CheckpointError);  // a 3D checkpoint is not 2D
+  std::string id;
+  auto resumed = io::read_checkpoint_d<3>(files[0], {}, &id);
+  CHECK(id == "0123456789abcdef");
+  for (int s = 0; s < 200; ++s) resumed->step();
+  CHECK(resumed->state_hash() == straight->state_hash());  // run 2T == run T + resume T, in 3D
+  io::write_final_state((dir / "final_state.csv").string(), *resumed);
+  std::ifstream in(dir / "final_state.csv");
+  std::string header;
+  std::getline(in, header);
+  CHECK(header == "id,x,y,z,vx,vy,vz,wx,wy,wz,radius");
+  const io::Frame f = io::make_frame(*resumed);
+  REQUIRE(f.grains.position.size() == 8);
+  CHECK(f.grains.position[3][2] == resumed->particles().x[3].z());
+  fs::remove_all(dir);
+}
