@@ -22,6 +22,7 @@ void PairListT<D>::size_slots(bool energy, bool slot_results) {
   if (energy) {
     bud_dn.assign(m, 0.0);
     bud_ds.assign(m, 0.0);
+    bud_delta.assign(m, 0.0);
     bud_ft.assign(m, V::Zero());
     bud_n.assign(m, V::Zero());
   }

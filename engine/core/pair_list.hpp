@@ -39,7 +39,7 @@ struct PairListT {
   // Energy budget per slot (only when it is on): the dissipative part of the normal force
   // (fn minus the law's elastic part), the tangential force, the normal, and the change of the
   // law's stored tangential energy.
-  std::vector<double> bud_dn, bud_ds;
+  std::vector<double> bud_dn, bud_ds, bud_delta;
   std::vector<V> bud_ft, bud_n;
   // Transpose of the half list: slots whose partner is this particle, ascending lower id.
   std::vector<std::uint32_t> in_row, in_slot;

@@ -22,7 +22,10 @@ namespace {
 
 const char* trace_header =
     "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
-    "intruder_x,intruder_y,intruder_height,wall_work,dissipated_normal,dissipated_tangential,dissipated_sliding\n";
+    "intruder_x,intruder_y,intruder_height,wall_work,dissipated_normal,dissipated_tangential,dissipated_sliding,"
+    "bottom_fx,bottom_fy,bottom_torque,top_fx,top_fy,top_torque,left_fx,left_fy,left_torque,right_fx,right_fy,"
+    "right_torque\n";
+constexpr const char* wall_names[] = {"bottom", "top", "left", "right", "back", "front"};
 
 }  // namespace
 
@@ -71,7 +74,15 @@ void TraceWriter::write(const Observables& o) {
                     o.sliding, o.floor_y, o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0,
                     o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
                     o.energy.tangential_damping, o.energy.sliding);
-  write_all(fd_, buf, static_cast<std::size_t>(n), path_);  // one write: a row is complete or absent
+  std::string row(buf, static_cast<std::size_t>(n) - 1);  // without its newline
+  for (int w = 0; w < 4; ++w) {  // the force each wall receives and its torque about the wall's midpoint
+    const auto wu = static_cast<std::size_t>(w);
+    const int m = std::snprintf(buf, sizeof buf, ",%.10g,%.10g,%.10g", o.wall_force[wu][0], o.wall_force[wu][1],
+                                o.wall_torque[wu][2]);
+    row.append(buf, static_cast<std::size_t>(m));
+  }
+  row += '\n';
+  write_all(fd_, row.data(), row.size(), path_);  // one write: a row is complete or absent
 }
 
 void TraceWriter::sync() {
@@ -158,6 +169,15 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   json detail = json::object();
   for (std::size_t k = 0; k < stage_count; ++k) detail[stage_table[k].name] = st[k];
   j["stage_detail"] = detail;
+  json wj = json::object();
+  for (int w = 0; w < SimulationT<D>::walls; ++w) {
+    if (!sim.box().enabled[static_cast<std::size_t>(w)]) continue;
+    const auto& f = o.wall_force[static_cast<std::size_t>(w)];
+    const auto& t = o.wall_torque[static_cast<std::size_t>(w)];
+    wj[wall_names[w]] = {{"force", std::vector<double>(f.begin(), f.begin() + D)},
+                         {"torque", D == 2 ? json(t[2]) : json(std::vector<double>(t.begin(), t.end()))}};
+  }
+  j["walls"] = wj;  // what each wall receives from the grains, torque about its midpoint
   j["state_hash"] = hex64(sim.state_hash());
   // dump: 4 spaces would change nothing a reader needs; 2 as before. Invalid UTF-8 in a path
   // is replaced (U+FFFD) rather than throwing.

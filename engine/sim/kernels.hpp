@@ -27,9 +27,10 @@ struct SlotOutputs {
   std::uint8_t* sliding;
   double* bud_dn = nullptr;
   double* bud_ds = nullptr;
-  double* bud_ft = nullptr;  // D per slot
-  double* bud_n = nullptr;   // D per slot
-  double* force = nullptr;   // pair-twice mode with outputs: D per slot, the force on the lower id
+  double* bud_ft = nullptr;     // D per slot
+  double* bud_n = nullptr;      // D per slot
+  double* bud_delta = nullptr;  // the overlap (the lever arms are r - delta/2)
+  double* force = nullptr;      // pair-twice mode with outputs: D per slot, the force on the lower id
 };
 
 // Pair forces of rows [b, e) of the half list (slots mode).
@@ -98,6 +99,7 @@ struct WallForceArgs {
   double* bud_dn = nullptr;
   double* bud_ds = nullptr;
   double* bud_ft = nullptr;         // D per (particle, wall id)
+  double* bud_delta = nullptr;      // the overlap per (particle, wall id)
   std::uint8_t* sliding = nullptr;  // per particle: bit w = sliding on wall w
   double dt = 0.0;
   double max_overlap = 0.0;

@@ -81,21 +81,25 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict x_unused, const 
   for (int c = 0; c < D; ++c) e.n[c] = g.n[c] = d[c] * inv;
   const double rl = r[lo], rh = r[hi];
   e.delta = g.delta = (rl + rh) - dist;
+  // Lever arms from each centre to the contact point, the middle of the overlap: they sum to
+  // the centre distance, so the pair's torques about any point cancel and angular momentum is
+  // conserved (the full radii, used before, leave a torque delta x F_t per contact).
+  const double al = rl - 0.5 * e.delta, ah = rh - 0.5 * e.delta;
   for (int c = 0; c < D; ++c) g.dv[c] = v[D * lo + c] - v[D * hi + c];
   if constexpr (D == 2) {
-    g.spin.s = w[lo] * rl + w[hi] * rh;
+    g.spin.s = w[lo] * al + w[hi] * ah;
   } else {
-    for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * rl + w[3 * hi + c] * rh;
+    for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * al + w[3 * hi + c] * ah;
   }
   e.c = Law::evaluate(law, pc, g, old, next, dt);
   const TorqueFactor<D> t = torque_factor<D>(e.n, e.c.ft);
   if constexpr (D == 2) {
-    e.tau_lo[0] = -(rl * t.t);
-    e.tau_hi[0] = -(rh * t.t);
+    e.tau_lo[0] = -(al * t.t);
+    e.tau_hi[0] = -(ah * t.t);
   } else {
     for (int c = 0; c < 3; ++c) {
-      e.tau_lo[c] = -(rl * t.t[c]);
-      e.tau_hi[c] = -(rh * t.t[c]);
+      e.tau_lo[c] = -(al * t.t[c]);
+      e.tau_hi[c] = -(ah * t.t[c]);
     }
   }
   return e;
@@ -133,6 +137,7 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
       out.bud_n[D * k + c] = e.n[c];
     }
     out.bud_ds[k] = Law::tangential_energy_change(law, next, old);
+    out.bud_delta[k] = e.delta;
   }
 }
 
@@ -295,13 +300,14 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
       g.delta = delta;
       for (int k = 0; k < D; ++k) g.dv[k] = a.v[D * i + k] - a.velocity[m][k];
       if constexpr (D == 2) {
-        g.spin.s = a.w[i] * r;
+        g.spin.s = a.w[i] * dist;  // the lever arm: centre to the contact point on the wall
       } else {
-        for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * r;
+        for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * dist;
       }
       History<Law, D> next;
       const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
       if (a.bud_dn) {
+        a.bud_delta[slot] = delta;
         a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, delta);
         for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
         a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
@@ -313,9 +319,9 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
         for (int k = 0; k < D; ++k) a.contact_force[D * slot + k] = cf.f[k];
       const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
       if constexpr (D == 2) {
-        tau[0] += -(r * t.t);
+        tau[0] += -(dist * t.t);
       } else {
-        for (int k = 0; k < 3; ++k) tau[k] += -(r * t.t[k]);
+        for (int k = 0; k < 3; ++k) tau[k] += -(dist * t.t[k]);
       }
       double pw = cf.f[0] * a.velocity[m][0];
       for (int k = 1; k < D; ++k) pw += cf.f[k] * a.velocity[m][k];

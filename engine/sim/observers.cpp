@@ -36,6 +36,7 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict bft = flat(l.bud_ft);
   const double* __restrict bdn = l.bud_dn.data();
   const double* __restrict bds = l.bud_ds.data();
+  const double* __restrict bdl = l.bud_delta.data();
   const double* __restrict v = flat(p_.v);
   const double* __restrict w = flat(p_.w);
   const double* __restrict r = p_.radius.data();
@@ -61,7 +62,9 @@ void SimulationT<D>::accumulate_budget() {
       const std::uint32_t j = partner[k];
       const double* n = bn + D * k;
       double spin[RD], dv[D], vr[D];
-      for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * r[i] + w[RD * j + c] * r[j];
+      // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
+      const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
+      for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
       for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
       rel_velocity(n, dv, spin, vr);
       pn += bdn[k] * (-dot(vr, n)) * dt;
@@ -83,7 +86,8 @@ void SimulationT<D>::accumulate_budget() {
         dv[k] = v[D * i + k] - wall.velocity[k];
         ft[k] = wall_bud_ft_[a][k];
       }
-      for (int k = 0; k < RD; ++k) spin[k] = w[RD * i + k] * r[i];
+      const double arm = r[i] - wall_bud_delta_[a];  // centre to the contact point on the wall
+      for (int k = 0; k < RD; ++k) spin[k] = w[RD * i + k] * arm;
       rel_velocity(n, dv, spin, vr);
       pn += wall_bud_dn_[a] * (-dot(vr, n)) * dt;
       const double t = -dot(ft, vr) * dt - wall_bud_ds_[a];
@@ -213,6 +217,34 @@ Observables SimulationT<D>::observe() const {
       const double ov = p_.radius[i] - (p_.x[i] - wall.point).dot(wall.normal);
       if (ov > 0)
         o.elastic += law.stored_energy(true, ov, wall_history_.data() + hs * (walls * i + static_cast<std::size_t>(w)));
+    }
+  // The walls' forces and torques, summed in id order (reproducible).
+  for (std::size_t i = 0; i < n; ++i)
+    for (int w = 0; w < walls; ++w) {
+      if (!(wall_active_[i] >> w & 1)) continue;
+      const auto wu = static_cast<std::size_t>(w);
+      const auto& wall = walls_[wu];
+      V f;
+      for (int c = 0; c < D; ++c)
+        f[c] = -wall_force_[static_cast<std::size_t>(D) * (walls * i + wu) + static_cast<std::size_t>(c)];
+      const double dist = (p_.x[i] - wall.point).dot(wall.normal);
+      // The wall's midpoint: its point plus half the box along the wall.
+      V mid = wall.point;
+      if (w == wall_bottom || w == wall_top)
+        mid[0] += 0.5 * box_.width;
+      else
+        mid[1] += 0.5 * box_.height;
+      if constexpr (D == 3)
+        if (w != wall_back && w != wall_front) mid[2] += 0.5 * box_.depth;
+      const V arm = (p_.x[i] - dist * wall.normal) - mid;
+      for (int c = 0; c < D; ++c) o.wall_force[wu][static_cast<std::size_t>(c)] += f[c];
+      if constexpr (D == 2) {
+        o.wall_torque[wu][2] += arm[0] * f[1] - arm[1] * f[0];
+      } else {
+        o.wall_torque[wu][0] += arm[1] * f[2] - arm[2] * f[1];
+        o.wall_torque[wu][1] += arm[2] * f[0] - arm[0] * f[2];
+        o.wall_torque[wu][2] += arm[0] * f[1] - arm[1] * f[0];
+      }
     }
   o.floor_y = box_.floor_y(st_.time);
   o.cycle = box_.shaking.cycle(st_.time);

@@ -119,10 +119,11 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
   wall_active_.assign(n, 0);
-  if (cfg_.output.vtk) wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
+  wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);  // the walls' forces are an output
   if (cfg_.simulation.energy_budget) {
     wall_bud_dn_.assign(walls * n, 0.0);
     wall_bud_ds_.assign(walls * n, 0.0);
+    wall_bud_delta_.assign(walls * n, 0.0);
     wall_bud_ft_.assign(walls * n, V::Zero());
     wall_sliding_.assign(n, 0);
   }
@@ -254,6 +255,7 @@ SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
     o.bud_ds = l.bud_ds.data();
     o.bud_ft = flat(l.bud_ft);
     o.bud_n = flat(l.bud_n);
+    o.bud_delta = l.bud_delta.data();
   }
   return o;
 }

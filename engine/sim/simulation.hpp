@@ -61,6 +61,11 @@ struct Observables {
   bool has_intruder = false;
   double intruder_x = 0.0, intruder_y = 0.0, intruder_height = 0.0;  // height in mean diameters
   EnergyBudget energy;
+  // What each wall receives from the grains (the reaction to its contact forces, so the floor
+  // under a resting bed receives minus its weight), and the torque about the wall's midpoint
+  // (z in 2D); ids as WallId.
+  std::array<std::array<double, 3>, max_walls> wall_force{};
+  std::array<std::array<double, 3>, max_walls> wall_torque{};
 };
 
 // Everything besides particles and the config that a checkpoint must restore.
@@ -113,8 +118,7 @@ class SimulationT {
   const std::vector<std::uint8_t>& wall_contacts() const { return wall_active_; }
   const Wall<D>& wall(int w) const { return walls_[static_cast<std::size_t>(w)]; }
   std::int32_t intruder() const { return intruder_; }
-  // The force of each (grain, wall) contact of the step (D doubles per grain and wall id; kept
-  // only with VTK output on, else empty).
+  // The force of each (grain, wall) contact of the step (D doubles per grain and wall id).
   const std::vector<double>& wall_contact_forces() const { return wall_force_; }
   // Whether the pair list keeps each slot's force (slots mode, or frames in pair-twice mode).
   bool keeps_slot_forces() const;
@@ -178,7 +182,7 @@ class SimulationT {
   bool wall_list_all_ = false, wall_list_stale_ = true;
   std::array<double, walls> wall_ref_offset_{};  // each wall's offset along its normal at the build
   // Energy budget of the wall contacts (2 D per particle), as PairList::bud_* for pairs.
-  std::vector<double> wall_bud_dn_, wall_bud_ds_;
+  std::vector<double> wall_bud_dn_, wall_bud_ds_, wall_bud_delta_;
   std::vector<V> wall_bud_ft_;
   std::vector<std::uint8_t> wall_sliding_;
   std::array<Wall<D>, walls> walls_{};

@@ -3,10 +3,20 @@
 
 namespace grainflow {
 
+// The walls at t + dt. Their velocity is taken at the time of the grains' velocity in the
+// forces: t + dt for Gear (the predicted state), t + dt/2 for velocity Verlet (the forces see
+// the half-step velocity). Taking it at t + dt with Verlet made the wall's relative velocity
+// lag by dt/2, a spurious damping at the top of the stroke (overlap 1.77e-4 vs Gear's 1.5e-4 at
+// Gamma = 0.85, issue 16).
 template <int D>
 void SimulationT<D>::stage_walls() {
   const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
-  for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, t_next);
+  const double t_velocity = cfg_.simulation.integrator == IntegratorKind::verlet ? t_next - 0.5 * d_.dt : t_next;
+  for (int w = 0; w < walls; ++w) {
+    Wall<D>& wall = walls_[static_cast<std::size_t>(w)];
+    wall = box_.wall(w, t_next);
+    wall.velocity = box_.wall(w, t_velocity).velocity;
+  }
 }
 
 template <int D>
@@ -38,6 +48,7 @@ void SimulationT<D>::stage_wall_forces() {
     a.bud_dn = wall_bud_dn_.data();
     a.bud_ds = wall_bud_ds_.data();
     a.bud_ft = flat(wall_bud_ft_);
+    a.bud_delta = wall_bud_delta_.data();
     a.sliding = wall_sliding_.data();
   }
   a.dt = d_.dt;

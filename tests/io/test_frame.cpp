@@ -42,3 +42,35 @@ kn = 1000.0
   for (int k : {0, 1, 2, 3, 5, 6, 7, 8}) CHECK(std::abs(s[static_cast<std::size_t>(k)]) < 1e-9);
   CHECK(f.grains.coordination[0] == 1);
 }
+
+// Wall forces are an output (issue 16): a settled column of disks in a narrow box puts its
+// weight on the floor, which receives -M g (statics), and the side walls receive no net vertical
+// force from frictionless contacts.
+TEST_CASE("walls: the floor under a settled column receives minus its weight", "[io][unit]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+[particles]
+count = 1
+[box]
+width = 1.05
+height = 20.0
+[walls]
+friction = 0.0
+)");
+  Particles<2> p;
+  double weight = 0;
+  for (int k = 0; k < 6; ++k) {
+    p.add(Vec<2>(0.525, 0.55 + 1.1 * k), Vec<2>::Zero(), 0.0, 0.5, c.particles.density, ParticleType::grain);
+    weight += p.mass.back() * 1.0;
+  }
+  auto sim = testkit::simulation(c, std::move(p));
+  testkit::run(*sim, static_cast<long>(std::ceil(80.0 / sim->derived().dt)));
+  const Observables o = sim->observe();
+  CHECK(o.wall_force[wall_bottom][1] == Approx(-weight).epsilon(1e-3));
+  CHECK(std::abs(o.wall_force[wall_bottom][0]) < 1e-6 * weight);
+  CHECK(std::abs(o.wall_force[wall_left][1]) < 1e-6 * weight);
+  CHECK(std::abs(o.wall_force[wall_right][1]) < 1e-6 * weight);
+  // A centred column: no torque about the floor's midpoint.
+  CHECK(std::abs(o.wall_torque[wall_bottom][2]) < 1e-6 * weight);
+}

@@ -2,6 +2,8 @@
 // undamped frictionless gas in a closed elastic box to a stated bound.
 #include <catch2/catch.hpp>
 
+#include <cmath>
+
 #include "testkit.hpp"
 
 using namespace grainflow;
@@ -21,7 +23,66 @@ double energy(const Particles<2>& p) {
   return e;
 }
 
+// Total angular momentum about the origin, orbital plus spin: sum m (x cross v) + I w.
+double angular_momentum(const Particles<2>& p, double* scale) {
+  double l = 0;
+  *scale = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double orbital = p.mass[i] * (p.x[i].x() * p.v[i].y() - p.x[i].y() * p.v[i].x());
+    l += orbital + p.inertia[i] * p.w[i];
+    *scale += p.mass[i] * p.x[i].norm() * p.v[i].norm() + p.inertia[i] * std::abs(p.w[i]);
+  }
+  return l;
+}
+
 }  // namespace
+
+// Angular momentum with friction (issue 16): the contact forces act at one point shared by both
+// grains (the middle of the overlap, lever arms r - delta/2 summing to the centre distance), so
+// torques and forces of a pair cancel about any point, and velocity Verlet, whose drift is along
+// v and whose kicks are along the forces, keeps sum m x cross v + I w to rounding (Hairer,
+// Lubich & Wanner, Geometric Numerical Integration, ch. IV). With the full radii as lever arms
+// a contact left a torque delta F_t: the cluster below drifted by 2e-4..6e-4 in 5000 steps.
+TEST_CASE("angular momentum of a free frictional spinning cluster is conserved (Verlet)", "[physics][conservation]") {
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
+  auto ov = testkit::backend_overrides(backend);
+  ov.push_back("simulation.integrator=\"verlet\"");
+  const Config c = testkit::config(R"(
+[particles]
+count = 400
+polydispersity = 0.2
+layout = "random"
+gap = 0.0
+velocity_spread = 0.2
+intruder_factor = 3.0
+seed = 7
+[box]
+width = 40.0
+bottom = false
+left = false
+right = false
+[gravity]
+vector = [0.0, 0.0]
+[material]
+friction = 0.5
+damping = 0.3
+)",
+                                   ov);
+  auto sim = testkit::simulation(c);
+  auto& pm = sim->particles_mut();
+  for (std::size_t i = 0; i < pm.size(); ++i) pm.w[i] = 0.5 * std::sin(1.7 * static_cast<double>(i));  // spins
+  double scale0 = 0, scale1 = 0;
+  const double l0 = angular_momentum(sim->particles(), &scale0);
+  std::size_t contacts = 0;
+  for (int k = 0; k < 50; ++k) {
+    testkit::run(*sim, 40);
+    contacts += sim->count_contacts();
+  }
+  REQUIRE(contacts > 100);  // frictional contacts all along (the sparse cluster spreads slowly)
+  const double l1 = angular_momentum(sim->particles(), &scale1);
+  INFO("L0 = " << l0 << ", L1 = " << l1 << ", scale " << scale0 << ", relative change " << (l1 - l0) / scale0);
+  CHECK(std::abs(l1 - l0) < 1e-12 * scale0);
+}
 
 TEST_CASE("momentum of a free cluster is conserved to rounding", "[physics][conservation]") {
   const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
