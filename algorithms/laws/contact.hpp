@@ -7,14 +7,16 @@
 //     struct Params;                                     // the law's parameters
 //     template <int D> struct History;                   // per-contact memory, POD of doubles
 //     struct PairConstants;                              // per-pair constants, cached at rebuild
-//     static PairConstants pair_constants(const Params&, double m_eff);
+//     static void prepare(Params&);                       // derive what the law needs, once
+//     static PairConstants pair_constants(const Params&, double m_eff, double r_eff);
 //     template <int D> static ContactForce<D> evaluate(const Params&, const PairConstants&,
 //         const ContactGeometry<D>&, const History<D>& old, History<D>& next, double dt);
-//     static double contact_time(const Params&, double m_eff);        // the time-step choice
+//     static double contact_time(const Params&, double m_eff, double r_eff);  // the time step
 //     static bool can_slide(const Params&);                            // observables
-//     static double elastic_normal_force(const Params&, double delta);  // energy budget
+//     static double elastic_normal_force(const Params&, const PairConstants&, double delta);
 //     template <int D> static double tangential_energy(const Params&, const History<D>&);
-//     template <int D> static double stored_energy(const Params&, double delta, const History<D>&);
+//     template <int D> static double stored_energy(const Params&, const PairConstants&, double delta,
+//                                                  const History<D>&);
 //   };
 //
 // The engine's pair and wall loops are templates over the law; nothing outside the law knows

@@ -21,6 +21,12 @@ struct ContactParams {
   double zeta = 1.0;     // normal damping ratio: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical
   double gamma_t = 0.0;  // tangential viscous damping coefficient (force per velocity)
   double mu = 0.5;       // Coulomb friction coefficient
+  // Hertz-Mindlin (algorithms/laws/hertz_mindlin.hpp).
+  double youngs_modulus = 1e5;  // E, force per area (2D: per length)
+  double poisson = 0.3;         // nu
+  double restitution = 0.5;     // e of a head-on impact, whatever the speed
+  double impact_speed = 1.0;    // the largest expected impact speed: it sets the time step
+  double hertz_damping = 0.0;   // derived from restitution by HertzMindlin::prepare
 };
 
 struct LinearSpringDashpot {
@@ -35,19 +41,23 @@ struct LinearSpringDashpot {
     double gamma_n;  // normal damping coefficient of the pair
   };
 
-  static PairConstants pair_constants(const Params& p, double m_eff) {
+  // Nothing to derive from the parameters once.
+  static void prepare(Params&) {}
+
+  // r_eff (R* = r_i r_j / (r_i + r_j), or r for a wall) is not used by the linear spring.
+  static PairConstants pair_constants(const Params& p, double m_eff, double /*r_eff*/) {
     return {2.0 * p.zeta * std::sqrt(p.kn * m_eff)};
   }
 
   // Collision time of the undamped spring for an effective mass: pi / omega_0.
-  static double contact_time(const Params& p, double m_eff) { return pi / std::sqrt(p.kn / m_eff); }
+  static double contact_time(const Params& p, double m_eff, double /*r_eff*/) { return pi / std::sqrt(p.kn / m_eff); }
 
   // Whether a contact can slide (a Coulomb cap above zero): frictionless contacts are not
   // counted as sliding in the observables.
   static bool can_slide(const Params& p) { return p.mu > 0; }
 
   // The elastic (conservative) part of the normal force; fn minus it is dissipative.
-  static double elastic_normal_force(const Params& p, double delta) { return p.kn * delta; }
+  static double elastic_normal_force(const Params& p, const PairConstants&, double delta) { return p.kn * delta; }
 
   template <int D>
   static double tangential_energy(const Params& p, const History<D>& h) {
@@ -66,7 +76,7 @@ struct LinearSpringDashpot {
     return 0.5 * p.kt * (a - b);
   }
   template <int D>
-  static double stored_energy(const Params& p, double delta, const History<D>& h) {
+  static double stored_energy(const Params& p, const PairConstants&, double delta, const History<D>& h) {
     double s2 = h.s[0] * h.s[0];
     for (int c = 1; c < D; ++c) s2 += h.s[c] * h.s[c];
     return 0.5 * p.kn * delta * delta + 0.5 * p.kt * s2;

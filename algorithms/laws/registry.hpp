@@ -6,16 +6,17 @@
 #include <array>
 #include <string_view>
 
+#include "algorithms/laws/hertz_mindlin.hpp"
 #include "algorithms/laws/linear_spring.hpp"
 
 namespace grainflow {
 
-enum class LawKind { linear };
+enum class LawKind { linear, hertz };
 
 // One parameter of a law: the TOML key (in [material] and [walls]), the field, its constraint
 // and the text of its meaning (for `grainflow config --defaults` and the README).
 struct LawParam {
-  enum class Check { positive, non_negative };
+  enum class Check { positive, non_negative, unit_interval, below_half };  // (0, 1], [0, 0.5)
   const char* key;
   double ContactParams::*field;
   Check check;
@@ -40,9 +41,21 @@ inline constexpr LawParam linear_params[] = {
     {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
 };
 
-inline constexpr std::array<LawInfo, 1> laws{{
+inline constexpr LawParam hertz_params[] = {
+    {"youngs_modulus", &ContactParams::youngs_modulus, LawParam::Check::positive, "Young's modulus E"},
+    {"poisson", &ContactParams::poisson, LawParam::Check::below_half, "Poisson ratio nu, in [0, 0.5)"},
+    {"restitution", &ContactParams::restitution, LawParam::Check::unit_interval,
+     "coefficient of restitution e of a head-on impact, in (0, 1]"},
+    {"impact_speed", &ContactParams::impact_speed, LawParam::Check::positive,
+     "largest expected impact speed: the time step is dt_fraction of the Hertz contact time at it"},
+    {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
+};
+
+inline constexpr std::array<LawInfo, 2> laws{{
     {LinearSpringDashpot::name, LawKind::linear, linear_params, std::size(linear_params),
      "linear spring-dashpot normal force, Cundall-Strack tangential spring, Coulomb cap (the paper)"},
+    {HertzMindlin::name, LawKind::hertz, hertz_params, std::size(hertz_params),
+     "Hertz normal force, Mindlin tangential stiffness, damping for a speed-independent restitution, Coulomb cap"},
 }};
 
 inline const LawInfo& law_info(LawKind k) {
@@ -55,6 +68,8 @@ inline const LawInfo& law_info(LawKind k) {
 template <class F>
 decltype(auto) with_law(LawKind k, F&& f) {
   switch (k) {
+    case LawKind::hertz:
+      return f(HertzMindlin{});
     case LawKind::linear:
     default:
       return f(LinearSpringDashpot{});

@@ -406,7 +406,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
       break;
     }
     // After the guards: binning a non-finite position would convert it to int.
-    if (cfg.observe.convection_nx > 0) sim->sample_convection();
+    if (sim->convection().nx > 0) sim->sample_convection();
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
     if (frame_out && frames.due()) submit_frame();
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
@@ -461,7 +461,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   }
   if (exit_code != exit_ok) timing.status = exit_code == exit_runtime ? "failed: " + failure : "interrupted";
   if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *sim);
-  if (cfg.observe.convection_nx > 0) io::write_convection(dir, *sim);
+  if (sim->convection().nx > 0) io::write_convection(dir, *sim);
   io::write_summary(dir + "/summary.json", *sim, timing);
   if (exit_code == exit_runtime) throw RuntimeGuardError(failure);
   if (exit_code == exit_interrupted) throw Error(exit_interrupted, failure);

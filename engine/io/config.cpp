@@ -425,10 +425,20 @@ Config parse_config(const std::string& text, const std::string& source, const st
       double& v = params.*(lp.field);
       v = r.number(s, lp.key, v);
       const std::string key = s + "." + lp.key;
-      if (lp.check == LawParam::Check::positive)
-        ck.positive(key.c_str(), v);
-      else
-        ck.non_negative(key.c_str(), v);
+      switch (lp.check) {
+        case LawParam::Check::positive:
+          ck.positive(key.c_str(), v);
+          break;
+        case LawParam::Check::non_negative:
+          ck.non_negative(key.c_str(), v);
+          break;
+        case LawParam::Check::unit_interval:
+          if (!(v > 0 && v <= 1)) r.fail(key, Check::fmt(v), "must be in (0, 1]");
+          break;
+        case LawParam::Check::below_half:
+          if (!(v >= 0 && v < 0.5)) r.fail(key, Check::fmt(v), "must be in [0, 0.5)");
+          break;
+      }
     }
     return params;
   };
@@ -514,7 +524,10 @@ Config parse_config(const std::string& text, const std::string& source, const st
       static_cast<int>(r.integer_in("observe", "convection_nx", ob.convection_nx, 0, max_convection_bins));
   ob.convection_ny =
       static_cast<int>(r.integer_in("observe", "convection_ny", ob.convection_ny, 0, max_convection_bins));
-  if ((ob.convection_nx > 0) != (ob.convection_ny > 0)) {
+  // Half a grid is an error; a 0 given on purpose turns the grid off (convection_nx = 0).
+  const bool nx_zero_given = ob.convection_nx == 0 && r.find("observe", "convection_nx");
+  const bool ny_zero_given = ob.convection_ny == 0 && r.find("observe", "convection_ny");
+  if ((ob.convection_nx > 0) != (ob.convection_ny > 0) && !nx_zero_given && !ny_zero_given) {
     const bool nx_set = ob.convection_nx > 0;
     r.fail(nx_set ? "observe.convection_ny" : "observe.convection_nx", "0",
            std::string("the convection grid needs both observe.convection_nx and observe.convection_ny (") +

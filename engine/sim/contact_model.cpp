@@ -48,6 +48,8 @@ class ContactModelFor final : public ContactModel<D> {
 
  public:
   ContactModelFor(const Params& grain, const Params& wall, bool avx2) : grain_(grain), wall_(wall) {
+    Law::prepare(grain_);
+    Law::prepare(wall_);
     k_ = {slot_forces_base<Law, D>, pair_twice_base<Law, D>, wall_forces_base<Law, D>};
 #if GRAINFLOW_AVX2_KERNELS
     if (avx2) k_ = {slot_forces_avx2<Law, D>, pair_twice_avx2<Law, D>, wall_forces_avx2<Law, D>};
@@ -57,26 +59,29 @@ class ContactModelFor final : public ContactModel<D> {
   const char* name() const override { return Law::name; }
   std::size_t history_stride() const override { return sizeof(History) / sizeof(double); }
   std::size_t constant_stride() const override { return sizeof(Constants) / sizeof(double); }
-  double contact_time(bool wall, double m_eff) const override {
-    return Law::contact_time(wall ? wall_ : grain_, m_eff);
+  double contact_time(bool wall, double m_eff, double r_eff) const override {
+    return Law::contact_time(wall ? wall_ : grain_, m_eff, r_eff);
   }
-  void pair_constants(bool wall, double m_eff, double* out) const override {
-    const Constants c = Law::pair_constants(wall ? wall_ : grain_, m_eff);
+  void pair_constants(bool wall, double m_eff, double r_eff, double* out) const override {
+    const Constants c = Law::pair_constants(wall ? wall_ : grain_, m_eff, r_eff);
     std::memcpy(out, &c, sizeof c);
   }
-  void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass, std::size_t b,
-                           std::size_t e, double* out) const override {
+  void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
+                           const double* radius, std::size_t b, std::size_t e, double* out) const override {
     constexpr std::size_t cs = sizeof(Constants) / sizeof(double);
     for (std::size_t i = b; i < e; ++i)
       for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
         const double mi = mass[i], mj = mass[partner[k]];
-        kernels::store_doubles(out + cs * k, Law::pair_constants(grain_, mi * mj / (mi + mj)));
+        const double ri = radius[i], rj = radius[partner[k]];
+        kernels::store_doubles(out + cs * k, Law::pair_constants(grain_, mi * mj / (mi + mj), ri * rj / (ri + rj)));
       }
   }
-  double stored_energy(bool wall, double delta, const double* history) const override {
+  double stored_energy(bool wall, const double* constants, double delta, const double* history) const override {
     History h;
     std::memcpy(&h, history, sizeof h);
-    return Law::stored_energy(wall ? wall_ : grain_, delta, h);
+    Constants c;
+    std::memcpy(&c, constants, sizeof c);
+    return Law::stored_energy(wall ? wall_ : grain_, c, delta, h);
   }
   bool can_slide(bool wall) const override { return Law::can_slide(wall ? wall_ : grain_); }
   bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {

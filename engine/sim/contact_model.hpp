@@ -22,12 +22,14 @@ class ContactModel {
   virtual std::size_t history_stride() const = 0;   // doubles per contact
   virtual std::size_t constant_stride() const = 0;  // doubles per pair (or grain-wall)
   // wall: the grain-wall parameters instead of the grain-grain ones.
-  virtual double contact_time(bool wall, double m_eff) const = 0;
-  virtual void pair_constants(bool wall, double m_eff, double* out) const = 0;
+  // m_eff and r_eff: the pair's effective mass and radius (R* = r_i r_j / (r_i + r_j); for a
+  // wall the grain's mass and radius).
+  virtual double contact_time(bool wall, double m_eff, double r_eff) const = 0;
+  virtual void pair_constants(bool wall, double m_eff, double r_eff, double* out) const = 0;
   // The grain-grain constants of the slots of rows [b, e) of a half list (at each rebuild).
   virtual void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
-                                   std::size_t b, std::size_t e, double* out) const = 0;
-  virtual double stored_energy(bool wall, double delta, const double* history) const = 0;
+                                   const double* radius, std::size_t b, std::size_t e, double* out) const = 0;
+  virtual double stored_energy(bool wall, const double* constants, double delta, const double* history) const = 0;
   virtual bool can_slide(bool wall) const = 0;
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;

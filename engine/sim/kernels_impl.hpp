@@ -119,8 +119,9 @@ GRAINFLOW_INLINE void book_open(const SlotOutputs<D>& out, const typename Law::P
 }
 
 template <class Law, int D>
-GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law::Params& law, std::size_t k,
-                                   const PairEval<D>& e, const History<Law, D>& old, const History<Law, D>& next) {
+GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law::Params& law,
+                                   const typename Law::PairConstants& pc, std::size_t k, const PairEval<D>& e,
+                                   const History<Law, D>& old, const History<Law, D>& next) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   store_history<Law, D>(out.h_new + hs * k, next);
   if (out.force)
@@ -131,7 +132,7 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
   for (int c = 1; c < D; ++c) ft2 += e.c.ft[c] * e.c.ft[c];
   out.ft2[k] = ft2;
   if (out.bud_dn) {
-    out.bud_dn[k] = e.c.fn - Law::elastic_normal_force(law, e.delta);
+    out.bud_dn[k] = e.c.fn - Law::elastic_normal_force(law, pc, e.delta);
     for (int c = 0; c < D; ++c) {
       out.bud_ft[D * k + c] = e.c.ft[c];
       out.bud_n[D * k + c] = e.n[c];
@@ -194,8 +195,8 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       }
       bad |= reach - dist > overlap_limit * std::min(ri, r[j]);
       History<Law, D> next;
-      const PairEval<D> pe =
-          pair_eval<Law, D>(x, v, w, r, law, load_constants<Law>(constants + cs * k), i, j, d, dist, old, next, h);
+      const typename Law::PairConstants pc = load_constants<Law>(constants + cs * k);
+      const PairEval<D> pe = pair_eval<Law, D>(x, v, w, r, law, pc, i, j, d, dist, old, next, h);
       for (int c = 0; c < D; ++c) {
         fl[c] += pe.c.f[c];
         force[D * k + c] = pe.c.f[c];
@@ -204,7 +205,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
         tl[c] += pe.tau_lo[c];
         tau_hi[R<D> * k + c] = pe.tau_hi[c];
       }
-      book_contact<Law, D>(out, law, k, pe, old, next);
+      book_contact<Law, D>(out, law, pc, k, pe, old, next);
     }
     for (int c = 0; c < D; ++c) pf[D * i + c] = fl[c];
     for (int c = 0; c < R<D>; ++c) pt[R<D> * i + c] = tl[c];
@@ -234,12 +235,12 @@ GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename 
       for (int c = 0; c < D; ++c) d[c] = a.x[D * lo + c] - a.x[D * hi + c];
       const double dist = distance<D>(d);
       History<Law, D> next;
-      const PairEval<D> pe = pair_eval<Law, D>(a.x, a.v, a.w, a.r, law, load_constants<Law>(a.constants + cs * k), lo,
-                                               hi, d, dist, old, next, a.dt);
+      const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * k);
+      const PairEval<D> pe = pair_eval<Law, D>(a.x, a.v, a.w, a.r, law, pc, lo, hi, d, dist, old, next, a.dt);
       if (lower) {
         for (int c = 0; c < D; ++c) fl[c] += pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tl[c] += pe.tau_lo[c];
-        book_contact<Law, D>(a.out, law, k, pe, old, next);
+        book_contact<Law, D>(a.out, law, pc, k, pe, old, next);
       } else {
         for (int c = 0; c < D; ++c) fu[c] += -pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tu[c] += pe.tau_hi[c];
@@ -308,7 +309,7 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
       const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
       if (a.bud_dn) {
         a.bud_delta[slot] = delta;
-        a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, delta);
+        a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, pc, delta);
         for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
         a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
         if (cf.sliding) slides |= static_cast<std::uint8_t>(1u << wid);

@@ -47,16 +47,17 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   law_ = make_contact_model<D>(cfg_.material.law, cfg_.material.grain, cfg_.material.wall, avx2);
 
   // Time step from the contact time of the lightest pair, asked of the law.
-  double m_min = 1e300, r_sum = 0.0;
+  double m_min = 1e300, r_min = 1e300, r_sum = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     m_min = std::min(m_min, p_.mass[i]);
+    r_min = std::min(r_min, p_.radius[i]);
     r_sum += p_.radius[i];
     if (p_.type[i] == ParticleType::intruder && intruder_ < 0) intruder_ = static_cast<std::int32_t>(i);
   }
   const double r_mean = n ? r_sum / static_cast<double>(n) : 1.0;
   d_.mean_diameter = 2.0 * r_mean;
-  d_.collision_time = law_->contact_time(false, 0.5 * m_min);
-  d_.collision_time_wall = law_->contact_time(true, m_min);
+  d_.collision_time = law_->contact_time(false, 0.5 * m_min, 0.5 * r_min);
+  d_.collision_time_wall = law_->contact_time(true, m_min, r_min);
   const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
   // The stiffest contact sets the step: the lightest pair, or the lightest grain on a stiffer wall.
   d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
@@ -127,7 +128,8 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     wall_bud_ft_.assign(walls * n, V::Zero());
     wall_sliding_.assign(n, 0);
   }
-  for (std::size_t i = 0; i < n; ++i) law_->pair_constants(true, p_.mass[i], wall_constants_.data() + cs * i);
+  for (std::size_t i = 0; i < n; ++i)
+    law_->pair_constants(true, p_.mass[i], p_.radius[i], wall_constants_.data() + cs * i);
   // All pairs keeps no reference positions, so it has no displacement bound for the list.
   wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
   if (!wall_list_all_) wall_list_.reserve(n);
@@ -363,6 +365,9 @@ std::string SimulationT<D>::describe() const {
      << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
      << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads
      << ", simd=" << state_kernels_->name;
+  if (cfg_.material.law != LawKind::linear)  // (the paper's law keeps the line it always had)
+    os << ", law=" << law_->name()
+       << " (t_c = Hertz contact time at impact_speed = " << cfg_.material.grain.impact_speed << ")";
   return os.str();
 }
 

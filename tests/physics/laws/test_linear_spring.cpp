@@ -43,7 +43,7 @@ ContactGeometry<2> geometry2(double nx, double ny, double delta, double dvx, dou
 TEST_CASE("linear law: normal force of an approaching pair is k_n delta - gamma_n v_n along n", "[law][unit]") {
   const ContactParams p = params();
   const double m_eff = 0.5;
-  const Law::PairConstants pc = Law::pair_constants(p, m_eff);
+  const Law::PairConstants pc = Law::pair_constants(p, m_eff, 0.5);
   CHECK(pc.gamma_n == Approx(2.0 * 0.5 * std::sqrt(1000.0 * 0.5)).epsilon(1e-15));
   // n = (0.6, 0.8) from j to i; i moves towards j at speed 0.3 along n: v_n = -0.3.
   const auto g = geometry2(0.6, 0.8, 0.01, -0.18, -0.24, 0.0);
@@ -60,7 +60,7 @@ TEST_CASE("linear law: normal force of an approaching pair is k_n delta - gamma_
 
 TEST_CASE("linear law: the dashpot never pulls (force clamped to repulsion)", "[law][unit]") {
   const ContactParams p = params();
-  const Law::PairConstants pc = Law::pair_constants(p, 0.5);
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
   // Separating fast: k_n delta - gamma_n v_n < 0.
   const auto g = geometry2(1.0, 0.0, 0.001, 5.0, 0.0, 0.0);
   Law::History<2> old{{0.0, 0.0}}, next{};
@@ -71,7 +71,7 @@ TEST_CASE("linear law: the dashpot never pulls (force clamped to repulsion)", "[
 
 TEST_CASE("linear law: tangential spring, damping and torques of a sticking contact", "[law][unit]") {
   const ContactParams p = params();
-  const Law::PairConstants pc = Law::pair_constants(p, 0.5);
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
   const double dt = 1e-3, ri = 1.0, rj = 0.5, wi = 0.2, wj = -0.4;
   const double spin = wi * ri + wj * rj;  // = 0
   // n = x; i slides along +y at 0.1 relative to j; spins cancel.
@@ -92,7 +92,7 @@ TEST_CASE("linear law: tangential spring, damping and torques of a sticking cont
 TEST_CASE("linear law: rotation enters as dv - (r_i w_i + r_j w_j) x n", "[law][unit]") {
   ContactParams p = params();
   p.gamma_t = 0.0;
-  const Law::PairConstants pc = Law::pair_constants(p, 0.5);
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
   // n = x, no translation, i spins +1 (r_i = 1), j at rest: i's contact point (at -r_i n) moves
   // at w k x (-r_i n) = (0, -1): v_t,y = -1, so the spring grows by -dt along y.
   const auto g = geometry2(1.0, 0.0, 0.01, 0.0, 0.0, 1.0 * 1.0);
@@ -104,7 +104,7 @@ TEST_CASE("linear law: rotation enters as dv - (r_i w_i + r_j w_j) x n", "[law][
 TEST_CASE("linear law: the spring is turned into the tangent line and capped on slip", "[law][unit]") {
   ContactParams p = params();
   p.gamma_t = 0.0;
-  const Law::PairConstants pc = Law::pair_constants(p, 0.5);
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
   // An old spring with a normal part: only its tangential part survives.
   const auto g = geometry2(0.0, 1.0, 0.001, 0.0, 0.0, 0.0);
   Law::History<2> old{{0.002, 0.5}}, next{};
@@ -120,16 +120,17 @@ TEST_CASE("linear law: the spring is turned into the tangent line and capped on 
 TEST_CASE("linear law: stored energy, elastic force and contact time", "[law][unit]") {
   const ContactParams p = params();
   Law::History<2> h{{0.003, -0.004}};
-  CHECK(Law::stored_energy(p, 0.02, h) == Approx(0.5 * 1000.0 * 0.02 * 0.02 + 0.5 * 750.0 * 25e-6).epsilon(1e-14));
+  CHECK(Law::stored_energy(p, Law::pair_constants(p, 0.5, 0.5), 0.02, h) ==
+        Approx(0.5 * 1000.0 * 0.02 * 0.02 + 0.5 * 750.0 * 25e-6).epsilon(1e-14));
   CHECK(Law::tangential_energy(p, h) == Approx(0.5 * 750.0 * 25e-6).epsilon(1e-14));
-  CHECK(Law::elastic_normal_force(p, 0.02) == Approx(20.0).epsilon(1e-15));
-  CHECK(Law::contact_time(p, 0.5) == Approx(M_PI / std::sqrt(1000.0 / 0.5)).epsilon(1e-15));
+  CHECK(Law::elastic_normal_force(p, Law::pair_constants(p, 0.5, 0.5), 0.02) == Approx(20.0).epsilon(1e-15));
+  CHECK(Law::contact_time(p, 0.5, 0.5) == Approx(M_PI / std::sqrt(1000.0 / 0.5)).epsilon(1e-15));
 }
 
 TEST_CASE("linear law in 3D: same normal force, tangential velocity with the spin vector", "[law][unit]") {
   ContactParams p = params();
   p.gamma_t = 0.0;
-  const Law::PairConstants pc = Law::pair_constants(p, 0.5);
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
   ContactGeometry<3> g{};
   g.n[2] = 1.0;  // n = z
   g.delta = 0.01;

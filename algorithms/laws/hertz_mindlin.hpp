@@ -1,0 +1,159 @@
+// Hertz-Mindlin: the elastic normal force of two spheres (Hertz 1882), F_n = (4/3) E* sqrt(R*)
+// delta^(3/2), a Mindlin tangential spring of stiffness k_t = 8 G* sqrt(R* delta) (Mindlin 1949,
+// no-slip), viscous damping that scales like the contact stiffness (Tsuji, Tanaka & Ishida,
+// Powder Technol. 71 (1992)): C sqrt(K m*) delta^(1/4) in the normal, so that the restitution
+// does not depend on the impact speed, and the Coulomb cap. The normal force is clamped to
+// repulsion. The damping coefficient is not Tsuji's closed form but the value that gives the
+// requested restitution e exactly for this clamped model: the normal problem in units of
+// L = (m* v0^2 / K)^(2/5) and T = L / v0 is u'' = -max(0, u^(3/2) + c u^(1/4) u'), with one
+// parameter c whatever v0 and the material; prepare() solves e(c) = e by bisection (RK4).
+// In 2D the same formulas are used for disks (common practice, not 2D elasticity).
+// E* and G* are those of two bodies of the law's material (1/E* = 2 (1 - nu^2) / E,
+// G* = E / (4 (2 - nu)(1 + nu))); R* = r_i r_j / (r_i + r_j), or r against a wall.
+#pragma once
+
+#include <cmath>
+
+#include "algorithms/laws/contact.hpp"
+#include "algorithms/laws/linear_spring.hpp"
+#include "engine/core/math.hpp"
+
+namespace grainflow {
+
+// The restitution of the clamped Hertzian dashpot u'' = -max(0, u^1.5 + c u^0.25 u'),
+// u(0) = 0, u'(0) = 1 (RK4 in the scaled time; the contact lasts about 3.2).
+inline double hertz_restitution(double c) {
+  auto accel = [c](double u, double du) {
+    if (u <= 0.0) return 0.0;
+    const double f = u * std::sqrt(u) + c * std::sqrt(std::sqrt(u)) * du;
+    return f > 0.0 ? -f : 0.0;
+  };
+  double u = 0.0, du = 1.0;
+  const double h = 2e-4;
+  for (int k = 0; k < 200000; ++k) {
+    const double k1u = du, k1v = accel(u, du);
+    const double k2u = du + 0.5 * h * k1v, k2v = accel(u + 0.5 * h * k1u, du + 0.5 * h * k1v);
+    const double k3u = du + 0.5 * h * k2v, k3v = accel(u + 0.5 * h * k2u, du + 0.5 * h * k2v);
+    const double k4u = du + h * k3v, k4v = accel(u + h * k3u, du + h * k3v);
+    const double un = u + h / 6.0 * (k1u + 2 * k2u + 2 * k3u + k4u);
+    const double dn = du + h / 6.0 * (k1v + 2 * k2v + 2 * k3v + k4v);
+    if (un <= 0.0 && k > 0) {
+      // Linear interpolation of the crossing: the exit speed at u = 0.
+      const double s = u / (u - un);
+      return -(du + s * (dn - du));
+    }
+    u = un;
+    du = dn;
+  }
+  return 0.0;  // stuck (no rebound)
+}
+
+struct HertzMindlin {
+  static constexpr const char* name = "hertz";
+  using Params = ContactParams;
+  template <int D>
+  struct History {
+    double s[D];  // tangential elongation
+    double kt;    // the tangential stiffness it was loaded with (its stored energy)
+  };
+  struct PairConstants {
+    double kn_coef;  // K = (4/3) E* sqrt(R*): F_n,el = K delta^(3/2)
+    double cn;       // normal damping: c sqrt(K m*), times delta^(1/4)
+    double kt_coef;  // 8 G* sqrt(R*): k_t = kt_coef sqrt(delta)
+    double ct;       // tangential damping: c sqrt(kt_coef m*), times delta^(1/4)
+  };
+
+  static double e_star(const Params& p) { return p.youngs_modulus / (2.0 * (1.0 - p.poisson * p.poisson)); }
+  static double g_star(const Params& p) { return p.youngs_modulus / (4.0 * (2.0 - p.poisson) * (1.0 + p.poisson)); }
+
+  // The damping constant c of the requested restitution (bisection on the decreasing e(c)).
+  static void prepare(Params& p) {
+    if (p.restitution >= 1.0) {
+      p.hertz_damping = 0.0;
+      return;
+    }
+    double lo = 0.0, hi = 1.0;
+    while (hertz_restitution(hi) > p.restitution && hi < 1e3) hi *= 2.0;
+    for (int k = 0; k < 60; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (hertz_restitution(mid) > p.restitution ? lo : hi) = mid;
+    }
+    p.hertz_damping = 0.5 * (lo + hi);
+  }
+
+  static PairConstants pair_constants(const Params& p, double m_eff, double r_eff) {
+    PairConstants c;
+    c.kn_coef = 4.0 / 3.0 * e_star(p) * std::sqrt(r_eff);
+    c.cn = p.hertz_damping * std::sqrt(c.kn_coef * m_eff);
+    c.kt_coef = 8.0 * g_star(p) * std::sqrt(r_eff);
+    c.ct = p.hertz_damping * std::sqrt(c.kt_coef * m_eff);
+    return c;
+  }
+
+  // The elastic Hertz contact time at the expected largest impact speed v (impact_speed):
+  // t = 2.868 (m*^2 / (R* E*^2 v))^(1/5) (Johnson, Contact Mechanics (1985), 11.4), the
+  // shortest of the run (faster impacts are shorter).
+  static double contact_time(const Params& p, double m_eff, double r_eff) {
+    const double es = e_star(p);
+    return 2.868 * std::pow(m_eff * m_eff / (r_eff * es * es * p.impact_speed), 0.2);
+  }
+
+  static bool can_slide(const Params& p) { return p.mu > 0; }
+
+  static double elastic_normal_force(const Params&, const PairConstants& c, double delta) {
+    return delta > 0 ? c.kn_coef * delta * std::sqrt(delta) : 0.0;
+  }
+  template <int D>
+  static double tangential_energy(const Params&, const History<D>& h) {
+    double s2 = h.s[0] * h.s[0];
+    for (int k = 1; k < D; ++k) s2 += h.s[k] * h.s[k];
+    return 0.5 * h.kt * s2;
+  }
+  template <int D>
+  static double tangential_energy_change(const Params& p, const History<D>& next, const History<D>& old) {
+    return tangential_energy(p, next) - tangential_energy(p, old);
+  }
+  // (2/5) K delta^(5/2), the work of the Hertz force, plus the tangential spring's energy.
+  template <int D>
+  static double stored_energy(const Params& p, const PairConstants& c, double delta, const History<D>& h) {
+    const double el = delta > 0 ? 0.4 * c.kn_coef * delta * delta * std::sqrt(delta) : 0.0;
+    return el + tangential_energy(p, h);
+  }
+
+  template <int D>
+  __attribute__((always_inline)) static ContactForce<D> evaluate(const Params& p, const PairConstants& pc,
+                                                                 const ContactGeometry<D>& g, const History<D>& old,
+                                                                 History<D>& next, double dt) {
+    ContactForce<D> o;
+    const double vn = normal_velocity(g);
+    const double sd = std::sqrt(g.delta), qd = std::sqrt(sd);  // delta^(1/2), delta^(1/4)
+    const double fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
+    o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
+    const double kt = pc.kt_coef * sd, gt = pc.ct * qd;
+    double vt[D];
+    tangential_velocity(g, vn, vt);
+    double sn = old.s[0] * g.n[0];
+    for (int c = 1; c < D; ++c) sn += old.s[c] * g.n[c];
+    double s[D], ft[D];
+    for (int c = 0; c < D; ++c) s[c] = (old.s[c] - sn * g.n[c]) + vt[c] * dt;
+    for (int c = 0; c < D; ++c) ft[c] = -kt * s[c] - gt * vt[c];
+    const double cap = p.mu * o.fn;
+    double ft2 = ft[0] * ft[0];
+    for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
+    o.sliding = ft2 > cap * cap;
+    if (o.sliding) {
+      const double scale = cap / std::sqrt(ft2);
+      for (int c = 0; c < D; ++c) ft[c] *= scale;
+      for (int c = 0; c < D; ++c) s[c] = kt > 0.0 ? (-ft[c] - gt * vt[c]) / kt : 0.0;
+    }
+    for (int c = 0; c < D; ++c) {
+      next.s[c] = s[c];
+      o.ft[c] = ft[c];
+      o.f[c] = o.fn * g.n[c] + ft[c];
+    }
+    next.kt = kt;
+    return o;
+  }
+};
+
+}  // namespace grainflow
