@@ -14,6 +14,7 @@ option(GRAINFLOW_WITH_ASAN "Build with AddressSanitizer + UndefinedBehaviorSanit
 option(GRAINFLOW_WITH_TSAN "Build with ThreadSanitizer" OFF)
 option(GRAINFLOW_WITH_NATIVE "Tune for this CPU (-march=native)" OFF)
 option(GRAINFLOW_WITH_FUZZ "Build the libFuzzer harness (needs clang)" OFF)
+option(GRAINFLOW_WITH_PYTHON "Build the Python module (when pybind11 is found)" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(TBB REQUIRED)
@@ -133,6 +134,22 @@ configure_package_config_file(tools/cmake/grainflowConfig.cmake.in ${PROJECT_BIN
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/grainflowConfigVersion.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/grainflowConfig.cmake ${PROJECT_BINARY_DIR}/grainflowConfigVersion.cmake
         DESTINATION ${GRAINFLOW_INSTALL_CMAKEDIR})
+
+# The Python module, on by default when pybind11 and Python's headers are found.
+set(GRAINFLOW_PYTHON_BUILT OFF)
+# (Not in the sanitizer and fuzz builds: an instrumented extension cannot load into Python.)
+if(GRAINFLOW_WITH_PYTHON AND NOT GRAINFLOW_WITH_FUZZ AND NOT GRAINFLOW_WITH_ASAN AND NOT GRAINFLOW_WITH_TSAN)
+  # The module is built for the Python 3 found first (ABI 3.11 here, which Debian's
+  # /usr/bin/python3 with NumPy and pytest imports; the tests run under it).
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND AND Python3_Development.Module_FOUND)
+    add_subdirectory(python)
+    set(GRAINFLOW_PYTHON_BUILT ON)
+  else()
+    message(STATUS "grainflow: no pybind11 or Python headers: the Python module is not built")
+  endif()
+endif()
 
 if(GRAINFLOW_WITH_TESTS)
   enable_testing()

@@ -4,7 +4,7 @@
 # viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
 # unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
 set -eu
-pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev"
+pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev pybind11-dev python3-dev python3-numpy python3-pytest"
 with_pv=0
 [ "${1:-}" = "--with-paraview" ] && { with_pv=1; pkgs="$pkgs paraview xvfb ffmpeg"; }
 missing=""

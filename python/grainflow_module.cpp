@@ -1,0 +1,320 @@
+// The Python module `grainflow` (pybind11): configurations with the file's validation, a
+// steerable 2D simulation whose state arrays are NumPy views of the engine's memory (no copy),
+// stepping with the GIL released, callbacks between steps, checkpoints.
+//
+//   import grainflow
+//   cfg = grainflow.Config.from_toml("samples/brazil_nut.toml")
+//   cfg.set("simulation.steps", 2000)
+//   sim = grainflow.Simulation(cfg)
+//   sim.run(2000, every=500, callback=lambda s: print(s.step_count, s.observe()["kinetic"]))
+//   print(sim.state_hash())
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+
+#include "engine/app/run.hpp"
+#include "engine/core/errors.hpp"
+#include "engine/io/checkpoint.hpp"
+#include "engine/io/config.hpp"
+#include "engine/io/frame_output.hpp"
+#include "engine/io/setup.hpp"
+#include "engine/io/text_output.hpp"
+#include "engine/sim/simulation.hpp"
+
+namespace py = pybind11;
+using namespace grainflow;
+
+namespace {
+
+// A configuration as Python holds it: the TOML text it came from, its source name and the
+// overrides applied since; every change re-validates the whole, as the command line does.
+class GfConfig {
+ public:
+  GfConfig(std::string text, std::string source, std::vector<std::string> overrides = {})
+      : text_(std::move(text)), source_(std::move(source)), overrides_(std::move(overrides)) {
+    config_ = parse_config(text_, source_, overrides_);
+    resolve_file();
+  }
+  static GfConfig from_toml(const std::string& path, const std::vector<std::string>& overrides) {
+    const Config c = load_config(path, overrides);  // the file's checks (regular file, size, ...)
+    GfConfig p(c.toml_text, path);
+    p.config_ = c;
+    return p;
+  }
+  static GfConfig from_dict(const py::dict& d) {
+    std::ostringstream toml;
+    for (const auto& [section, table] : d) {
+      toml << "[" << py::str(section).cast<std::string>() << "]\n";
+      for (const auto& [key, value] : table.cast<py::dict>())
+        toml << py::str(key).cast<std::string>() << " = " << toml_value(py::reinterpret_borrow<py::object>(value))
+             << "\n";
+    }
+    return GfConfig(toml.str(), "(dict)");
+  }
+  void set(const std::string& key, const py::object& value) {
+    std::vector<std::string> next = overrides_;
+    next.push_back(key + "=" + toml_value(value));
+    Config c = parse_config(text_, source_, next);  // throws ConfigError; nothing changes then
+    overrides_ = std::move(next);
+    config_ = std::move(c);
+    resolve_file();
+  }
+  std::string to_toml() const { return config_to_toml(config_); }
+  const Config& config() const { return config_; }
+
+  // A Python value as a TOML value (numbers, booleans, strings, lists of numbers).
+  static std::string toml_value(const py::object& v) {
+    if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+    if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
+    if (py::isinstance<py::float_>(v)) {
+      std::string s = py::repr(v).cast<std::string>();
+      if (s == "nan" || s == "inf" || s == "-inf") return s;
+      if (s.find_first_of(".eE") == std::string::npos) s += ".0";
+      return s;
+    }
+    if (py::isinstance<py::str>(v)) {
+      std::string out = "\"";
+      for (char ch : v.cast<std::string>()) {
+        if (ch == '"' || ch == '\\') out += '\\';
+        out += ch;
+      }
+      return out + "\"";
+    }
+    if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) {
+      std::string out = "[";
+      bool first = true;
+      for (const auto& e : v) {
+        out += (first ? "" : ", ") + toml_value(py::reinterpret_borrow<py::object>(e));
+        first = false;
+      }
+      return out + "]";
+    }
+    throw InputError("cannot use a " + py::str(v.get_type()).cast<std::string>() + " as a configuration value");
+  }
+
+ private:
+  void resolve_file() {
+    namespace fs = std::filesystem;
+    auto& f = config_.particles.file;
+    if (!f.empty() && fs::path(f).is_relative() && source_.find('/') != std::string::npos)
+      f = (fs::path(source_).parent_path() / f).lexically_normal().string();
+  }
+  std::string text_, source_;
+  std::vector<std::string> overrides_;
+  Config config_;
+};
+
+// The 2D simulation as Python holds it. The arrays are views into the engine's vectors, which
+// never reallocate after set-up (particles are not added or removed), so a view stays valid as
+// long as its base, this object, lives: each view keeps it alive.
+class GfSimulation {
+ public:
+  explicit GfSimulation(const GfConfig& cfg) {
+    Particles<2> p = make_particles(cfg.config());
+    validate_particles(p, cfg.config());
+    sim_ = std::make_unique<Simulation>(cfg.config(), std::move(p));
+  }
+  GfSimulation(const GfConfig& cfg, const py::array_t<double, py::array::c_style | py::array::forcecast>& positions,
+               const py::array_t<double, py::array::c_style | py::array::forcecast>& radii,
+               const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>& velocities) {
+    if (positions.ndim() != 2 || positions.shape(1) != 2)
+      throw InputError("positions must have shape (n, 2), not " + shape_of(positions));
+    const auto n = positions.shape(0);
+    if (radii.ndim() != 1 || radii.shape(0) != n) throw InputError("radii must have shape (" + std::to_string(n) + ",), not " + shape_of(radii));
+    if (velocities && (velocities->ndim() != 2 || velocities->shape(0) != n || velocities->shape(1) != 2))
+      throw InputError("velocities must have shape (" + std::to_string(n) + ", 2), not " + shape_of(*velocities));
+    Particles<2> p;
+    auto x = positions.unchecked<2>();
+    auto r = radii.unchecked<1>();
+    for (py::ssize_t i = 0; i < n; ++i) {
+      if (!(r(i) > 0)) throw InputError("radii[" + std::to_string(i) + "] = " + std::to_string(r(i)) + ": must be > 0");
+      Vec<2> v = Vec<2>::Zero();
+      if (velocities) v = Vec<2>(velocities->at(i, 0), velocities->at(i, 1));
+      p.add(Vec<2>(x(i, 0), x(i, 1)), v, 0.0, r(i), cfg.config().particles.density, ParticleType::grain);
+    }
+    validate_particles(p, cfg.config());
+    sim_ = std::make_unique<Simulation>(cfg.config(), std::move(p));
+  }
+  explicit GfSimulation(std::unique_ptr<Simulation> s) : sim_(std::move(s)) {}
+
+  static GfSimulation resume(const std::string& dir) {
+    return GfSimulation(io::load_newest_checkpoint(dir, {}));
+  }
+  void checkpoint(const std::string& dir) {
+    std::filesystem::create_directories(dir);
+    io::write_checkpoint(dir, *sim_, "");
+  }
+
+  void step() { advance(1); }
+  // Runs steps (in chunks of `every` with the callback between them); the GIL is released
+  // while stepping, so a TBB run uses its threads and other Python threads may run.
+  void run(long steps, long every, const std::function<void(py::object)>& callback, py::object self) {
+    if (steps < 0) throw InputError("steps = " + std::to_string(steps) + ": must be >= 0");
+    if (every < 0) throw InputError("every = " + std::to_string(every) + ": must be >= 0");
+    long done = 0;
+    while (done < steps) {
+      const long chunk = every > 0 ? std::min(every, steps - done) : steps - done;
+      advance(chunk);
+      done += chunk;
+      if (callback && every > 0) callback(self);
+    }
+  }
+  std::string state_hash() const {
+    char buf[17];
+    std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(sim_->state_hash()));
+    return buf;
+  }
+  py::dict observe() const {
+    const Observables o = sim_->observe();
+    py::dict d;
+    d["step"] = o.step;
+    d["time"] = o.time;
+    d["kinetic"] = o.kinetic;
+    d["potential"] = o.potential;
+    d["elastic"] = o.elastic;
+    d["contacts"] = o.contacts;
+    d["wall_contacts"] = o.wall_contacts;
+    d["sliding"] = o.sliding;
+    d["floor_y"] = o.floor_y;
+    if (o.has_intruder) d["intruder_height"] = o.intruder_height;
+    return d;
+  }
+  // Contacts of the current step as arrays (copies: they are computed, not stored).
+  py::dict contacts() const {
+    const io::Frame f = io::make_frame(*sim_);
+    const auto m = static_cast<py::ssize_t>(f.contacts.i.size());
+    py::array_t<std::int32_t> pairs({m, py::ssize_t{2}});
+    auto pv = pairs.mutable_unchecked<2>();
+    for (py::ssize_t k = 0; k < m; ++k) pv(k, 0) = f.contacts.i[static_cast<std::size_t>(k)], pv(k, 1) = f.contacts.j[static_cast<std::size_t>(k)];
+    py::dict d;
+    d["pairs"] = pairs;
+    d["normal_force"] = py::array_t<double>(m, f.contacts.normal_force.data());
+    d["tangential_force"] = py::array_t<double>(m, f.contacts.tangential_force.data());
+    d["overlap"] = py::array_t<double>(m, f.contacts.overlap.data());
+    return d;
+  }
+
+  Simulation& sim() { return *sim_; }
+
+ private:
+  static std::string shape_of(const py::array& a) {
+    std::string s = "(";
+    for (py::ssize_t k = 0; k < a.ndim(); ++k) s += (k ? ", " : "") + std::to_string(a.shape(k));
+    return s + (a.ndim() == 1 ? ",)" : ")");
+  }
+  void advance(long steps) {
+    if (failed_) throw std::runtime_error("this simulation stopped at a run-time guard: " + failure_);
+    std::string guard;
+    {
+      py::gil_scoped_release release;
+      for (long s = 0; s < steps; ++s) {
+        sim_->step();
+        guard = sim_->check_guards();
+        if (!guard.empty()) break;
+      }
+    }
+    if (!guard.empty()) {
+      failed_ = true;
+      failure_ = guard;
+      throw RuntimeGuardError(guard);
+    }
+  }
+  std::unique_ptr<Simulation> sim_;
+  bool failed_ = false;
+  std::string failure_;
+};
+
+// A (n, k) or (n,) view of a std::vector<T> owned by the simulation, kept alive by `owner`.
+template <class T>
+py::array view(std::vector<T>& v, std::size_t components, py::handle owner, bool writable) {
+  using Scalar = double;
+  const auto n = static_cast<py::ssize_t>(v.size());
+  py::array a;
+  if (components == 1)
+    a = py::array_t<Scalar>({n}, {static_cast<py::ssize_t>(sizeof(Scalar))}, reinterpret_cast<Scalar*>(v.data()), owner);
+  else
+    a = py::array_t<Scalar>({n, static_cast<py::ssize_t>(components)},
+                            {static_cast<py::ssize_t>(components * sizeof(Scalar)), static_cast<py::ssize_t>(sizeof(Scalar))},
+                            reinterpret_cast<Scalar*>(v.data()), owner);
+  if (!writable) py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(grainflow, m) {
+  m.doc() = "grainflow: parallel DEM of granular materials (2D disks) from Python";
+  m.attr("__version__") = version();
+  static py::exception<InputError> config_error(m, "ConfigError", PyExc_ValueError);
+  static py::exception<Error> grainflow_error(m, "Error", PyExc_RuntimeError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      config_error(e.what());
+    } catch (const Error& e) {
+      grainflow_error(e.what());
+    }
+  });
+
+  py::class_<GfConfig>(m, "Config", "A validated configuration (the keys of the TOML file; see README)")
+      .def_static("from_toml", &GfConfig::from_toml, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
+                  "Read a TOML file (overrides: 'section.key=value' strings, as --set)")
+      .def_static("from_dict", &GfConfig::from_dict, py::arg("sections"),
+                  "From {section: {key: value}}, validated like a file")
+      .def("set", &GfConfig::set, py::arg("key"), py::arg("value"), "Set 'section.key' (validated; raises ConfigError)")
+      .def("to_toml", &GfConfig::to_toml, "The effective configuration, every default filled in")
+      .def("__repr__", [](const GfConfig& c) { return "<grainflow.Config " + c.config().source + ">"; });
+
+  py::class_<GfSimulation>(m, "Simulation", "A 2D simulation: state arrays are NumPy views of the engine's memory")
+      .def(py::init<const GfConfig&>(), py::arg("config"))
+      .def(py::init<const GfConfig&, const py::array_t<double, py::array::c_style | py::array::forcecast>&,
+                    const py::array_t<double, py::array::c_style | py::array::forcecast>&,
+                    const std::optional<py::array_t<double, py::array::c_style | py::array::forcecast>>&>(),
+           py::arg("config"), py::arg("positions"), py::arg("radii"), py::arg("velocities") = py::none())
+      .def_static("resume", &GfSimulation::resume, py::arg("dir"), "The newest valid checkpoint of a run directory")
+      .def("checkpoint", &GfSimulation::checkpoint, py::arg("dir"), "Write a checkpoint into dir")
+      .def("step", &GfSimulation::step, "One step (GIL released)")
+      .def(
+          "run",
+          [](py::object self, long steps, long every, const std::function<void(py::object)>& callback) {
+            self.cast<GfSimulation&>().run(steps, every, callback, self);
+          },
+          py::arg("steps"), py::arg("every") = 0, py::arg("callback") = nullptr,
+          "Run steps; with every and callback, callback(sim) every `every` steps")
+      .def_property_readonly("time", [](GfSimulation& s) { return s.sim().time(); })
+      .def_property_readonly("step_count", [](GfSimulation& s) { return s.sim().step_count(); })
+      .def_property_readonly("dt", [](GfSimulation& s) { return s.sim().derived().dt; })
+      .def("state_hash", &GfSimulation::state_hash, "FNV-1a of the state's bits, as summary.json's state_hash")
+      .def("observe", &GfSimulation::observe, "The trace's observables now, as a dict")
+      .def("contacts", &GfSimulation::contacts, "pairs (m, 2), normal_force, tangential_force, overlap (copies)")
+      // Views (no copy). Writable: positions, velocities, angular_velocities, between steps; a
+      // moved grain is picked up by the neighbour check (displacement from the last rebuild).
+      .def_property_readonly("positions", [](py::object self) {
+        return view(self.cast<GfSimulation&>().sim().particles_mut().x, 2, self, true);
+      })
+      .def_property_readonly("velocities", [](py::object self) {
+        return view(self.cast<GfSimulation&>().sim().particles_mut().v, 2, self, true);
+      })
+      .def_property_readonly("angular_velocities", [](py::object self) {
+        return view(self.cast<GfSimulation&>().sim().particles_mut().w, 1, self, true);
+      })
+      .def_property_readonly("radii", [](py::object self) {
+        return view(self.cast<GfSimulation&>().sim().particles_mut().radius, 1, self, false);
+      })
+      .def_property_readonly("forces", [](py::object self) {
+        return view(self.cast<GfSimulation&>().sim().particles_mut().f, 2, self, false);
+      })
+      .def_property_readonly("ids", [](GfSimulation& s) {
+        py::array_t<std::int64_t> ids(static_cast<py::ssize_t>(s.sim().particles().size()));
+        auto v = ids.mutable_unchecked<1>();
+        for (py::ssize_t i = 0; i < ids.shape(0); ++i) v(i) = i;
+        return ids;
+      });
+}

@@ -1,0 +1,125 @@
+"""The Python module against the engine and the CLI (issue 18). Run by ctest with Debian's
+/usr/bin/python3 -m pytest and PYTHONPATH=build/python.
+- a configuration round trip and the same one-line errors as the file (ConfigError, a ValueError);
+- the same state_hash from Python as from the CLI, on every backend;
+- the state arrays are views of the engine's memory (no copy) and outlive nothing they need;
+- writing a velocity changes the trajectory as the physics says: a free grain moves v dt per step;
+- callback cadence; checkpoint and resume give the uninterrupted run's hash; bad input raises."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import grainflow
+
+SRC = os.environ.get("GRAINFLOW_SOURCE_DIR", os.path.join(os.path.dirname(__file__), "..", ".."))
+CLI = os.environ.get("GRAINFLOW_BINARY", "grainflow")
+SAMPLE = os.path.join(SRC, "samples", "brazil_nut.toml")
+FREE = {"simulation": {"integrator": "verlet", "steps": 10}, "particles": {"count": 1},
+        "box": {"bottom": False, "left": False, "right": False}, "gravity": {"vector": [0.0, 0.0]}}
+
+
+def test_config_round_trip_and_errors():
+    c = grainflow.Config.from_toml(SAMPLE)
+    c.set("material.kn", 2000)
+    text = c.to_toml()
+    assert "kn = 2000.0" in text
+    again = grainflow.Config.from_dict({"material": {"kn": 2000.0}, "particles": {"count": 5}})
+    assert "kn = 2000.0" in again.to_toml()
+    with pytest.raises(grainflow.ConfigError) as e:
+        c.set("material.kn", -1)
+    assert "key 'material.kn' = -1: must be > 0" in str(e.value)
+    assert isinstance(e.value, ValueError)
+    with pytest.raises(grainflow.ConfigError, match=r"unknown key \(did you mean simulation.steps\?\)"):
+        grainflow.Config.from_dict({"simulation": {"stepz": 3}, "particles": {"count": 1}})
+    with pytest.raises(grainflow.ConfigError):
+        grainflow.Config.from_toml(os.path.join(SRC, "does-not-exist.toml"))
+    assert "kn = 2000.0" in c.to_toml()  # a refused set changes nothing
+
+
+@pytest.mark.parametrize("backend", ["serial", "tbb", "openmp"])
+def test_same_hash_as_the_cli(tmp_path, backend):
+    over = ["output.vtk=false", 'parallel.backend="%s"' % backend, "parallel.threads=%d" % (1 if backend == "serial" else 2)]
+    sim = grainflow.Simulation(grainflow.Config.from_toml(SAMPLE, over))
+    sim.run(1500)
+    out = tmp_path / "cli"
+    args = [CLI, "run", SAMPLE, "--out", str(out), "--steps", "1500", "--quiet"]
+    for o in over:
+        args += ["--set", o]
+    subprocess.run(args, check=True)
+    assert sim.state_hash() == json.load(open(out / "summary.json"))["state_hash"]
+    assert sim.step_count == 1500 and sim.time == pytest.approx(1500 * sim.dt)
+
+
+def test_views_are_the_engines_memory():
+    sim = grainflow.Simulation(grainflow.Config.from_toml(SAMPLE, ["output.vtk=false"]))
+    x = sim.positions
+    assert x.shape == (2501, 2) and x.dtype == np.float64
+    assert sim.positions.__array_interface__["data"][0] == x.__array_interface__["data"][0]  # one buffer, no copy
+    before = x.copy()
+    sim.step()
+    sim.step()  # (Verlet's first drift uses the start acceleration, zero before any force)
+    assert not np.array_equal(x, before)  # the view follows the engine
+    assert sim.radii.shape == (2501,) and not sim.radii.flags.writeable
+    assert sim.angular_velocities.shape == (2501,)
+    assert sim.forces.shape == (2501, 2)
+    assert list(sim.ids[:3]) == [0, 1, 2]
+    c = sim.contacts()
+    assert c["pairs"].shape[1] == 2 and len(c["normal_force"]) == c["pairs"].shape[0]
+    del sim
+    assert np.isfinite(x).all()  # the view keeps its simulation alive
+
+
+def test_a_kicked_free_grain_moves_v_dt_per_step():
+    cfg = grainflow.Config.from_dict(FREE)
+    sim = grainflow.Simulation(cfg, positions=np.array([[5.0, 5.0]]), radii=np.array([1.0]))
+    sim.velocities[0] = [0.25, -0.5]  # a kick through the view
+    x0 = sim.positions[0].copy()
+    sim.run(100)
+    assert np.allclose(sim.positions[0] - x0, np.array([0.25, -0.5]) * 100 * sim.dt, rtol=1e-12, atol=0)
+
+
+def test_callback_cadence():
+    sim = grainflow.Simulation(grainflow.Config.from_dict(FREE), positions=np.array([[1.0, 1.0]]), radii=np.array([0.5]))
+    seen = []
+    sim.run(1000, every=250, callback=lambda s: seen.append(s.step_count))
+    assert seen == [250, 500, 750, 1000]
+
+
+def test_checkpoint_and_resume(tmp_path):
+    cfg = grainflow.Config.from_toml(SAMPLE, ["output.vtk=false"])
+    straight = grainflow.Simulation(cfg)
+    straight.run(600)
+    first = grainflow.Simulation(cfg)
+    first.run(300)
+    first.checkpoint(str(tmp_path))
+    resumed = grainflow.Simulation.resume(str(tmp_path))
+    assert resumed.step_count == 300
+    resumed.run(300)
+    assert resumed.state_hash() == straight.state_hash()
+
+
+def test_bad_input_raises_and_the_interpreter_survives():
+    cfg = grainflow.Config.from_dict(FREE)
+    with pytest.raises(grainflow.ConfigError, match=r"positions must have shape \(n, 2\)"):
+        grainflow.Simulation(cfg, positions=np.zeros((2, 3)), radii=np.ones(2))
+    with pytest.raises(grainflow.ConfigError, match=r"radii\[0\]"):
+        grainflow.Simulation(cfg, positions=np.zeros((1, 2)), radii=np.array([-1.0]))
+    with pytest.raises(grainflow.ConfigError):
+        grainflow.Config.from_dict({"particles": {"count": object()}})
+    with pytest.raises(grainflow.Error):
+        grainflow.Simulation.resume("/nonexistent-run-dir")
+    # A run-time guard: a grain thrown through the floor of a closed box.
+    guard = grainflow.Config.from_dict({"simulation": {"integrator": "verlet", "dt": 0.5, "allow_large_dt": True},
+                                        "particles": {"count": 1}, "box": {"width": 10.0, "height": 10.0},
+                                        "gravity": {"vector": [0.0, -1e6]}})
+    sim = grainflow.Simulation(guard)
+    with pytest.raises(grainflow.Error):
+        sim.run(100)
+    with pytest.raises(RuntimeError, match="stopped at a run-time guard"):
+        sim.step()  # says it is no longer usable
+    with pytest.raises(ValueError):
+        sim.run(-1)
