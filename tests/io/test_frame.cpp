@@ -74,3 +74,39 @@ friction = 0.0
   // A centred column: no torque about the floor's midpoint.
   CHECK(std::abs(o.wall_torque[wall_bottom][2]) < 1e-6 * weight);
 }
+
+// Trace row 0 counts the contacts of the start state (issue 14): a disk placed resting on the
+// floor is a wall contact before any step; and frictionless contacts never count as sliding.
+TEST_CASE("observables: wall contacts at the start, no sliding without friction", "[io][unit]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+[particles]
+count = 1
+[box]
+width = 10.0
+height = 10.0
+[material]
+friction = 0.0
+[walls]
+friction = 0.0
+[gravity]
+vector = [0.0, 0.0]
+)");
+  Particles<2> p;
+  p.add(Vec<2>(2.0, 0.49), Vec<2>(0.3, 0.0), 0.0, 0.5, c.particles.density, ParticleType::grain);
+  p.add(Vec<2>(5.0, 5.0), Vec<2>(0.1, 0.2), 0.0, 0.5, c.particles.density, ParticleType::grain);  // sliding past
+  p.add(Vec<2>(5.0, 5.98), Vec<2>(0.0, -0.2), 0.0, 0.5, c.particles.density, ParticleType::grain);
+  auto sim = testkit::simulation(c, std::move(p));
+  const Observables o0 = sim->observe();
+  CHECK(o0.wall_contacts == 1);  // the first disk touches the floor at step 0
+  CHECK(o0.contacts == 1);       // the other two touch each other
+  std::size_t contacts = 0;
+  for (int s = 0; s < 20; ++s) {
+    sim->step();
+    const Observables o = sim->observe();
+    CHECK(o.sliding == 0);  // frictionless: a tangential motion is not sliding
+    contacts += o.contacts;
+  }
+  CHECK(contacts > 0);
+}
