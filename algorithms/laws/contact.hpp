@@ -48,15 +48,29 @@ struct ContactGeometry {
   double delta;  // overlap (> 0 in contact)
   double dv[D];  // v_i - v_j
   ContactSpin<D> spin;
+  double w_rel[rot_dofs<D>];  // w_i - w_j (w_i for a wall); set only for laws that roll
 };
 
 template <int D>
 struct ContactForce {
-  double f[D];   // force on side i (side j receives -f)
-  double ft[D];  // its tangential part
-  double fn;     // normal force magnitude (>= 0)
-  bool sliding;  // Coulomb cap active
+  double f[D];             // force on side i (side j receives -f)
+  double ft[D];            // its tangential part
+  double fn;               // normal force magnitude (>= 0)
+  bool sliding;            // Coulomb cap active
+  double tr[rot_dofs<D>];  // a law that rolls: its couple on side i (j receives -tr)
 };
+
+// A law with `static constexpr bool rolling = true` returns a rolling couple in
+// ContactForce::tr and reads ContactGeometry::w_rel; for the others the kernels skip both.
+template <class Law>
+constexpr bool law_rolls_() {
+  if constexpr (requires { Law::rolling; })
+    return Law::rolling;
+  else
+    return false;
+}
+template <class Law>
+inline constexpr bool law_rolls = law_rolls_<Law>();
 
 // Normal component of the relative velocity, v_rel . n (the overlap grows at -vn).
 template <int D>

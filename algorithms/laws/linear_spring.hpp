@@ -27,6 +27,8 @@ struct ContactParams {
   double restitution = 0.5;     // e of a head-on impact, whatever the speed
   double impact_speed = 1.0;    // the largest expected impact speed: it sets the time step
   double hertz_damping = 0.0;   // derived from restitution by HertzMindlin::prepare
+  // Rolling resistance (algorithms/laws/rolling.hpp).
+  double rolling_friction = 0.0;  // mu_r: the couple is at most mu_r R* F_n
 };
 
 struct LinearSpringDashpot {

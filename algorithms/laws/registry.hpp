@@ -8,10 +8,11 @@
 
 #include "algorithms/laws/hertz_mindlin.hpp"
 #include "algorithms/laws/linear_spring.hpp"
+#include "algorithms/laws/rolling.hpp"
 
 namespace grainflow {
 
-enum class LawKind { linear, hertz };
+enum class LawKind { linear, hertz, linear_rolling };
 
 // One parameter of a law: the TOML key (in [material] and [walls]), the field, its constraint
 // and the text of its meaning (for `grainflow config --defaults` and the README).
@@ -51,11 +52,25 @@ inline constexpr LawParam hertz_params[] = {
     {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
 };
 
-inline constexpr std::array<LawInfo, 2> laws{{
+inline constexpr LawParam linear_rolling_params[] = {
+    {"kn", &ContactParams::kn, LawParam::Check::positive, "normal stiffness (force per length)"},
+    {"kt", &ContactParams::kt, LawParam::Check::non_negative, "tangential stiffness (force per length)"},
+    {"damping", &ContactParams::zeta, LawParam::Check::non_negative,
+     "normal damping ratio zeta: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical"},
+    {"tangential_damping", &ContactParams::gamma_t, LawParam::Check::non_negative,
+     "tangential viscous damping (force per velocity)"},
+    {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
+    {"rolling_friction", &ContactParams::rolling_friction, LawParam::Check::non_negative,
+     "rolling resistance mu_r: a couple of at most mu_r R* F_n against the relative rotation"},
+};
+
+inline constexpr std::array<LawInfo, 3> laws{{
     {LinearSpringDashpot::name, LawKind::linear, linear_params, std::size(linear_params),
      "linear spring-dashpot normal force, Cundall-Strack tangential spring, Coulomb cap (the paper)"},
     {HertzMindlin::name, LawKind::hertz, hertz_params, std::size(hertz_params),
      "Hertz normal force, Mindlin tangential stiffness, damping for a speed-independent restitution, Coulomb cap"},
+    {LinearRolling::name, LawKind::linear_rolling, linear_rolling_params, std::size(linear_rolling_params),
+     "the linear law with a constant directional rolling-resistance couple (CDT), regularised at rest"},
 }};
 
 inline const LawInfo& law_info(LawKind k) {
@@ -70,6 +85,8 @@ decltype(auto) with_law(LawKind k, F&& f) {
   switch (k) {
     case LawKind::hertz:
       return f(HertzMindlin{});
+    case LawKind::linear_rolling:
+      return f(LinearRolling{});
     case LawKind::linear:
     default:
       return f(LinearSpringDashpot{});

@@ -91,6 +91,8 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict x_unused, const 
   } else {
     for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * al + w[3 * hi + c] * ah;
   }
+  if constexpr (law_rolls<Law>)
+    for (int c = 0; c < R<D>; ++c) g.w_rel[c] = w[R<D> * lo + c] - w[R<D> * hi + c];
   e.c = Law::evaluate(law, pc, g, old, next, dt);
   const TorqueFactor<D> t = torque_factor<D>(e.n, e.c.ft);
   if constexpr (D == 2) {
@@ -102,6 +104,11 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict x_unused, const 
       e.tau_hi[c] = -(ah * t.t[c]);
     }
   }
+  if constexpr (law_rolls<Law>)  // a couple: equal and opposite, no net torque
+    for (int c = 0; c < R<D>; ++c) {
+      e.tau_lo[c] += e.c.tr[c];
+      e.tau_hi[c] -= e.c.tr[c];
+    }
   return e;
 }
 
@@ -305,6 +312,8 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
       } else {
         for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * dist;
       }
+      if constexpr (law_rolls<Law>)
+        for (int k = 0; k < R<D>; ++k) g.w_rel[k] = a.w[R<D> * i + k];  // the wall does not turn
       History<Law, D> next;
       const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
       if (a.bud_dn) {
@@ -324,6 +333,8 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
       } else {
         for (int k = 0; k < 3; ++k) tau[k] += -(dist * t.t[k]);
       }
+      if constexpr (law_rolls<Law>)
+        for (int k = 0; k < R<D>; ++k) tau[k] += cf.tr[k];
       double pw = cf.f[0] * a.velocity[m][0];
       for (int k = 1; k < D; ++k) pw += cf.f[k] * a.velocity[m][k];
       power += pw;

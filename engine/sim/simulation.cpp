@@ -365,9 +365,9 @@ std::string SimulationT<D>::describe() const {
      << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
      << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads
      << ", simd=" << state_kernels_->name;
-  if (cfg_.material.law != LawKind::linear)  // (the paper's law keeps the line it always had)
-    os << ", law=" << law_->name()
-       << " (t_c = Hertz contact time at impact_speed = " << cfg_.material.grain.impact_speed << ")";
+  if (cfg_.material.law != LawKind::linear) os << ", law=" << law_->name();  // (the paper's keeps its line)
+  if (cfg_.material.law == LawKind::hertz)
+    os << " (t_c = Hertz contact time at impact_speed = " << cfg_.material.grain.impact_speed << ")";
   return os.str();
 }
 

@@ -18,6 +18,10 @@ foreach(_t restart_equality kill_safety bad_inputs runtime_guards disk_full run_
   set_tests_properties(reliability_${_t} PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77
     ENVIRONMENT "OMP_WAIT_POLICY=passive" TIMEOUT 300)
 endforeach()
+if(GRAINFLOW_WITH_ASAN OR GRAINFLOW_WITH_TSAN)
+  # A sanitizer's shadow memory cannot live under ulimit -v (run_dir_safety skips R6 then).
+  set_property(TEST reliability_run_dir_safety APPEND PROPERTY ENVIRONMENT "GRAINFLOW_SANITIZED=1")
+endif()
 set_tests_properties(reliability_disk_full PROPERTIES RUN_SERIAL TRUE
   ENVIRONMENT "OMP_WAIT_POLICY=passive;LSAN_OPTIONS=suppressions=${_dir}/lsan.supp:print_suppressions=0")
 

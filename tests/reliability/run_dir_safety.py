@@ -102,6 +102,9 @@ def case_signal(a, c, work, sig, rid):
 def case_memory(a, c, work):
     """R6: an allocation failing under `ulimit -v` ends in exit 4 naming the stage, not 'internal error'."""
     CODES["R6"] = 4
+    if os.environ.get("GRAINFLOW_SANITIZED"):
+        print("R6 skipped: a sanitizer's shadow memory cannot be reserved under ulimit -v")
+        return
     out = os.path.join(work, "memory")
     cfg = os.path.join(work, "big.toml")
     with open(cfg, "w") as f:
