@@ -126,7 +126,8 @@ class GfSimulation {
     if (positions.ndim() != 2 || positions.shape(1) != 2)
       throw InputError("positions must have shape (n, 2), not " + shape_of(positions));
     const auto n = positions.shape(0);
-    if (radii.ndim() != 1 || radii.shape(0) != n) throw InputError("radii must have shape (" + std::to_string(n) + ",), not " + shape_of(radii));
+    if (radii.ndim() != 1 || radii.shape(0) != n)
+      throw InputError("radii must have shape (" + std::to_string(n) + ",), not " + shape_of(radii));
     if (velocities && (velocities->ndim() != 2 || velocities->shape(0) != n || velocities->shape(1) != 2))
       throw InputError("velocities must have shape (" + std::to_string(n) + ", 2), not " + shape_of(*velocities));
     Particles<2> p;
@@ -143,9 +144,7 @@ class GfSimulation {
   }
   explicit GfSimulation(std::unique_ptr<Simulation> s) : sim_(std::move(s)) {}
 
-  static GfSimulation resume(const std::string& dir) {
-    return GfSimulation(io::load_newest_checkpoint(dir, {}));
-  }
+  static GfSimulation resume(const std::string& dir) { return GfSimulation(io::load_newest_checkpoint(dir, {})); }
   void checkpoint(const std::string& dir) {
     std::filesystem::create_directories(dir);
     io::write_checkpoint(dir, *sim_, "");
@@ -191,7 +190,8 @@ class GfSimulation {
     const auto m = static_cast<py::ssize_t>(f.contacts.i.size());
     py::array_t<std::int32_t> pairs({m, py::ssize_t{2}});
     auto pv = pairs.mutable_unchecked<2>();
-    for (py::ssize_t k = 0; k < m; ++k) pv(k, 0) = f.contacts.i[static_cast<std::size_t>(k)], pv(k, 1) = f.contacts.j[static_cast<std::size_t>(k)];
+    for (py::ssize_t k = 0; k < m; ++k)
+      pv(k, 0) = f.contacts.i[static_cast<std::size_t>(k)], pv(k, 1) = f.contacts.j[static_cast<std::size_t>(k)];
     py::dict d;
     d["pairs"] = pairs;
     d["normal_force"] = py::array_t<double>(m, f.contacts.normal_force.data());
@@ -237,11 +237,13 @@ py::array view(std::vector<T>& v, std::size_t components, py::handle owner, bool
   const auto n = static_cast<py::ssize_t>(v.size());
   py::array a;
   if (components == 1)
-    a = py::array_t<Scalar>({n}, {static_cast<py::ssize_t>(sizeof(Scalar))}, reinterpret_cast<Scalar*>(v.data()), owner);
+    a = py::array_t<Scalar>({n}, {static_cast<py::ssize_t>(sizeof(Scalar))}, reinterpret_cast<Scalar*>(v.data()),
+                            owner);
   else
-    a = py::array_t<Scalar>({n, static_cast<py::ssize_t>(components)},
-                            {static_cast<py::ssize_t>(components * sizeof(Scalar)), static_cast<py::ssize_t>(sizeof(Scalar))},
-                            reinterpret_cast<Scalar*>(v.data()), owner);
+    a = py::array_t<Scalar>(
+        {n, static_cast<py::ssize_t>(components)},
+        {static_cast<py::ssize_t>(components * sizeof(Scalar)), static_cast<py::ssize_t>(sizeof(Scalar))},
+        reinterpret_cast<Scalar*>(v.data()), owner);
   if (!writable) py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
   return a;
 }
@@ -296,21 +298,21 @@ PYBIND11_MODULE(grainflow, m) {
       .def("contacts", &GfSimulation::contacts, "pairs (m, 2), normal_force, tangential_force, overlap (copies)")
       // Views (no copy). Writable: positions, velocities, angular_velocities, between steps; a
       // moved grain is picked up by the neighbour check (displacement from the last rebuild).
-      .def_property_readonly("positions", [](py::object self) {
-        return view(self.cast<GfSimulation&>().sim().particles_mut().x, 2, self, true);
-      })
-      .def_property_readonly("velocities", [](py::object self) {
-        return view(self.cast<GfSimulation&>().sim().particles_mut().v, 2, self, true);
-      })
-      .def_property_readonly("angular_velocities", [](py::object self) {
-        return view(self.cast<GfSimulation&>().sim().particles_mut().w, 1, self, true);
-      })
-      .def_property_readonly("radii", [](py::object self) {
-        return view(self.cast<GfSimulation&>().sim().particles_mut().radius, 1, self, false);
-      })
-      .def_property_readonly("forces", [](py::object self) {
-        return view(self.cast<GfSimulation&>().sim().particles_mut().f, 2, self, false);
-      })
+      .def_property_readonly(
+          "positions",
+          [](py::object self) { return view(self.cast<GfSimulation&>().sim().particles_mut().x, 2, self, true); })
+      .def_property_readonly(
+          "velocities",
+          [](py::object self) { return view(self.cast<GfSimulation&>().sim().particles_mut().v, 2, self, true); })
+      .def_property_readonly(
+          "angular_velocities",
+          [](py::object self) { return view(self.cast<GfSimulation&>().sim().particles_mut().w, 1, self, true); })
+      .def_property_readonly(
+          "radii",
+          [](py::object self) { return view(self.cast<GfSimulation&>().sim().particles_mut().radius, 1, self, false); })
+      .def_property_readonly(
+          "forces",
+          [](py::object self) { return view(self.cast<GfSimulation&>().sim().particles_mut().f, 2, self, false); })
       .def_property_readonly("ids", [](GfSimulation& s) {
         py::array_t<std::int64_t> ids(static_cast<py::ssize_t>(s.sim().particles().size()));
         auto v = ids.mutable_unchecked<1>();
