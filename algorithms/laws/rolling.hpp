@@ -32,7 +32,9 @@ struct LinearRolling {
   static PairConstants pair_constants(const Params& p, double m_eff, double r_eff) {
     return {Base::pair_constants(p, m_eff, r_eff).gamma_n, r_eff, 0.4 * m_eff * r_eff * r_eff};
   }
-  static double contact_time(const Params& p, double m_eff, double r_eff) { return Base::contact_time(p, m_eff, r_eff); }
+  static double contact_time(const Params& p, double m_eff, double r_eff) {
+    return Base::contact_time(p, m_eff, r_eff);
+  }
   static bool can_slide(const Params& p) { return p.mu > 0; }
   static double elastic_normal_force(const Params& p, const PairConstants& c, double delta) {
     return Base::elastic_normal_force(p, {c.gamma_n}, delta);
