@@ -265,6 +265,34 @@ PYBIND11_MODULE(grainflow, m) {
     }
   });
 
+  m.def(
+      "run",
+      [](const GfConfig& cfg, const std::string& out, bool overwrite, bool quiet) {
+        RunRequest req;
+        req.config = cfg.config();
+        req.out_dir = out;
+        req.overwrite = overwrite;
+        req.quiet = quiet;
+        py::gil_scoped_release release;
+        return grainflow::run(req);
+      },
+      py::arg("config"), py::arg("out"), py::arg("overwrite") = false, py::arg("quiet") = true,
+      "Run a configuration into a run directory exactly as `grainflow run` does (summary.json, trace.csv, "
+      "config.toml, VTK frames, checkpoints); returns the exit code, raises on errors");
+  m.def(
+      "resume",
+      [](const std::string& dir, long steps, bool quiet) {
+        RunRequest req;
+        req.resume = true;
+        req.out_dir = dir;
+        req.extra_steps = steps;
+        req.quiet = quiet;
+        py::gil_scoped_release release;
+        return grainflow::run(req);
+      },
+      py::arg("dir"), py::arg("steps") = -1, py::arg("quiet") = true,
+      "Continue a run directory exactly as `grainflow resume DIR [--steps N]` does");
+
   py::class_<GfConfig>(m, "Config", "A validated configuration (the keys of the TOML file; see README)")
       .def_static("from_toml", &GfConfig::from_toml, py::arg("path"), py::arg("overrides") = std::vector<std::string>{},
                   "Read a TOML file (overrides: 'section.key=value' strings, as --set)")

@@ -123,3 +123,21 @@ def test_bad_input_raises_and_the_interpreter_survives():
         sim.step()  # says it is no longer usable
     with pytest.raises(ValueError):
         sim.run(-1)
+
+
+def test_run_and_resume_write_the_clis_files(tmp_path):
+    cfg = grainflow.Config.from_toml(SAMPLE, ["output.vtk=false", "output.checkpoint_every=200"])
+    cfg.set("simulation.steps", 400)
+    assert grainflow.run(cfg, str(tmp_path / "py")) == 0
+    out = tmp_path / "cli"
+    subprocess.run([CLI, "run", SAMPLE, "--out", str(out), "--steps", "400", "--quiet", "--set", "output.vtk=false",
+                    "--set", "output.checkpoint_every=200"], check=True)
+    s_py = json.load(open(tmp_path / "py" / "summary.json"))
+    s_cli = json.load(open(out / "summary.json"))
+    assert s_py["state_hash"] == s_cli["state_hash"]
+    for name in ("trace.csv", "config.toml", "final_state.csv", "checkpoint-000000000400.gfc"):
+        assert (tmp_path / "py" / name).exists(), name
+    assert grainflow.resume(str(tmp_path / "py"), steps=100) == 0
+    assert json.load(open(tmp_path / "py" / "summary.json"))["steps"] == 500
+    with pytest.raises(grainflow.ConfigError, match="holds the files of another run"):
+        grainflow.run(cfg, str(tmp_path / "py"))
