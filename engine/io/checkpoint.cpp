@@ -272,7 +272,8 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   r.vec(partner);
   // The history layout of the configured law (a checkpoint of another law fails here).
   const std::size_t hs =
-      make_contact_model<D>(cfg.material.law, cfg.material.grain, cfg.material.wall, false)->history_stride();
+      make_contact_model<D>(cfg.material.law, cfg.material.grain, wall_params_of(cfg.material), false)
+          ->history_stride();
   std::vector<double> springs, wall_springs;
   std::vector<Vec<D>> x_ref;
   r.records(springs, hs, partner.size());

@@ -3,6 +3,7 @@
 #include "engine/io/config.hpp"
 
 #include <sys/stat.h>
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -78,12 +79,23 @@ class Reader {
     throw InputError(where(key) + ": key '" + key + "' = " + value + ": " + why);
   }
 
+  // section may be nested: "walls.bottom" is the table [walls.bottom].
   const toml::node* find(const std::string& section, const std::string& key) {
     used_.insert(section + "." + key);
-    auto* sec = root_.get(section);
-    if (!sec) return nullptr;
-    auto* t = sec->as_table();
-    if (!t) fail(section, show(*sec), "must be a table [" + section + "]");
+    const toml::table* t = &root_;
+    std::string path;
+    std::size_t at = 0;
+    while (true) {
+      const auto dot = section.find('.', at);
+      const std::string part = section.substr(at, dot == std::string::npos ? std::string::npos : dot - at);
+      path += (path.empty() ? "" : ".") + part;
+      auto* sec = t->get(part);
+      if (!sec) return nullptr;
+      t = sec->as_table();
+      if (!t) fail(path, show(*sec), "must be a table [" + path + "]");
+      if (dot == std::string::npos) break;
+      at = dot + 1;
+    }
     return t->get(key);
   }
 
@@ -172,6 +184,21 @@ class Reader {
       }
       for (auto& [key, val] : *t) {
         const std::string full = s + "." + std::string(key.str());
+        if (auto* sub = val.as_table()) {  // a sub-section such as [walls.bottom]
+          bool known = false;
+          for (const auto& u : used_)
+            if (u.rfind(full + ".", 0) == 0) known = true;
+          if (!known) {
+            std::vector<std::string> sections;
+            for (const char* w : wall_section_names) sections.push_back(std::string("walls.") + w);
+            throw InputError(source_ + ": unknown section [" + full + "]" + did_you_mean(full, sections));
+          }
+          for (auto& [k2, v2] : *sub) {
+            const std::string full2 = full + "." + std::string(k2.str());
+            if (!used_.count(full2)) fail(full2, show(v2), "unknown key");
+          }
+          continue;
+        }
         if (!used_.count(full)) {
           std::vector<std::string> known;
           for (const auto& u : used_)
@@ -311,7 +338,7 @@ void reject_unsafe_non_ascii(const std::string& text, const std::string& source)
 std::string apply_override(toml::table& root, const std::string& item, const std::string& source,
                            const std::string& origin) {
   const auto eq = item.find('=');
-  const auto dot = item.find('.');
+  const auto dot = eq == std::string::npos ? item.find('.') : item.rfind('.', eq);  // walls.bottom.friction=0
   if (eq == std::string::npos || dot == std::string::npos || dot > eq)
     throw InputError("--set '" + item + "': expected section.key=value");
   const std::string section = item.substr(0, dot), key = item.substr(dot + 1, eq - dot - 1),
@@ -324,13 +351,22 @@ std::string apply_override(toml::table& root, const std::string& item, const std
   } catch (const toml::parse_error&) {
     parsed = toml::table{{"v", value}};  // a bare word is a string
   }
-  auto* sec = root.get(section);
-  if (!sec) {
-    root.insert(section, toml::table{});
-    sec = root.get(section);
+  toml::table* table = &root;  // walk (and make) the nested section
+  std::size_t at = 0;
+  while (true) {
+    const auto d = section.find('.', at);
+    const std::string part = section.substr(at, d == std::string::npos ? std::string::npos : d - at);
+    auto* sec = table->get(part);
+    if (!sec) {
+      table->insert(part, toml::table{});
+      sec = table->get(part);
+    }
+    if (!sec->is_table()) throw InputError(origin + ": '" + section + "' is not a section (in " + source + ")");
+    table = sec->as_table();
+    if (d == std::string::npos) break;
+    at = d + 1;
   }
-  if (!sec->is_table()) throw InputError(origin + ": '" + section + "' is not a section (in " + source + ")");
-  sec->as_table()->insert_or_assign(key, *parsed.get("v"));
+  table->insert_or_assign(key, *parsed.get("v"));
   return section + "." + key;
 }
 
@@ -444,6 +480,12 @@ Config parse_config(const std::string& text, const std::string& source, const st
   };
   c.material.grain = read_law("material", ContactParams{});
   c.material.wall = read_law("walls", c.material.grain);
+  // Each wall may have its own parameters ([walls.bottom] ...), defaulting to [walls].
+  for (std::size_t w = 0; w < wall_section_names.size(); ++w) {
+    const toml::node* walls = root.get("walls");
+    if (walls && walls->is_table() && walls->as_table()->get(wall_section_names[w]))
+      c.material.walls[w] = read_law((std::string("walls.") + wall_section_names[w]).c_str(), c.material.wall);
+  }
 
   auto& b = c.box;
   b.width = r.number("box", "width", b.width);
@@ -662,6 +704,9 @@ std::string config_to_toml(const Config& c) {
   };
   write_law("material", c.material.grain, true);
   write_law("walls", c.material.wall, false);
+  for (std::size_t w = 0; w < wall_section_names.size(); ++w)
+    if (c.material.walls[w])
+      write_law((std::string("walls.") + wall_section_names[w]).c_str(), *c.material.walls[w], false);
 
   t.section("box");
   t.num("width", c.box.width);

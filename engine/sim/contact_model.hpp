@@ -11,6 +11,7 @@
 
 #include "algorithms/laws/registry.hpp"
 #include "engine/sim/kernels.hpp"
+#include "engine/sim/options.hpp"
 
 namespace grainflow {
 
@@ -24,20 +25,25 @@ class ContactModel {
   // wall: the grain-wall parameters instead of the grain-grain ones.
   // m_eff and r_eff: the pair's effective mass and radius (R* = r_i r_j / (r_i + r_j); for a
   // wall the grain's mass and radius).
-  virtual double contact_time(bool wall, double m_eff, double r_eff) const = 0;
-  virtual void pair_constants(bool wall, double m_eff, double r_eff, double* out) const = 0;
+  // who: grain_pair, or a wall id (each wall has its own parameters).
+  static constexpr int grain_pair = -1;
+  virtual double contact_time(int who, double m_eff, double r_eff) const = 0;
+  virtual void pair_constants(int who, double m_eff, double r_eff, double* out) const = 0;
   // The grain-grain constants of the slots of rows [b, e) of a half list (at each rebuild).
   virtual void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
                                    const double* radius, std::size_t b, std::size_t e, double* out) const = 0;
-  virtual double stored_energy(bool wall, const double* constants, double delta, const double* history) const = 0;
-  virtual bool can_slide(bool wall) const = 0;
+  virtual double stored_energy(int who, const double* constants, double delta, const double* history) const = 0;
+  virtual bool can_slide(int who) const = 0;
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
 };
 
 template <int D>
-std::unique_ptr<ContactModel<D>> make_contact_model(LawKind law, const ContactParams& grain, const ContactParams& wall,
-                                                    bool avx2);
+std::unique_ptr<ContactModel<D>> make_contact_model(LawKind law, const ContactParams& grain,
+                                                    const std::array<ContactParams, 6>& walls, bool avx2);
+
+// The wall parameters of a configuration, by wall id.
+std::array<ContactParams, 6> wall_params_of(const MaterialConfig& m);
 
 }  // namespace grainflow

@@ -88,7 +88,7 @@ struct WallForceArgs {
   double point[2 * D][D]{};
   double normal[2 * D][D]{};
   double velocity[2 * D][D]{};
-  const double* constants;          // the law's wall constants, constant_stride per particle
+  const double* constants;          // the law's wall constants, constant_stride per (particle, wall id)
   double* history;                  // history_stride per (particle, wall id), 2 D walls per particle
   double* f_wall;                   // D per particle
   double* tau_wall;                 // rot_dofs per particle
@@ -170,7 +170,8 @@ template <class Law, int D>
 struct ContactKernels {
   bool (*slot_forces)(const SlotForceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
   void (*pair_twice)(const PairTwiceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
-  int (*wall_forces)(const WallForceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
+  // walls: the parameters of each wall id.
+  int (*wall_forces)(const WallForceArgs<D>&, const typename Law::Params* walls, std::size_t b, std::size_t e);
 };
 
 // "auto" (AVX2 when the CPU has it), "avx2" or "sse2": true for AVX2. Throws

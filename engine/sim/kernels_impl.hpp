@@ -269,7 +269,7 @@ inline void atomic_min_escape(std::uint64_t* a, std::uint32_t particle, int wall
 
 // Wall contacts: the same law with side j a wall (radius 0, no spin, the wall's velocity).
 template <class Law, int D>
-GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename Law::Params& law, std::size_t b,
+GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename Law::Params* laws, std::size_t b,
                                       std::size_t e) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
@@ -281,10 +281,11 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
     double power = 0.0;
     std::uint8_t touching = 0, slides = 0;
     const double r = a.r[i];
-    const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * i);
     for (int m = 0; m < a.walls; ++m) {
       const int wid = a.wall_id[m];
       const std::size_t slot = W * i + static_cast<std::size_t>(wid);
+      const typename Law::Params& law = laws[wid];  // each wall its own parameters
+      const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * slot);
       double* hist = a.history + hs * slot;
       const History<Law, D> old = load_history<Law, D>(hist);
       double dist = (a.x[D * i] - a.point[m][0]) * a.normal[m][0];

@@ -198,7 +198,7 @@ Observables SimulationT<D>::observe() const {
   }
   const auto& l = *list_;
   const ContactModel<D>& law = *law_;
-  const bool can_slide = law.can_slide(false);  // frictionless contacts never count as sliding
+  const bool can_slide = law.can_slide(ContactModel<D>::grain_pair);  // frictionless contacts never count as sliding
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       if (!l.active[k]) continue;
@@ -206,7 +206,8 @@ Observables SimulationT<D>::observe() const {
       if (can_slide) o.sliding += l.sliding[k];
       const std::uint32_t j = l.partner[k];
       const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
-      o.elastic += law.stored_energy(false, l.constants.data() + l.constant_stride * k, ov, l.history(k));
+      o.elastic +=
+          law.stored_energy(ContactModel<D>::grain_pair, l.constants.data() + l.constant_stride * k, ov, l.history(k));
     }
   const std::size_t hs = law.history_stride();
   for (std::size_t i = 0; i < n; ++i)
@@ -216,8 +217,9 @@ Observables SimulationT<D>::observe() const {
       const auto& wall = walls_[static_cast<std::size_t>(w)];
       const double ov = p_.radius[i] - (p_.x[i] - wall.point).dot(wall.normal);
       if (ov > 0)
-        o.elastic += law.stored_energy(true, wall_constants_.data() + l.constant_stride * i, ov,
-                                       wall_history_.data() + hs * (walls * i + static_cast<std::size_t>(w)));
+        o.elastic +=
+            law.stored_energy(w, wall_constants_.data() + l.constant_stride * (walls * i + static_cast<std::size_t>(w)),
+                              ov, wall_history_.data() + hs * (walls * i + static_cast<std::size_t>(w)));
     }
   // The walls' forces and torques, summed in id order (reproducible).
   for (std::size_t i = 0; i < n; ++i)

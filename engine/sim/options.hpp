@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -55,10 +56,16 @@ struct ParticlesConfig {
 };
 inline constexpr std::array<const char*, 2> layout_names{"lattice", "random"};
 
+// The sub-sections of [walls] for one wall each, in WallId order.
+inline constexpr std::array<const char*, 4> wall_section_names{"bottom", "top", "left", "right"};
+
 struct MaterialConfig {
   LawKind law = LawKind::linear;  // the contact law of every contact (material.law)
   ContactParams grain;
-  ContactParams wall;  // mu = wall friction (0: frictionless walls)
+  ContactParams wall;                                   // [walls]: every wall's default (mu = 0: frictionless)
+  std::array<std::optional<ContactParams>, 6> walls{};  // a wall's own ([walls.bottom] ...), by WallId
+  // The parameters of wall w's contacts.
+  const ContactParams& wall_params(std::size_t w) const { return walls[w] ? *walls[w] : wall; }
 };
 
 struct BoxConfig {

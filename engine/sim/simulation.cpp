@@ -44,7 +44,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     throw InputError(cfg_.source + ": " + e.what());
   }
   state_kernels_ = &state_kernels<D>(avx2);
-  law_ = make_contact_model<D>(cfg_.material.law, cfg_.material.grain, cfg_.material.wall, avx2);
+  law_ = make_contact_model<D>(cfg_.material.law, cfg_.material.grain, wall_params_of(cfg_.material), avx2);
 
   // Time step from the contact time of the lightest pair, asked of the law.
   double m_min = 1e300, r_min = 1e300, r_sum = 0.0;
@@ -56,8 +56,11 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   }
   const double r_mean = n ? r_sum / static_cast<double>(n) : 1.0;
   d_.mean_diameter = 2.0 * r_mean;
-  d_.collision_time = law_->contact_time(false, 0.5 * m_min, 0.5 * r_min);
-  d_.collision_time_wall = law_->contact_time(true, m_min, r_min);
+  d_.collision_time = law_->contact_time(ContactModel<D>::grain_pair, 0.5 * m_min, 0.5 * r_min);
+  // The stiffest wall (all of them: a wall's parameters count even when it is off, as before).
+  d_.collision_time_wall = law_->contact_time(0, m_min, r_min);
+  for (int w = 1; w < walls; ++w)
+    d_.collision_time_wall = std::min(d_.collision_time_wall, law_->contact_time(w, m_min, r_min));
   const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
   // The stiffest contact sets the step: the lightest pair, or the lightest grain on a stiffer wall.
   d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
@@ -115,7 +118,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   const std::size_t hs = law_->history_stride(), cs = law_->constant_stride();
   x_ref_ = p_.x;
   wall_history_.assign(hs * walls * n, 0.0);
-  wall_constants_.resize(cs * n);
+  wall_constants_.resize(cs * walls * n);
   f_wall_.assign(n, V::Zero());
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
@@ -129,7 +132,9 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     wall_sliding_.assign(n, 0);
   }
   for (std::size_t i = 0; i < n; ++i)
-    law_->pair_constants(true, p_.mass[i], p_.radius[i], wall_constants_.data() + cs * i);
+    for (int w = 0; w < walls; ++w)
+      law_->pair_constants(w, p_.mass[i], p_.radius[i],
+                           wall_constants_.data() + cs * (walls * i + static_cast<std::size_t>(w)));
   // All pairs keeps no reference positions, so it has no displacement bound for the list.
   wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
   if (!wall_list_all_) wall_list_.reserve(n);

@@ -170,7 +170,7 @@ class SimulationT {
   std::unique_ptr<CellGrid<D>> grid_;
   std::vector<V> x_ref_;
   std::vector<double> wall_history_;    // history_stride per (grain, wall)
-  std::vector<double> wall_constants_;  // constant_stride per grain: the law against a wall
+  std::vector<double> wall_constants_;  // constant_stride per (grain, wall): each wall's law
   std::vector<V> f_wall_;
   std::vector<Spin<D>> tau_wall_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)

@@ -181,6 +181,10 @@ def cases():
              r"output\.checkpoint_interval for checkpoints$", extra="no-checkpoint-yet"))
     add(Case("B84", 0, None, extra="settled-roundtrip", lines=0, out_must_not_exist=False))
     add(Case("B85", 0, None, extra="sample-gear", lines=0, out_must_not_exist=False))
+    add(Case("B86", 2, r"^grainflow: \S+/bad\.toml: unknown section \[walls\.botom\] \(did you mean walls\.bottom\?\)$",
+             toml=BASE + "[walls.botom]\nfriction = 0.0\n"))
+    add(Case("B87", 2, r"^grainflow: \S+/bad\.toml: key 'walls\.bottom\.friction' = -1: must be >= 0$",
+             toml=BASE + "[walls.bottom]\nfriction = -1.0\n"))
     return c
 
 
