@@ -151,14 +151,14 @@ Command parse_command_line(const std::vector<std::string>& args) {
       is_resume ? "DIR" : "CONFIG")
       ->type_name("");
   std::vector<std::string> sets;
-  CLI::Option* set_opt = add(app.add_option("--set", sets,
-                                            is_resume ? "change a key on resume: simulation.steps, trace_every, the "
-                                                        "output cadences, parallel.* (repeatable)"
-                                                      : "override a key of the file: SECTION.KEY=VALUE (repeatable)")
-                                 ->type_name("SECTION.KEY=VALUE")
-                                 ->expected(1)
-                                 ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
-                             "--set");
+  add(app.add_option("--set", sets,
+                     is_resume ? "change a key on resume: simulation.steps, trace_every, the "
+                                 "output cadences, parallel.* (repeatable)"
+                               : "override a key of the file: SECTION.KEY=VALUE (repeatable)")
+          ->type_name("SECTION.KEY=VALUE")
+          ->expected(1)
+          ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
+      "--set");
   std::string steps, max_memory;
   add(app.add_option("--steps", steps,
                      is_resume ? "run N more steps from the checkpoint (default: up to simulation.steps)"
@@ -181,17 +181,15 @@ Command parse_command_line(const std::vector<std::string>& args) {
   if (is_resume) add(app.add_option("--out", out_resume, "(not with resume: the run stays in DIR)"), "--out");
   if (is_config)
     add(app.add_flag("--defaults", a.defaults, "print every key with its default (no CONFIG)"), "--defaults");
-  std::map<CLI::Option*, const Keyed*> keyed_of;
   const std::vector<Keyed> keyed = keyed_options();
   std::vector<std::string> keyed_values(keyed.size());
   for (std::size_t k = 0; k < keyed.size(); ++k) {
     if (is_resume && !keyed[k].on_resume) continue;
-    CLI::Option* o = add(app.add_option(keyed[k].option, keyed_values[k], keyed[k].help)
-                             ->type_name("VALUE")
-                             ->expected(1)
-                             ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
-                         keyed[k].option);
-    keyed_of[o] = &keyed[k];
+    add(app.add_option(keyed[k].option, keyed_values[k], keyed[k].help)
+            ->type_name("VALUE")
+            ->expected(1)
+            ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll),
+        keyed[k].option);
   }
   app.footer(
       "Every option but --out, --overwrite, --max-memory and --quiet is a shorthand for a config key "
@@ -230,18 +228,35 @@ Command parse_command_line(const std::vector<std::string>& args) {
                        " --help)");
     throw InputError(what + " (see grainflow " + a.command + " --help)");
   }
-  // Overrides in the order given (--set and the shorthands interleaved: the later one wins).
-  std::map<CLI::Option*, std::size_t> taken;
-  for (CLI::Option* o : app.parse_order()) {
-    const std::size_t k = taken[o]++;
-    if (o == set_opt) {
-      const std::string& v = o->results().at(k);
+  // Overrides in the order given (--set and the shorthands interleaved: the later one wins), read
+  // from the arguments themselves once CLI11 has accepted them ("--set V" or "--set=V").
+  // (CLI11's parse order and its results did not always line up: the fuzzer found a crash.)
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& s = args[i];
+    const auto eq = s.find('=');
+    const std::string name = s.substr(0, eq);
+    const Keyed* key = nullptr;
+    for (const auto& k : keyed)
+      if (name == k.option && (!is_resume || k.on_resume)) key = &k;
+    if (name != "--set" && !key) {
+      // Skip the value of the other options that take one.
+      if ((s == "--out" || s == "--steps" || s == "--max-memory") && i + 1 < args.size()) ++i;
+      continue;
+    }
+    std::string v;
+    if (eq != std::string::npos) {
+      v = s.substr(eq + 1);
+    } else {
+      if (i + 1 >= args.size())
+        throw InputError("option " + s + " needs a value (see grainflow " + a.command + " --help)");
+      v = args[++i];
+    }
+    if (key) {
+      a.overrides.push_back(keyed_override(key->key, v));
+      a.origins.push_back(std::string(key->option) + " " + v);
+    } else {
       a.overrides.push_back(v);
       a.origins.push_back("--set " + v);
-    } else if (auto it = keyed_of.find(o); it != keyed_of.end()) {
-      const std::string& v = o->results().at(k);
-      a.overrides.push_back(keyed_override(it->second->key, v));
-      a.origins.push_back(std::string(it->second->option) + " " + v);
     }
   }
   if (!steps.empty() || app.count("--steps")) {
