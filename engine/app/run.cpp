@@ -16,6 +16,7 @@
 #include "engine/app/run_dir.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
+#include "engine/core/stop.hpp"
 #include "engine/io/checkpoint.hpp"
 #include "engine/io/frame_output.hpp"
 #include "engine/io/setup.hpp"
@@ -27,7 +28,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-volatile std::sig_atomic_t g_stop_signal = 0;
+volatile std::sig_atomic_t& g_stop_signal = stop_signal_flag();  // engine/core/stop.hpp
 extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
 
 // The signals that stop a run with a checkpoint: Ctrl-C, kill, a closed terminal, a closed
@@ -305,6 +306,9 @@ int run_checked(const RunRequest& req, std::string& stage) {
     stage = "setting up the simulation";
     sim = std::make_unique<Simulation>(req.config, std::move(particles));
   }
+  if (g_stop_signal)  // a signal during set-up: stop before anything is written
+    throw Error(exit_interrupted,
+                std::string("stopped by signal ") + signal_name(g_stop_signal) + " during set-up; nothing was written");
   check_cadences(*sim);
   const Config& cfg = sim->config();
   const bool quiet = req.quiet || cfg.simulation.quiet;

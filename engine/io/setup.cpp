@@ -16,6 +16,7 @@
 
 #include "algorithms/detection/detection.hpp"
 #include "engine/core/errors.hpp"
+#include "engine/core/stop.hpp"
 
 namespace grainflow {
 namespace {
@@ -62,6 +63,8 @@ Particles<2> make_particles(const Config& cfg) {
   const double jitter = pc.layout == "random" ? 0.5 * (spacing - 2.0 * r_max) : 0.0;
   std::vector<Vec<2>> sites;
   for (long row = 0; static_cast<long>(sites.size()) < pc.count; ++row) {
+    if (stop_requested())
+      throw Error(exit_interrupted, "stopped by a signal during set-up (particle generation); nothing was written");
     const double y = (static_cast<double>(row) + 0.5) * spacing;
     if (top && y + 0.5 * spacing > height)
       throw InputError(cfg.source + ": key 'particles.count' = " + std::to_string(pc.count) + ": only " +
@@ -74,7 +77,11 @@ Particles<2> make_particles(const Config& cfg) {
     }
     if (row > 100000000) break;
   }
+  std::size_t made = 0;
   for (const auto& s : sites) {
+    // A long generation listens to the stop signals (SIGINT, SIGTERM, ...) of the run.
+    if ((++made & 0xffff) == 0 && stop_requested())
+      throw Error(exit_interrupted, "stopped by a signal during set-up (particle generation); nothing was written");
     const double r = pc.radius * (1.0 + pc.polydispersity * (2.0 * uniform01(rng) - 1.0));
     Vec<2> pos = s;
     if (jitter > 0) pos += Vec<2>(jitter * (2 * uniform01(rng) - 1), jitter * (2 * uniform01(rng) - 1));

@@ -120,6 +120,28 @@ def case_memory(a, c, work):
                                       r"estimate of the start line\)$", lines[0]) is not None, "R6: message %r" % lines)
 
 
+def case_setup_signal(a, c, work):
+    """R7: SIGTERM during a long set-up (3e6 grains generated and checked): stops at once with
+    exit 6, and nothing is written (no output directory)."""
+    CODES["R7"] = 6
+    out = os.path.join(work, "setup")
+    cfg = os.path.join(work, "setup.toml")
+    with open(cfg, "w") as f:
+        f.write("[simulation]\nsteps = 10\n[particles]\ncount = 3000000\n[box]\nwidth = 4000.0\nheight = 4000.0\n"
+                "[output]\nvtk = false\n")
+    p = start(a.grainflow, ["run", cfg, "--out", out, "--max-memory", "100G"])
+    time.sleep(0.3)
+    p.send_signal(signal.SIGTERM)
+    t0 = time.monotonic()
+    _, err = p.communicate(timeout=120)
+    took = time.monotonic() - t0
+    c.equal(p.returncode, 6, "R7: exit code after SIGTERM in set-up (%r)" % err)
+    c.check(re.search(r"^grainflow: stopped by (signal SIGTERM|a signal) during set-up.*nothing was written$",
+                      err.strip()) is not None, "R7: message %r" % err)
+    c.check(not os.path.exists(out), "R7: no output directory")
+    c.check(took < 5.0, "R7: stopped within seconds (%.2f s)" % took)
+
+
 def main():
     a = gftest.parse_args(__doc__)
     c = gftest.Checker("run_dir_safety")
@@ -128,6 +150,7 @@ def main():
     case_signal(a, c, a.work, signal.SIGHUP, "R4")
     case_signal(a, c, a.work, signal.SIGPIPE, "R5")
     case_memory(a, c, a.work)
+    case_setup_signal(a, c, a.work)
     rows = gftest.doc_rows(a.source, "R")
     c.check(sorted(rows) == sorted(CODES), "docs/bad_inputs.md R rows %s vs cases %s" % (sorted(rows), sorted(CODES)))
     for k, code in CODES.items():
