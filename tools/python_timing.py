@@ -3,7 +3,13 @@
 (a one-grain system), and Simulation.run(1000) on the 10^4 benchmark bed against the CLI step
 loop, interleaved. Needs the bench bed (tools/bench.py bed --grains 10000) and the build:
     PYTHONPATH=build/python /usr/bin/python3 tools/python_timing.py"""
+import json
+import os
+import subprocess
+import time
+
 import numpy as np
+
 import grainflow
 # per-call overhead of step() on a one-grain system
 cfg = grainflow.Config.from_dict({"simulation": {"integrator": "verlet"}, "particles": {"count": 1},
