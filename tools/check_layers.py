@@ -5,7 +5,8 @@ Layers, lowest first (each may include its own and lower layers only):
   core     engine/core/
   physics  algorithms/
   engine   engine/sim/
-  io       engine/io/            (engine/io/vtk/ included)
+  vtk      engine/io/vtk/        (the VTK writers and their Frame; below io, which feeds them)
+  io       engine/io/
   app      engine/app/, tools/*.cpp
 A project include is any #include "X" whose X starts with engine/ or algorithms/. Also checks
 that every project include names an existing file. usage: check_layers.py SOURCE_DIR
@@ -15,9 +16,10 @@ import os
 import re
 import sys
 
-LAYERS = [("core", "engine/core/"), ("physics", "algorithms/"), ("engine", "engine/sim/"), ("io", "engine/io/"),
+LAYERS = [("core", "engine/core/"), ("physics", "algorithms/"), ("engine", "engine/sim/"), ("vtk", "engine/io/vtk/"),
+          ("io", "engine/io/"),
           ("app", "engine/app/"), ("app", "tools/")]
-RANK = {"core": 0, "physics": 1, "engine": 2, "io": 3, "app": 4}
+RANK = {"core": 0, "physics": 1, "engine": 2, "vtk": 2.5, "io": 3, "app": 4}
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([^"]+)"')
 
 

@@ -5,7 +5,7 @@
 #include <memory>
 #include <string>
 
-#include "engine/io/frame.hpp"
+#include "engine/io/vtk/frame.hpp"
 #include "engine/sim/simulation.hpp"
 
 namespace grainflow::io {

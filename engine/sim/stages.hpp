@@ -51,8 +51,4 @@ constexpr bool stage_table_is_ordered() {
 }
 static_assert(stage_table_is_ordered());
 
-// Compatibility with the summary's "stage_detail" names.
-inline constexpr std::array<const char*, stage_count> stage_names{"walls",  "predict",     "neighbours", "detect",
-                                                                  "forces", "wall_forces", "correct"};
-
 }  // namespace grainflow

@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "engine/io/frame.hpp"
+#include "engine/io/vtk/frame.hpp"
 
 namespace grainflow::io {
 

@@ -1,5 +1,6 @@
-// Snapshot of one output frame: plain copies of what the writers need, so a frame can be
-// written on another thread while the simulation goes on. Always 3 components (z = 0 in 2D).
+// Snapshot of one output frame (owned by the VTK writers, which io feeds; so io -> io/vtk only): plain copies of what
+// the writers need, so a frame can be written on another thread while the simulation goes on. Always 3 components (z =
+// 0 in 2D).
 #pragma once
 
 #include <array>
