@@ -23,6 +23,7 @@
 // its form. Side i is the lower id of a pair, or the grain of a wall contact (side j = wall).
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 
 #include "engine/core/vec.hpp"
@@ -120,6 +121,38 @@ __attribute__((always_inline)) inline TorqueFactor<D> torque_factor(const double
     o.t[2] = n[0] * ft[1] - n[1] * ft[0];
   }
   return o;
+}
+
+// The Cundall-Strack tangential spring with viscous damping and the Coulomb cap, shared by the
+// laws: the old elongation s_old turned into the current tangent plane and grown by v_t dt,
+// F_t = -kt s - gt v_t, capped at mu F_n with the spring rescaled to carry the capped force.
+// Fills o.ft, o.f (= fn n + F_t; o.fn is read) and o.sliding, and the new elongation s_next.
+template <int D>
+__attribute__((always_inline)) inline void tangential_spring(const ContactGeometry<D>& g, double vn,
+                                                             const double s_old[D], double kt, double gt, double mu,
+                                                             double dt, ContactForce<D>& o, double s_next[D]) {
+  double vt[D];
+  tangential_velocity(g, vn, vt);
+  double sn = s_old[0] * g.n[0];  // rotate the history into the tangent plane
+  for (int c = 1; c < D; ++c) sn += s_old[c] * g.n[c];
+  double s[D], ft[D];
+  for (int c = 0; c < D; ++c) s[c] = (s_old[c] - sn * g.n[c]) + vt[c] * dt;
+  for (int c = 0; c < D; ++c) ft[c] = -kt * s[c] - gt * vt[c];
+  const double cap = mu * o.fn;
+  double ft2 = ft[0] * ft[0];
+  for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
+  o.sliding = ft2 > cap * cap;
+  if (o.sliding) {
+    const double scale = cap / std::sqrt(ft2);
+    for (int c = 0; c < D; ++c) ft[c] *= scale;
+    // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
+    for (int c = 0; c < D; ++c) s[c] = kt > 0.0 ? (-ft[c] - gt * vt[c]) / kt : 0.0;
+  }
+  for (int c = 0; c < D; ++c) {
+    s_next[c] = s[c];
+    o.ft[c] = ft[c];
+    o.f[c] = o.fn * g.n[c] + ft[c];
+  }
 }
 
 }  // namespace grainflow

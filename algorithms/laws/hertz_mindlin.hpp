@@ -130,27 +130,7 @@ struct HertzMindlin {
     const double fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
     o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
     const double kt = pc.kt_coef * sd, gt = pc.ct * qd;
-    double vt[D];
-    tangential_velocity(g, vn, vt);
-    double sn = old.s[0] * g.n[0];
-    for (int c = 1; c < D; ++c) sn += old.s[c] * g.n[c];
-    double s[D], ft[D];
-    for (int c = 0; c < D; ++c) s[c] = (old.s[c] - sn * g.n[c]) + vt[c] * dt;
-    for (int c = 0; c < D; ++c) ft[c] = -kt * s[c] - gt * vt[c];
-    const double cap = p.mu * o.fn;
-    double ft2 = ft[0] * ft[0];
-    for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
-    o.sliding = ft2 > cap * cap;
-    if (o.sliding) {
-      const double scale = cap / std::sqrt(ft2);
-      for (int c = 0; c < D; ++c) ft[c] *= scale;
-      for (int c = 0; c < D; ++c) s[c] = kt > 0.0 ? (-ft[c] - gt * vt[c]) / kt : 0.0;
-    }
-    for (int c = 0; c < D; ++c) {
-      next.s[c] = s[c];
-      o.ft[c] = ft[c];
-      o.f[c] = o.fn * g.n[c] + ft[c];
-    }
+    tangential_spring<D>(g, vn, old.s, kt, gt, p.mu, dt, o, next.s);
     next.kt = kt;
     return o;
   }

@@ -92,28 +92,7 @@ struct LinearSpringDashpot {
     const double vn = normal_velocity(g);
     const double fn_raw = p.kn * g.delta - pc.gamma_n * vn;  // delta grows at -vn
     o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
-    double vt[D];
-    tangential_velocity(g, vn, vt);
-    double sn = old.s[0] * g.n[0];  // rotate the history into the tangent plane
-    for (int c = 1; c < D; ++c) sn += old.s[c] * g.n[c];
-    double s[D], ft[D];
-    for (int c = 0; c < D; ++c) s[c] = (old.s[c] - sn * g.n[c]) + vt[c] * dt;
-    for (int c = 0; c < D; ++c) ft[c] = -p.kt * s[c] - p.gamma_t * vt[c];
-    const double cap = p.mu * o.fn;
-    double ft2 = ft[0] * ft[0];
-    for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
-    o.sliding = ft2 > cap * cap;
-    if (o.sliding) {
-      const double scale = cap / std::sqrt(ft2);
-      for (int c = 0; c < D; ++c) ft[c] *= scale;
-      // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
-      for (int c = 0; c < D; ++c) s[c] = p.kt > 0.0 ? (-ft[c] - p.gamma_t * vt[c]) / p.kt : 0.0;
-    }
-    for (int c = 0; c < D; ++c) {
-      next.s[c] = s[c];
-      o.ft[c] = ft[c];
-      o.f[c] = o.fn * g.n[c] + ft[c];
-    }
+    tangential_spring<D>(g, vn, old.s, p.kt, p.gamma_t, p.mu, dt, o, next.s);
     return o;
   }
 };

@@ -52,24 +52,26 @@ inline constexpr LawParam hertz_params[] = {
     {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
 };
 
-inline constexpr LawParam linear_rolling_params[] = {
-    {"kn", &ContactParams::kn, LawParam::Check::positive, "normal stiffness (force per length)"},
-    {"kt", &ContactParams::kt, LawParam::Check::non_negative, "tangential stiffness (force per length)"},
-    {"damping", &ContactParams::zeta, LawParam::Check::non_negative,
-     "normal damping ratio zeta: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical"},
-    {"tangential_damping", &ContactParams::gamma_t, LawParam::Check::non_negative,
-     "tangential viscous damping (force per velocity)"},
-    {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},
+// The linear law's parameters and mu_r.
+template <std::size_t N, std::size_t M>
+constexpr std::array<LawParam, N + M> join(const LawParam (&a)[N], const LawParam (&b)[M]) {
+  std::array<LawParam, N + M> out{};
+  for (std::size_t k = 0; k < N; ++k) out[k] = a[k];
+  for (std::size_t k = 0; k < M; ++k) out[N + k] = b[k];
+  return out;
+}
+inline constexpr LawParam rolling_param[] = {
     {"rolling_friction", &ContactParams::rolling_friction, LawParam::Check::non_negative,
      "rolling resistance mu_r: a couple of at most mu_r R* F_n against the relative rotation"},
 };
+inline constexpr auto linear_rolling_params = join(linear_params, rolling_param);
 
 inline constexpr std::array<LawInfo, 3> laws{{
     {LinearSpringDashpot::name, LawKind::linear, linear_params, std::size(linear_params),
      "linear spring-dashpot normal force, Cundall-Strack tangential spring, Coulomb cap (the paper)"},
     {HertzMindlin::name, LawKind::hertz, hertz_params, std::size(hertz_params),
      "Hertz normal force, Mindlin tangential stiffness, damping for a speed-independent restitution, Coulomb cap"},
-    {LinearRolling::name, LawKind::linear_rolling, linear_rolling_params, std::size(linear_rolling_params),
+    {LinearRolling::name, LawKind::linear_rolling, linear_rolling_params.data(), linear_rolling_params.size(),
      "the linear law with a constant directional rolling-resistance couple (CDT), regularised at rest"},
 }};
 

@@ -69,12 +69,11 @@ struct PairEval {
 };
 
 template <class Law, int D>
-GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict x_unused, const double* __restrict v,
-                                       const double* __restrict w, const double* __restrict r,
-                                       const typename Law::Params& law, const typename Law::PairConstants& pc,
-                                       std::size_t lo, std::size_t hi, const double d[D], double dist,
-                                       const History<Law, D>& old, History<Law, D>& next, double dt) {
-  (void)x_unused;
+GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double* __restrict w,
+                                       const double* __restrict r, const typename Law::Params& law,
+                                       const typename Law::PairConstants& pc, std::size_t lo, std::size_t hi,
+                                       const double d[D], double dist, const History<Law, D>& old,
+                                       History<Law, D>& next, double dt) {
   PairEval<D> e;
   ContactGeometry<D> g;
   const double inv = 1.0 / dist;
@@ -203,7 +202,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       bad |= reach - dist > overlap_limit * std::min(ri, r[j]);
       History<Law, D> next;
       const typename Law::PairConstants pc = load_constants<Law>(constants + cs * k);
-      const PairEval<D> pe = pair_eval<Law, D>(x, v, w, r, law, pc, i, j, d, dist, old, next, h);
+      const PairEval<D> pe = pair_eval<Law, D>(v, w, r, law, pc, i, j, d, dist, old, next, h);
       for (int c = 0; c < D; ++c) {
         fl[c] += pe.c.f[c];
         force[D * k + c] = pe.c.f[c];
@@ -243,7 +242,7 @@ GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename 
       const double dist = distance<D>(d);
       History<Law, D> next;
       const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * k);
-      const PairEval<D> pe = pair_eval<Law, D>(a.x, a.v, a.w, a.r, law, pc, lo, hi, d, dist, old, next, a.dt);
+      const PairEval<D> pe = pair_eval<Law, D>(a.v, a.w, a.r, law, pc, lo, hi, d, dist, old, next, a.dt);
       if (lower) {
         for (int c = 0; c < D; ++c) fl[c] += pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tl[c] += pe.tau_lo[c];
