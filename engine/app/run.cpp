@@ -145,19 +145,16 @@ constexpr double time_epsilon = 1e-12;
 // cycle at a fixed phase (stroboscopic).
 class FrameClock {
  public:
-  FrameClock(const OutputConfig& o, const Simulation& sim) : o_(o), sim_(sim) {
-    // On resume, advance through the same sequence of sums as an uninterrupted run, so the
-    // frames come at the same steps.
-    next_time_ = o.interval;
+  // A clock that last looked at time t0: on resume it advances through the same sequence of
+  // sums as an uninterrupted run, so the frames come at the same steps.
+  FrameClock(const OutputConfig& o, const Shaking& sh, double t0) : o_(o), sh_(sh), next_time_(o.interval) {
     if (o.interval > 0)
-      while (next_time_ <= sim.time() + time_epsilon) next_time_ += o.interval;
-    last_cycles_ = cycles(sim.time());
+      while (next_time_ <= t0 + time_epsilon) next_time_ += o.interval;
+    last_cycles_ = cycles(t0);
   }
   bool enabled() const { return o_.vtk && (o_.every > 0 || o_.interval > 0 || o_.strobe_phase >= 0); }
-  bool due() {
+  bool due(long s, double t) {
     if (!enabled()) return false;
-    const long s = sim_.step_count();
-    const double t = sim_.time();
     bool take = false;
     if (o_.every > 0 && s % o_.every == 0) take = true;
     if (o_.interval > 0 && t + time_epsilon >= next_time_) {
@@ -174,13 +171,11 @@ class FrameClock {
   }
 
  private:
-  double cycles(double t) const {
-    // In cycles of the sine, so strobe_phase means the same as trace.csv's phase column.
-    return sim_.box().shaking.cycles(t);
-  }
+  // In cycles of the sine, so strobe_phase means the same as trace.csv's phase column.
+  double cycles(double t) const { return sh_.cycles(t); }
   const OutputConfig& o_;
-  const Simulation& sim_;
-  double next_time_ = 0.0;
+  const Shaking& sh_;
+  double next_time_;
   double last_cycles_ = -1.0;
 };
 
@@ -188,18 +183,8 @@ class FrameClock {
 // drops a last-state frame at its checkpoint so that its series equals an uninterrupted run's.
 bool cadence_frame_at(const OutputConfig& o, const Shaking& sh, long step, double dt) {
   if (step == 0) return true;
-  const double t = static_cast<double>(step) * dt, t_prev = static_cast<double>(step - 1) * dt;
-  if (o.every > 0 && step % o.every == 0) return true;
-  if (o.interval > 0) {
-    double next = o.interval;
-    while (next <= t_prev + time_epsilon) next += o.interval;  // bounded: interval >= dt (checked)
-    if (t + time_epsilon >= next) return true;
-  }
-  if (o.strobe_phase >= 0) {
-    const double c = sh.cycles(t), last = sh.cycles(t_prev);
-    if (c >= 0 && last >= 0 && std::floor(c - o.strobe_phase) != std::floor(last - o.strobe_phase)) return true;
-  }
-  return false;
+  FrameClock clock(o, sh, static_cast<double>(step - 1) * dt);
+  return clock.due(step, static_cast<double>(step) * dt);
 }
 
 class CheckpointClock {
@@ -359,7 +344,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
 
   stage = "opening the outputs";
   io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count(), run_id);
-  FrameClock frames(cfg.output, *sim);
+  FrameClock frames(cfg.output, sim->box().shaking, sim->time());
   // With VTK on, the first and the last state are always frames, besides the cadence.
   const double keep_frames_to =
       req.resume && !cadence_frame_at(cfg.output, sim->box().shaking, sim->step_count(), sim->derived().dt)
@@ -412,7 +397,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
     // After the guards: binning a non-finite position would convert it to int.
     if (sim->convection().nx > 0) sim->sample_convection();
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
-    if (frame_out && frames.due()) submit_frame();
+    if (frame_out && frames.due(s, sim->time())) submit_frame();
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
     if (g_stop_signal) {
       failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);

@@ -74,15 +74,17 @@ void TraceWriter::write(const Observables& o) {
                     o.sliding, o.floor_y, o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0,
                     o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
                     o.energy.tangential_damping, o.energy.sliding);
-  std::string row(buf, static_cast<std::size_t>(n) - 1);  // without its newline
+  // The wall columns go into the same buffer (no allocation per row): 30 numbers fit in 1 KiB.
+  std::size_t len = static_cast<std::size_t>(n) - 1;  // without its newline
   for (int w = 0; w < 4; ++w) {  // the force each wall receives and its torque about the wall's midpoint
     const auto wu = static_cast<std::size_t>(w);
-    const int m = std::snprintf(buf, sizeof buf, ",%.10g,%.10g,%.10g", o.wall_force[wu][0], o.wall_force[wu][1],
-                                o.wall_torque[wu][2]);
-    row.append(buf, static_cast<std::size_t>(m));
+    const int m = std::snprintf(buf + len, sizeof buf - len, ",%.10g,%.10g,%.10g", o.wall_force[wu][0],
+                                o.wall_force[wu][1], o.wall_torque[wu][2]);
+    len += static_cast<std::size_t>(m);
+    if (len + 1 >= sizeof buf) throw IoError("trace row too long for " + path_);  // unreachable with %.10g
   }
-  row += '\n';
-  write_all(fd_, row.data(), row.size(), path_);  // one write: a row is complete or absent
+  buf[len++] = '\n';
+  write_all(fd_, buf, len, path_);  // one write: a row is complete or absent
 }
 
 void TraceWriter::sync() {
