@@ -35,25 +35,17 @@ double angular_momentum(const Particles<2>& p, double* scale) {
   return l;
 }
 
-}  // namespace
-
-// Angular momentum with friction (issue 16): the contact forces act at one point shared by both
-// grains (the middle of the overlap, lever arms r - delta/2 summing to the centre distance), so
-// torques and forces of a pair cancel about any point, and velocity Verlet, whose drift is along
-// v and whose kicks are along the forces, keeps sum m x cross v + I w to rounding (Hairer,
-// Lubich & Wanner, Geometric Numerical Integration, ch. IV). With the full radii as lever arms
-// a contact left a torque delta F_t: the cluster below drifted by 2e-4..6e-4 in 5000 steps.
-TEST_CASE("angular momentum of a free frictional spinning cluster is conserved (Verlet)", "[physics][conservation]") {
-  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
-  auto ov = testkit::backend_overrides(backend);
-  ov.push_back("simulation.integrator=\"verlet\"");
-  const Config c = testkit::config(R"(
+// A dense, polydisperse, frictional, damped cluster of 400 grains and an intruder, with random
+// velocities of the given spread, in a box without walls or gravity: nothing acts from outside.
+Config free_cluster(double velocity_spread, const std::vector<std::string>& overrides) {
+  auto ov = overrides;
+  ov.push_back("particles.velocity_spread=" + std::to_string(velocity_spread));
+  return testkit::config(R"(
 [particles]
 count = 400
 polydispersity = 0.2
 layout = "random"
 gap = 0.0
-velocity_spread = 0.2
 intruder_factor = 3.0
 seed = 7
 [box]
@@ -67,7 +59,22 @@ vector = [0.0, 0.0]
 friction = 0.5
 damping = 0.3
 )",
-                                   ov);
+                         ov);
+}
+
+}  // namespace
+
+// Angular momentum with friction (issue 16): the contact forces act at one point shared by both
+// grains (the middle of the overlap, lever arms r - delta/2 summing to the centre distance), so
+// torques and forces of a pair cancel about any point, and velocity Verlet, whose drift is along
+// v and whose kicks are along the forces, keeps sum m x cross v + I w to rounding (Hairer,
+// Lubich & Wanner, Geometric Numerical Integration, ch. IV). With the full radii as lever arms
+// a contact left a torque delta F_t: the cluster below drifted by 2e-4..6e-4 in 5000 steps.
+TEST_CASE("angular momentum of a free frictional spinning cluster is conserved (Verlet)", "[physics][conservation]") {
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
+  auto ov = testkit::backend_overrides(backend);
+  ov.push_back("simulation.integrator=\"verlet\"");
+  const Config c = free_cluster(0.2, ov);
   auto sim = testkit::simulation(c);
   auto& pm = sim->particles_mut();
   for (std::size_t i = 0; i < pm.size(); ++i) pm.w[i] = 0.5 * std::sin(1.7 * static_cast<double>(i));  // spins
@@ -90,27 +97,7 @@ TEST_CASE("momentum of a free cluster is conserved to rounding", "[physics][cons
   auto ov = testkit::backend_overrides(backend);
   ov.push_back("simulation.integrator=\"" + integrator + "\"");
   // A dense, polydisperse, frictional, damped cluster with random velocities and an intruder.
-  const Config c = testkit::config(R"(
-[particles]
-count = 400
-polydispersity = 0.2
-layout = "random"
-gap = 0.0
-velocity_spread = 1.0
-intruder_factor = 3.0
-seed = 7
-[box]
-width = 40.0
-bottom = false
-left = false
-right = false
-[gravity]
-vector = [0.0, 0.0]
-[material]
-friction = 0.5
-damping = 0.3
-)",
-                                   ov);
+  const Config c = free_cluster(1.0, ov);
   auto sim = testkit::simulation(c);
   const Vec<2> p0 = momentum(sim->particles());
   double scale = 0;
