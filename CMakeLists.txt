@@ -92,6 +92,7 @@ grainflow_layer(grainflow_engine engine
   engine/sim/kernels.cpp
   engine/sim/neighbours.cpp
   engine/sim/observers.cpp
+  engine/sim/strobe.cpp
   engine/sim/simulation.cpp
   engine/sim/step_runner.cpp
   engine/sim/walls.cpp
@@ -105,6 +106,7 @@ grainflow_layer(grainflow_io io
   engine/io/config.cpp
   engine/io/frame_output.cpp
   engine/io/setup.cpp
+  engine/io/deposit.cpp
   engine/io/text_output.cpp
 )
 target_link_libraries(grainflow_io PUBLIC grainflow_engine PRIVATE grainflow_vtk nlohmann_json::nlohmann_json)

@@ -84,7 +84,8 @@ def parse_sets(items):
             raise ValueError(f"--set '{item}': expected section.key=value[,value...]")
         key, _, value = item.partition("=")
         key = key.strip()
-        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*", key):
+        # section.key, the section possibly dotted (walls.left.friction), as grainflow's --set takes it
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z_][A-Za-z0-9_]*)+", key):
             raise ValueError(f"--set '{item}': expected section.key=value[,value...]")
         if key in seen:
             raise ValueError(f"--set {key} given twice")
@@ -120,8 +121,8 @@ def typed(value):
 
 
 def short_names(keys):
-    """The part after the dot, unless two keys share it (then section_key)."""
-    tails = [k.split(".", 1)[1] for k in keys]
+    """The part after the last dot, unless two keys share it (then section_key)."""
+    tails = [k.rsplit(".", 1)[1] for k in keys]
     return {k: (t if tails.count(t) == 1 else k.replace(".", "_")) for k, t in zip(keys, tails)}
 
 

@@ -344,6 +344,24 @@ int run_checked(const RunRequest& req, std::string& stage) {
 
   stage = "opening the outputs";
   io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count(), run_id);
+  std::unique_ptr<io::StrobeWriter> strobe_out;
+  if (cfg.observe.strobe_phase >= 0 && sim->derived().omega > 0)
+    strobe_out = std::make_unique<io::StrobeWriter>(dir + "/strobe.csv", req.resume, sim->step_count(), run_id);
+  // The settled bed (printed once, as the shaking starts) and the strobe rows.
+  auto observe_strobe = [&] {
+    if (sim->measure_bed_if_due()) {
+      const BedStats& b = sim->bed();
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "grainflow: bed at step %ld (t = %.6g), as the shaking starts: packing fraction %.4f (between 2 d "
+                    "above the floor and 2 d below the surface), coordination %.3f, surface %.2f d, kinetic energy "
+                    "%.3g",
+                    b.step, b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy);
+      out_log.line(buf);
+    }
+    StrobeRow row;
+    if (sim->sample_strobe(row) && strobe_out) strobe_out->write(row);
+  };
   FrameClock frames(cfg.output, sim->box().shaking, sim->time());
   // With VTK on, the first and the last state are always frames, besides the cadence.
   const double keep_frames_to =
@@ -367,12 +385,14 @@ int run_checked(const RunRequest& req, std::string& stage) {
       frame_out = io::make_frame_output(dir, cfg.output, true, sim->time());
     }
     trace.sync();
+    if (strobe_out) strobe_out->sync();
     io::write_checkpoint(dir, *sim, run_id);
     checkpointed_step = sim->step_count();
   };
 
   const long trace_every = cfg.simulation.trace_every;
   if (!req.resume) {
+    observe_strobe();
     trace.write(sim->observe());
     if (frame_out) submit_frame();
   }
@@ -396,6 +416,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
     }
     // After the guards: binning a non-finite position would convert it to int.
     if (sim->convection().nx > 0) sim->sample_convection();
+    observe_strobe();
     if (s % trace_every == 0 || s == target) trace.write(sim->observe());
     if (frame_out && frames.due(s, sim->time())) submit_frame();
     if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
@@ -425,6 +446,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   if (frame_out && exit_code == exit_ok && last_frame_step != sim->step_count()) submit_frame();
   if (frame_out) frame_out->finish();
   trace.sync();
+  if (strobe_out) strobe_out->sync();
   if (exit_code == exit_ok && checkpoints.enabled() && checkpointed_step != sim->step_count()) {
     // The end state too, so that `resume --steps N` continues a finished run where it stopped.
     io::write_checkpoint(dir, *sim, run_id);
@@ -451,6 +473,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   if (exit_code != exit_ok) timing.status = exit_code == exit_runtime ? "failed: " + failure : "interrupted";
   if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *sim);
   if (sim->convection().nx > 0) io::write_convection(dir, *sim);
+  if (sim->strobe_field().nx > 0) io::write_strobe_field(dir, *sim);
   io::write_summary(dir + "/summary.json", *sim, timing);
   if (exit_code == exit_runtime) throw RuntimeGuardError(failure);
   if (exit_code == exit_interrupted) throw Error(exit_interrupted, failure);

@@ -21,9 +21,10 @@ constexpr const char* trash_name = ".grainflow-old";
 
 // What grainflow writes into a run directory.
 bool is_run_file(const std::string& name) {
-  static const char* const files[] = {"summary.json",   "trace.csv",     "final_state.csv", "config.toml",
-                                      "grains.pvd",     "contacts.pvd",  "box.pvd",         "wall_contacts.pvd",
-                                      "convection.csv", "convection.vti"};
+  static const char* const files[] = {"summary.json",    "trace.csv",      "final_state.csv", "config.toml",
+                                      "grains.pvd",      "contacts.pvd",   "box.pvd",         "wall_contacts.pvd",
+                                      "convection.csv",  "convection.vti", "strobe.csv",      "strobe_field.csv",
+                                      "strobe_field.vti"};
   static const char* const folders[] = {"grains", "contacts", "box", "wall_contacts", "failed"};
   for (const char* f : files)
     if (name == f) return true;

@@ -1,9 +1,11 @@
 // Checkpoint format (little-endian, native doubles):
-//   v2: magic "GFCKPT01" | u32 version = 2 | u64 payload bytes | 16-byte run id | u32 dimension
+//   v3: magic "GFCKPT01" | u32 version = 3 | u64 payload bytes | 16-byte run id | u32 dimension
 //       | payload | u64 FNV-1a of run id + dimension + payload
+//   v2: the same without the strobe section of the payload (still read)
 //   v1: magic | u32 version = 1 | u64 payload bytes | payload | u64 FNV-1a of payload (still read)
 // payload: config TOML | dynamic state | particle arrays | pair list (rows, partners, springs)
 //          | wall springs | neighbour reference positions | convection accumulators
+//          | v3: strobe state | strobe field accumulators | positions at the last strobe
 #include "engine/io/checkpoint.hpp"
 
 #include <fcntl.h>
@@ -11,6 +13,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -102,6 +105,12 @@ class In {
   std::size_t at_ = 0;
 };
 
+std::string shortest(double v) {  // round-trip text, as in config messages
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
 // checkpoint-000000001234.gfc (12 digits): the step; -1 for any other name (a user's
 // checkpoint-mybackup.gfc is not one of ours).
 long step_of(const std::string& name) {
@@ -180,6 +189,22 @@ void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::st
   o.vec(f.vx);
   o.vec(f.vy);
   o.vec(f.count);
+  {  // field by field: the structs have padding
+    const StrobeState& ss = sim.strobe_state();
+    const BedStats& b = ss.bed;
+    o.pod<std::int64_t>(ss.next);
+    o.pod<std::int64_t>(ss.first);
+    o.pod<std::uint8_t>(ss.started);
+    o.pod<std::uint8_t>(b.valid ? 1 : 0);
+    o.pod<std::int64_t>(b.step);
+    for (double v : {b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy}) o.pod(v);
+    o.pod<std::uint64_t>(b.contacts);
+  }
+  const auto& sf = sim.strobe_field();
+  o.vec(sf.vx);
+  o.vec(sf.vy);
+  o.vec(sf.count);
+  o.vec(sim.strobe_positions());
 
   std::string& payload = o.data();
   std::string file(checkpoint_magic, sizeof checkpoint_magic);
@@ -232,9 +257,9 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   std::uint64_t len;
   std::memcpy(&ver, file.data() + 8, sizeof ver);
   std::memcpy(&len, file.data() + 12, sizeof len);
-  if (ver != 1 && ver != checkpoint_version)
-    throw CheckpointError(path + ": checkpoint format version " + std::to_string(ver) +
-                          ", this grainflow reads 1 and " + std::to_string(checkpoint_version));
+  if (ver < 1 || ver > checkpoint_version)
+    throw CheckpointError(path + ": checkpoint format version " + std::to_string(ver) + ", this grainflow reads 1 to " +
+                          std::to_string(checkpoint_version));
   const std::size_t head = ver >= 2 ? header_v2 : header_v1;
   if (file.size() < head + sizeof(std::uint64_t)) throw CheckpointError(path + ": truncated checkpoint");
   if (run_id) *run_id = ver >= 2 ? file.substr(header_v1, run_id_length) : "";
@@ -283,6 +308,25 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   r.vec(fvx);
   r.vec(fvy);
   r.vec(fcount);
+  StrobeState strobe;
+  std::vector<double> svx, svy, scount;
+  std::vector<Vec<D>> s_prev;
+  if (ver >= 3) {
+    strobe.next = r.pod<std::int64_t>();
+    strobe.first = r.pod<std::int64_t>();
+    strobe.started = r.pod<std::uint8_t>();
+    BedStats& b = strobe.bed;
+    b.valid = r.pod<std::uint8_t>() != 0;
+    b.step = r.pod<std::int64_t>();
+    for (double* v : {&b.time, &b.packing_fraction, &b.coordination, &b.surface_height, &b.kinetic_energy})
+      *v = r.pod<double>();
+    b.contacts = r.pod<std::uint64_t>();
+    r.vec(svx);
+    r.vec(svy);
+    r.vec(scount);
+    r.vec(s_prev);
+    if (!s_prev.empty() && s_prev.size() != n) throw CheckpointError(path + ": inconsistent strobe positions");
+  }
   if (!r.done()) throw CheckpointError(path + ": unexpected data after the payload");
   if (n == 0 || row[0] != 0 || row[n] != partner.size()) throw CheckpointError(path + ": inconsistent pair list");
   for (std::size_t i = 0; i < n; ++i) {
@@ -325,6 +369,19 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   f.vx = std::move(fvx);
   f.vy = std::move(fvy);
   f.count = std::move(fcount);
+  auto& sf = sim->strobe_field_mut();
+  if (ver >= 3) {
+    // The strobe grid is the convection grid (checked above) when the strobe is on.
+    if (svx.size() != sf.count.size() || svy.size() != sf.count.size() || scount.size() != sf.count.size())
+      throw InputError(cfg.source + ": key 'observe.strobe_phase' = " + shortest(cfg.observe.strobe_phase) +
+                       ": the strobe field cannot be switched on or off on resume (" + path + " holds " +
+                       std::to_string(scount.size()) + " cells)");
+    sf.vx = std::move(svx);
+    sf.vy = std::move(svy);
+    sf.count = std::move(scount);
+    sim->strobe_state() = strobe;
+    sim->strobe_positions() = std::move(s_prev);
+  }
   sim->dynamic_state() = st;
   sim->after_restore();
   return sim;

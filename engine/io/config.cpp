@@ -581,6 +581,9 @@ Config parse_config(const std::string& text, const std::string& source, const st
   ob.convection_phase = r.number("observe", "convection_phase", ob.convection_phase);
   if (r.find("observe", "convection_phase") && !(ob.convection_phase >= 0 && ob.convection_phase < 1))
     r.fail("observe.convection_phase", Check::fmt(ob.convection_phase), "must be in [0, 1)");
+  ob.strobe_phase = r.number("observe", "strobe_phase", ob.strobe_phase);
+  if (r.find("observe", "strobe_phase") && !(ob.strobe_phase >= 0 && ob.strobe_phase < 1))
+    r.fail("observe.strobe_phase", Check::fmt(ob.strobe_phase), "must be in [0, 1)");
 
   r.reject_unknown();
   std::ostringstream os;
@@ -779,6 +782,10 @@ std::string config_to_toml(const Config& c) {
     t.num("convection_phase", ob.convection_phase);
   else
     t.comment("convection_phase unset: every convection_every steps");
+  if (ob.strobe_phase >= 0)
+    t.num("strobe_phase", ob.strobe_phase);
+  else
+    t.comment("strobe_phase unset: no strobe.csv");
   return t.text();
 }
 

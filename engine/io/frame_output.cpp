@@ -41,9 +41,10 @@ std::unique_ptr<FrameOutput> make_frame_output(const std::string& dir, const Out
   return std::make_unique<VtkFrameOutput>(std::move(w));
 }
 
-template <int D>
-void write_convection(const std::string& dir, const SimulationT<D>& sim) {
-  const auto& f = sim.convection();
+namespace {
+
+// name.csv and name.vti of a field on the convection grid.
+void write_field(const std::string& dir, const ConvectionField& f, const std::string& name) {
   const std::size_t cells = f.count.size();
   std::vector<double> vx(cells, 0.0), vy(cells, 0.0);
   std::string csv = "ix,iy,x,y,vx,vy,samples\n";
@@ -59,12 +60,24 @@ void write_convection(const std::string& dir, const SimulationT<D>& sim) {
                                 f.y0 + (iy + 0.5) * f.dy, vx[c], vy[c], f.count[c]);
     csv.append(buf, static_cast<std::size_t>(n));
   }
-  write_file_atomically(dir + "/convection.csv", csv);
+  write_file_atomically(dir + "/" + name + ".csv", csv);
   try {
-    write_velocity_field_vti(dir + "/convection.vti", f.nx, f.ny, f.x0, f.y0, f.dx, f.dy, vx, vy, f.count);
+    write_velocity_field_vti(dir + "/" + name + ".vti", f.nx, f.ny, f.x0, f.y0, f.dx, f.dy, vx, vy, f.count);
   } catch (const std::exception& e) {
     throw IoError(e.what());
   }
+}
+
+}  // namespace
+
+template <int D>
+void write_convection(const std::string& dir, const SimulationT<D>& sim) {
+  write_field(dir, sim.convection(), "convection");
+}
+
+template <int D>
+void write_strobe_field(const std::string& dir, const SimulationT<D>& sim) {
+  write_field(dir, sim.strobe_field(), "strobe_field");
 }
 
 template <int D>
@@ -188,6 +201,8 @@ Frame make_frame(const SimulationT<D>& sim) {
 
 template void write_convection(const std::string&, const SimulationT<2>&);
 template void write_convection(const std::string&, const SimulationT<3>&);
+template void write_strobe_field(const std::string&, const SimulationT<2>&);
+template void write_strobe_field(const std::string&, const SimulationT<3>&);
 template Frame make_frame(const SimulationT<2>&);
 template Frame make_frame(const SimulationT<3>&);
 

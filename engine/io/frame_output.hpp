@@ -27,5 +27,9 @@ Frame make_frame(const SimulationT<D>& sim);
 // Mean grain velocity (box frame) per bin: convection.vti and convection.csv.
 template <int D>
 void write_convection(const std::string& dir, const SimulationT<D>& sim);
+// Mean displacement per shaking period from one strobe to the next, binned where it started
+// (box frame, heights from the floor): strobe_field.vti and strobe_field.csv.
+template <int D>
+void write_strobe_field(const std::string& dir, const SimulationT<D>& sim);
 
 }  // namespace grainflow::io

@@ -17,6 +17,7 @@
 #include "algorithms/detection/detection.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/stop.hpp"
+#include "engine/io/deposit.hpp"
 
 namespace grainflow {
 namespace {
@@ -30,6 +31,51 @@ std::string fmt(double v) {  // shortest round-trip text, as in config messages
   return std::string(buf, r.ptr);
 }
 
+// layout = "poured": the intruder rests at the bottom centre, then every grain is dropped at a
+// random abscissa and comes to rest by steepest descent (engine/io/deposit.hpp). The seed draws
+// each grain's radius and abscissa, so it changes the pour.
+Particles<2> pour_particles(const Config& cfg) {
+  const auto& pc = cfg.particles;
+  std::mt19937_64 rng(pc.seed);
+  const double r_max = pc.radius * (1.0 + pc.polydispersity);
+  const double width = cfg.box.width;
+  if (!(width > 2.0 * r_max))
+    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": narrower than one grain diameter " +
+                     fmt(2.0 * r_max));
+  Deposit pile(width, r_max);
+  double r_intruder = 0.0;
+  if (pc.intruder_factor > 0) {
+    r_intruder = pc.intruder_factor * r_max;
+    if (!(2.0 * r_intruder < width))
+      throw InputError(cfg.source + ": key 'particles.intruder_factor' = " + fmt(pc.intruder_factor) +
+                       ": the intruder (radius " + fmt(r_intruder) +
+                       ") is wider than the box (box.width = " + fmt(width) + ")");
+    pile.place_at(0.5 * width, r_intruder);
+  }
+  Particles<2> p;
+  const bool top = cfg.box.walls[1];
+  for (long i = 0; i < pc.count; ++i) {
+    if ((i & 0xfff) == 0 && stop_requested())
+      throw Error(exit_interrupted, "stopped by a signal during set-up (pouring); nothing was written");
+    const double r = pc.radius * (1.0 + pc.polydispersity * (2.0 * uniform01(rng) - 1.0));
+    const double x = r + (width - 2.0 * r) * uniform01(rng);
+    const DepositDisk d = pile.drop(x, r);
+    if (top && d.y + d.r > cfg.box.height)
+      throw InputError(cfg.source + ": key 'particles.count' = " + std::to_string(pc.count) + ": only " +
+                       std::to_string(i) + " grains fit in the box when poured (box.height = " + fmt(cfg.box.height) +
+                       ", box.top = true)");
+    Vec<2> vel(0, 0);
+    if (pc.velocity_spread > 0)
+      vel = Vec<2>(pc.velocity_spread * (2 * uniform01(rng) - 1), pc.velocity_spread * (2 * uniform01(rng) - 1));
+    p.add(Vec<2>(d.x, d.y), vel, 0.0, r, pc.density, ParticleType::grain);
+  }
+  if (r_intruder > 0) {
+    const DepositDisk& d = pile.disks().front();
+    p.add(Vec<2>(d.x, d.y), Vec<2>(0, 0), 0.0, d.r, pc.density, ParticleType::intruder);
+  }
+  return p;
+}
+
 }  // namespace
 
 Particles<2> make_particles(const Config& cfg) {
@@ -38,6 +84,7 @@ Particles<2> make_particles(const Config& cfg) {
     Particles<2> p = read_particle_csv(pc.file, pc.density);
     return p;
   }
+  if (pc.layout == "poured") return pour_particles(cfg);
   std::mt19937_64 rng(pc.seed);
   const double r_max = pc.radius * (1.0 + pc.polydispersity);
   const double spacing = 2.0 * r_max * (1.0 + pc.gap);

@@ -35,7 +35,7 @@ std::string hex64(unsigned long long v) {
   return buf;
 }
 
-TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
+RowFile::RowFile(const std::string& path, const char* header, bool append, long after_step, const std::string& run_id)
     : path_(path) {
   std::string keep;
   if (append) {
@@ -55,14 +55,39 @@ TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, 
     }
   }
   const std::string text =
-      (run_id.empty() ? std::string() : "# grainflow run_id " + run_id + "\n") + std::string(trace_header) + keep;
+      (run_id.empty() ? std::string() : "# grainflow run_id " + run_id + "\n") + std::string(header) + keep;
   write_file_atomically(path, text);
   fd_ = ::open(path.c_str(), O_WRONLY | O_APPEND);
   if (fd_ < 0) throw IoError("cannot write " + path + ": " + std::strerror(errno));
 }
 
-TraceWriter::~TraceWriter() {
+RowFile::~RowFile() {
   if (fd_ >= 0) ::close(fd_);
+}
+
+void RowFile::append_row(const char* text, std::size_t len) {
+  write_all(fd_, text, len, path_);  // one write: a row is complete or absent
+}
+
+void RowFile::sync() {
+  if (fd_ >= 0) ::fsync(fd_);
+}
+
+TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
+    : RowFile(path, trace_header, append, after_step, run_id) {}
+
+StrobeWriter::StrobeWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
+    : RowFile(
+          path,
+          "step,cycle,time,phase,floor_y,intruder_height,surface_height,intruder_depth,contacts,kinetic_energy_box\n",
+          append, after_step, run_id) {}
+
+void StrobeWriter::write(const StrobeRow& r) {
+  char buf[512];
+  const int n = std::snprintf(buf, sizeof buf, "%ld,%ld,%.10g,%.6f,%.10g,%.10g,%.10g,%.10g,%llu,%.10g\n", r.step,
+                              r.cycle, r.time, r.phase, r.floor_y, r.intruder_height, r.surface_height,
+                              r.intruder_depth, static_cast<unsigned long long>(r.contacts), r.kinetic_energy);
+  append_row(buf, static_cast<std::size_t>(n));
 }
 
 void TraceWriter::write(const Observables& o) {
@@ -84,11 +109,7 @@ void TraceWriter::write(const Observables& o) {
     if (len + 1 >= sizeof buf) throw IoError("trace row too long for " + path_);  // unreachable with %.10g
   }
   buf[len++] = '\n';
-  write_all(fd_, buf, len, path_);  // one write: a row is complete or absent
-}
-
-void TraceWriter::sync() {
-  if (fd_ >= 0) ::fsync(fd_);
+  append_row(buf, len);
 }
 
 // 2D: id,x,y,vx,vy,omega,radius; 3D: id,x,y,z,vx,vy,vz,wx,wy,wz,radius (full precision).
@@ -156,6 +177,17 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   j["kinetic_energy"] = o.kinetic;
   j["shaking"] = {{"amplitude", d.amplitude}, {"omega", d.omega}, {"gamma", d.gamma}, {"period", d.period}, {"g", d.g}};
   if (o.has_intruder) j["intruder_height"] = o.intruder_height;
+  if (const BedStats& b = sim.bed(); b.valid)
+    j["settled_bed"] = {{"step", b.step},
+                        {"time", b.time},
+                        {"packing_fraction", b.packing_fraction},
+                        {"coordination", b.coordination},
+                        {"contacts", b.contacts},
+                        {"surface_height", b.surface_height},
+                        {"kinetic_energy", b.kinetic_energy}};
+  if (c.observe.strobe_phase >= 0 && d.omega > 0)
+    j["strobe"] = {{"phase", c.observe.strobe_phase},
+                   {"cycles", sim.strobe_state().started ? sim.strobe_state().next - sim.strobe_state().first : 0}};
   j["energy"] = {{"wall_work", o.energy.wall_work},
                  {"dissipated_normal", o.energy.normal_damping},
                  {"dissipated_tangential", o.energy.tangential_damping},

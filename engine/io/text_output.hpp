@@ -9,18 +9,34 @@
 
 namespace grainflow::io {
 
-class TraceWriter {
+// A CSV of rows that each start with a step number, appended with one write per row.
+class RowFile {
  public:
   // append: keep existing rows (resume), dropping any after `after_step` and any partial line.
   // run_id (optional) is written as the first line, "# grainflow run_id ID".
-  TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "");
-  ~TraceWriter();
-  void write(const Observables& o);
+  RowFile(const std::string& path, const char* header, bool append, long after_step, const std::string& run_id);
+  ~RowFile();
+  RowFile(const RowFile&) = delete;
+  RowFile& operator=(const RowFile&) = delete;
   void sync();
 
- private:
+ protected:
+  void append_row(const char* text, std::size_t len);
   int fd_ = -1;
   std::string path_;
+};
+
+class TraceWriter : public RowFile {
+ public:
+  TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "");
+  void write(const Observables& o);
+};
+
+// strobe.csv: one row per shaking cycle at observe.strobe_phase (see StrobeRow).
+class StrobeWriter : public RowFile {
+ public:
+  StrobeWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "");
+  void write(const StrobeRow& r);
 };
 
 template <int D>

@@ -44,7 +44,7 @@ struct ParticlesConfig {
   double radius = 1.0;             // mean radius
   double polydispersity = 0.0;     // radii uniform in radius * (1 +- polydispersity)
   double density = 1.0 / pi;       // per area: m = rho pi r^2
-  std::string layout = "lattice";  // lattice | random
+  std::string layout = "lattice";  // lattice | random (jittered lattice) | poured (deposition)
   double gap = 0.05;               // lattice spacing = 2 r_max (1 + gap)
   std::uint64_t seed = 1;
   double velocity_spread = 0.0;  // initial velocity components uniform in +- this
@@ -54,7 +54,7 @@ struct ParticlesConfig {
   // bed presses its bottom row 0.19 r into the floor (measured), so its final_state.csv must load.
   double max_start_overlap = 0.25;
 };
-inline constexpr std::array<const char*, 2> layout_names{"lattice", "random"};
+inline constexpr std::array<const char*, 3> layout_names{"lattice", "random", "poured"};
 
 // The sub-sections of [walls] for one wall each, in WallId order.
 inline constexpr std::array<const char*, 4> wall_section_names{"bottom", "top", "left", "right"};
@@ -121,6 +121,8 @@ struct ObserveConfig {
   int convection_ny = 0;
   long convection_every = 10;    // sample every N steps (after shaking starts)
   double convection_phase = -1;  // >= 0: sample only near this phase (strobe)
+  // >= 0: strobe.csv, one row per cycle at this phase (and strobe_field.csv on the convection grid)
+  double strobe_phase = -1;
 };
 
 struct Config {

@@ -157,6 +157,24 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     field_.count.assign(cells, 0.0);
   }
 
+  if (cfg_.observe.strobe_phase >= 0 && field_.nx > 0) {
+    strobe_field_ = field_;  // the same grid, its own accumulators
+    std::fill(strobe_field_.vx.begin(), strobe_field_.vx.end(), 0.0);
+    std::fill(strobe_field_.vy.begin(), strobe_field_.vy.end(), 0.0);
+    std::fill(strobe_field_.count.begin(), strobe_field_.count.end(), 0.0);
+  }
+  {
+    double sum = 0.0;
+    std::size_t grains = 0;
+    for (std::size_t i = 0; i < n; ++i)
+      if (p_.type[i] == ParticleType::grain) {
+        sum += 2.0 * p_.radius[i];
+        ++grains;
+      }
+    small_diameter_ = grains ? sum / static_cast<double>(grains) : d_.mean_diameter;
+    scratch_.reserve(grains);
+  }
+
   exec_ = make_executor(cfg_.parallel.executor());
   runner_ = make_step_runner([this](Stage s) { run_stage(s); }, *exec_);
   if (cfg_.simulation.detector == DetectorKind::cells) grid_ = std::make_unique<CellGrid<D>>(p_);

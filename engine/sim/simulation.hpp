@@ -84,6 +84,39 @@ struct ConvectionField {
   std::vector<double> vx, vy, count;
 };
 
+// The bed as the shaking starts (the end of the settle stage): see SimulationT::measure_bed.
+struct BedStats {
+  bool valid = false;
+  long step = 0;
+  double time = 0.0;
+  double packing_fraction = 0.0;  // grain area (volume) in the band [2 d, h95 - 2 d] over its area
+  double coordination = 0.0;      // 2 x grain-grain contacts / particles
+  double surface_height = 0.0;    // h95 in small-grain diameters above the floor
+  double kinetic_energy = 0.0;
+  std::uint64_t contacts = 0;
+};
+
+// One row of strobe.csv: the bed once per shaking cycle at observe.strobe_phase.
+struct StrobeRow {
+  long step = 0, cycle = 0;
+  double time = 0.0, phase = 0.0, floor_y = 0.0;
+  double intruder_height = 0.0;  // the intruder's centre above the floor, small-grain diameters
+  double surface_height = 0.0;   // h95: 95 % of the small grains' centres lie below it (same unit)
+  double intruder_depth = 0.0;   // surface_height - intruder_height
+  double kinetic_energy = 0.0;   // in the frame of the box
+  std::uint64_t contacts = 0;
+};
+
+// State of the stroboscopic observer, kept in checkpoints: the index n of the next strobe (at
+// Shaking::cycles(t) = strobe_phase + n), the first one's index, the small grains' positions
+// at the last strobe (box frame: y from the floor) and the displacement field accumulated from
+// one strobe to the next (ConvectionField, binned at the start of each displacement).
+struct StrobeState {
+  long next = 0, first = 0;
+  std::uint8_t started = 0;
+  BedStats bed;
+};
+
 template <int D>
 class SimulationT {
  public:
@@ -132,6 +165,20 @@ class SimulationT {
   void sample_convection();
   const Field& convection() const { return field_; }
   Field& convection_mut() { return field_; }
+  // Stroboscopic observer (strobe.cpp), called after every step (and once at the start): true
+  // when this step is the first at or after observe.strobe_phase in a new cycle; row is then
+  // filled and the displacement field updated. With observe.strobe_phase < 0 or no shaking:
+  // never.
+  bool sample_strobe(StrobeRow& row);
+  // The bed at the first step at or after the shaking start: true once, when measured.
+  bool measure_bed_if_due();
+  const BedStats& bed() const { return strobe_.bed; }
+  const Field& strobe_field() const { return strobe_field_; }
+  Field& strobe_field_mut() { return strobe_field_; }
+  StrobeState& strobe_state() { return strobe_; }
+  const StrobeState& strobe_state() const { return strobe_; }
+  std::vector<V>& strobe_positions() { return strobe_prev_; }
+  const std::vector<V>& strobe_positions() const { return strobe_prev_; }
 
   // Checkpoint access (engine/io/checkpoint).
   DynamicState& dynamic_state() { return st_; }
@@ -198,6 +245,12 @@ class SimulationT {
   std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape
   std::uint64_t guard_escaped_ = ~std::uint64_t{0};  // (particle << 8 | wall) escaped (atomic_ref)
   std::int32_t intruder_ = -1;
+  Field strobe_field_;
+  StrobeState strobe_;
+  std::vector<V> strobe_prev_;           // small grains' positions at the last strobe (box frame)
+  mutable std::vector<double> scratch_;  // heights for the surface quantile (no allocation per cycle)
+  double small_diameter_ = 0.0;          // mean diameter of the small grains
+  double surface_h95() const;            // h95 above the floor (length)
   Field field_;
 };
 

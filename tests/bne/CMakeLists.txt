@@ -14,6 +14,19 @@ add_test(NAME bne_sweep_ci
           $<TARGET_FILE:grainflow> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/sweep_ci)
 set_tests_properties(bne_sweep_ci PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77 TIMEOUT 600)
 
+# tools/bne_ensemble.py and tools/plot_bne.py on synthetic sweeps. They need numpy and matplotlib:
+# Debian's /usr/bin/python3 (as tests/reliability and tests/python use) when it exists, else the
+# Python found; 77 = skipped without numpy (or, for the plots, matplotlib).
+if(EXISTS /usr/bin/python3)
+  set(_bne_numpy_python /usr/bin/python3)
+else()
+  set(_bne_numpy_python ${Python3_EXECUTABLE})
+endif()
+add_test(NAME bne_ensemble
+  COMMAND ${_bne_numpy_python} ${CMAKE_CURRENT_SOURCE_DIR}/test_ensemble.py ${CMAKE_CURRENT_BINARY_DIR}/ensemble)
+set_tests_properties(bne_ensemble PROPERTIES LABELS "unit" SKIP_RETURN_CODE 77 TIMEOUT 300
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")
+
 add_test(NAME bne_physics_long
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_bne_physics.py
           $<TARGET_FILE:grainflow> ${PROJECT_SOURCE_DIR}/samples/brazil_nut.toml

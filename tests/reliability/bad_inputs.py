@@ -90,7 +90,7 @@ def cases():
              toml=BASE.replace("count = 50", "count = 1000").replace("height = 40.0", "height = 40.0\ntop = true")))
     add(Case("B23", 2, r"^grainflow: --set material\.kn=-1: key 'material\.kn' = -1: must be > 0$", args=["--set", "material.kn=-1"]))
     add(Case("B24", 2, r"^grainflow: --set 'material\.kn': expected section\.key=value$", args=["--set", "material.kn"]))
-    add(Case("B25", 2, r"^grainflow: --set particles\.layout=\"x\\ny\": key 'particles\.layout' = \"x\\ny\": must be one of lattice, random$",
+    add(Case("B25", 2, r"^grainflow: --set particles\.layout=\"x\\ny\": key 'particles\.layout' = \"x\\ny\": must be one of lattice, random, poured$",
              args=["--set", 'particles.layout="x\\ny"']))
     add(Case("B26", 2, r"^grainflow: \S+/missing\.toml: cannot open config file$", extra="missing-config"))
     add(Case("B27", 2, r"^grainflow: unknown option '--frobnicate' \(see grainflow run --help\)$", args=["--frobnicate"]))

@@ -27,7 +27,7 @@ def main():
 
     mnt = os.path.join(a.work, "small_disk")
     os.makedirs(mnt)
-    m = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=300k", "tmpfs", mnt], capture_output=True, text=True)
+    m = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=420k", "tmpfs", mnt], capture_output=True, text=True)
     if m.returncode != 0:
         print("disk_full: skipped, cannot mount a tmpfs: " + (m.stderr.strip() or "mount failed"))
         sys.exit(gftest.SKIP)

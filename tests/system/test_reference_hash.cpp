@@ -1,6 +1,8 @@
 // The reference hashes of the sample (README "Reproducibility"): any change of a bit of the
 // physics shows here and must say why in its commit. Recorded after the lever-arm and
-// Verlet-wall-velocity fixes of issue 16 (before them: a910e3d1fe60e5a3 and de580e94fe8fef0d).
+// Verlet-wall-velocity fixes of issue 16 (before them: a910e3d1fe60e5a3 and de580e94fe8fef0d),
+// then again when the sample changed from a square lattice to a poured bed (issue 15; from the
+// fixes to the pour: e31798b299fcb0a9 and 6c3ec636e390d789).
 #include <catch2/catch.hpp>
 
 #include <cstdio>
@@ -24,7 +26,7 @@ std::string hash_of(const std::vector<std::string>& overrides) {
 }  // namespace
 
 TEST_CASE("the sample's reference hashes", "[reference][unit]") {
-  CHECK(hash_of({"output.vtk=false"}) == "e31798b299fcb0a9");
+  CHECK(hash_of({"output.vtk=false"}) == "9e956ea79938b66f");
   CHECK(hash_of({"output.vtk=false", "simulation.integrator=\"gear\"", "simulation.dt_fraction=0.005"}) ==
-        "6c3ec636e390d789");
+        "ad416be50543db74");
 }
