@@ -11,10 +11,18 @@ namespace {
 constexpr double half_pi = 1.57079632679489661923;
 constexpr int max_moves = 4096;  // falls and rolls of one disk (a few are usual)
 
+// Whether two frictionless contacts with normals along (ax, ay) and (bx, by) (from each support
+// to the disk's centre) can carry its weight: (0, 1) = a n_a + b n_b with a, b >= 0.
+bool holds(double ax, double ay, double bx, double by) {
+  const double det = ax * by - ay * bx;  // Cramer's rule for a ax + b bx = 0, a ay + b by = 1
+  if (det == 0.0) return false;
+  const double a = -bx / det, b = ax / det;
+  return a >= 0.0 && b >= 0.0;
+}
+
 }  // namespace
 
-Deposit::Deposit(double width, double r_max)
-    : width_(width), r_max_(r_max), col_w_(std::max(2.0 * r_max, 1e-300)) {
+Deposit::Deposit(double width, double r_max) : width_(width), r_max_(r_max), col_w_(std::max(2.0 * r_max, 1e-300)) {
   const double n = std::ceil(width / col_w_);
   columns_.resize(static_cast<std::size_t>(std::clamp(n, 1.0, 1e7)));
 }
@@ -127,7 +135,7 @@ DepositDisk Deposit::drop(double x_in, double r) {
       break;
     }
     const DepositDisk& k = disks_[hit.disk];
-    if (x > std::min(j.x, k.x) && x < std::max(j.x, k.x)) {  // cradled between two disks
+    if (holds(x - j.x, y - j.y, x - k.x, y - k.y)) {  // cradled by the two disks
       s = Support{-1, 0};
       break;
     }

@@ -3,7 +3,8 @@
 // Bolsterli, Nature 239, 504 (1972); the 2D form as in Jullien & Meakin, Europhys. Lett. 4,
 // 1385 (1987)). Each disk is dropped at its x, falls until it touches the floor or a disk
 // already placed, then rolls down over that disk until a second contact (disk, wall or floor)
-// holds it: between two disk supports, against a wall, or on the floor. Disks that are placed
+// holds it: two disks whose contact normals can carry its weight without friction, a disk and
+// a wall, or the floor. Disks that are placed
 // never overlap; the run's settle stage then lets the pile build its contact forces.
 #pragma once
 

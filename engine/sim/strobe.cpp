@@ -125,7 +125,8 @@ bool SimulationT<D>::sample_strobe(StrobeRow& row) {
       const int cx = static_cast<int>(std::floor(from[0] / f.dx));
       const int cy = static_cast<int>(std::floor(from[1] / f.dy));
       if (cx >= 0 && cy >= 0 && cx < f.nx && cy < f.ny) {
-        const std::size_t c = static_cast<std::size_t>(cy) * static_cast<std::size_t>(f.nx) + static_cast<std::size_t>(cx);
+        const std::size_t c =
+            static_cast<std::size_t>(cy) * static_cast<std::size_t>(f.nx) + static_cast<std::size_t>(cx);
         f.vx[c] += (now[0] - from[0]) / d_.period;
         f.vy[c] += (now[1] - from[1]) / d_.period;
         f.count[c] += 1.0;

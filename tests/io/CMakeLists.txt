@@ -1,5 +1,5 @@
-# io: the configuration reader and writer.
-add_executable(test_io test_config.cpp test_csv.cpp test_frame.cpp)
+# io: the configuration reader and writer, the particle files, frames, the poured start.
+add_executable(test_io test_config.cpp test_csv.cpp test_frame.cpp test_pour.cpp)
 target_link_libraries(test_io PRIVATE grainflow_testkit)
 add_test(NAME io COMMAND test_io)
 set_tests_properties(io PROPERTIES LABELS "unit;tsan")

@@ -185,6 +185,14 @@ def cases():
              toml=BASE + "[walls.botom]\nfriction = 0.0\n"))
     add(Case("B87", 2, r"^grainflow: \S+/bad\.toml: key 'walls\.bottom\.friction' = -1: must be >= 0$",
              toml=BASE + "[walls.bottom]\nfriction = -1.0\n"))
+    add(Case("B88", 2, r"^grainflow: \S+/bad\.toml: key 'observe\.strobe_phase' = 1\.5: must be in \[0, 1\)$",
+             toml=BASE + "[observe]\nstrobe_phase = 1.5\n"))
+    add(Case("B89", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.count' = 50: only \d+ grains fit in the box when poured "
+             r"\(box\.height = 8, box\.top = true\)$",
+             toml=BASE.replace("height = 40.0", "height = 8.0\ntop = true").replace("count = 50", "count = 50\nlayout = \"poured\"")))
+    add(Case("B90", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.intruder_factor' = 10: the intruder \(radius 10\) is wider "
+             r"than the box \(box\.width = 20\)$",
+             toml=BASE.replace("count = 50", "count = 50\nlayout = \"poured\"\nintruder_factor = 10.0")))
     return c
 
 
