@@ -15,6 +15,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <sstream>
 
@@ -211,21 +212,64 @@ class GfSimulation {
   void advance(long steps) {
     if (failed_) throw std::runtime_error("this simulation stopped at a run-time guard: " + failure_);
     std::string guard;
+    int code = exit_ok;
     {
       py::gil_scoped_release release;
       for (long s = 0; s < steps; ++s) {
         sim_->step();
-        guard = sim_->check_guards();
-        if (!guard.empty()) break;
+        if (session_) {
+          code = session_->after_step();  // guards, trace, frames, checkpoints, as the CLI
+          if (code != exit_ok) {
+            guard = session_->failure();
+            break;
+          }
+        } else {
+          guard = sim_->check_guards();
+          if (!guard.empty()) break;
+        }
       }
     }
     if (!guard.empty()) {
       failed_ = true;
       failure_ = guard;
+      if (session_) {
+        auto session = std::move(session_);
+        py::gil_scoped_release release;
+        session->finish(code == exit_ok ? exit_runtime : code);  // throws, with the failure state written
+      }
       throw RuntimeGuardError(guard);
     }
   }
+
+ public:
+  // Outputs as the CLI writes them, into dir, from the current state on (see RunSession).
+  void open_output(const std::string& dir, bool overwrite, bool quiet) {
+    if (session_)
+      throw InputError("this simulation already writes its outputs to " + out_dir_ + " (close_output() first)");
+    RunRequest req;
+    req.config = sim_->config();
+    req.out_dir = dir;
+    req.overwrite = overwrite;
+    req.quiet = quiet;
+    session_ = std::make_unique<RunSession>(req, *sim_);
+    out_dir_ = dir;
+  }
+  // Writes final_state.csv and summary.json (and the end checkpoint, the last frame); returns
+  // the summary's path, or None when no output was open.
+  py::object close_output() {
+    if (!session_) return py::none();
+    auto session = std::move(session_);
+    {
+      py::gil_scoped_release release;
+      session->finish(exit_ok);
+    }
+    return py::str(out_dir_ + "/summary.json");
+  }
+
+ private:
   std::unique_ptr<Simulation> sim_;
+  std::unique_ptr<RunSession> session_;  // after sim_: destroyed before it
+  std::string out_dir_;
   bool failed_ = false;
   std::string failure_;
 };
@@ -248,6 +292,47 @@ py::array view(std::vector<T>& v, std::size_t components, py::handle owner, bool
   return a;
 }
 
+// A run's CSV output (trace.csv, strobe.csv, final_state.csv, ...) as {column: float64 array}:
+// '#' lines skipped, a torn last row (a killed run) dropped.
+py::dict read_columns(const std::string& path_in) {
+  namespace fs = std::filesystem;
+  std::string path = path_in;
+  if (fs::is_directory(path)) path = (fs::path(path) / "trace.csv").string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open");
+  std::string line;
+  std::vector<std::string> names;
+  std::vector<std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string cell;
+    while (std::getline(ss, cell, ',')) cells.push_back(cell);
+    if (names.empty()) {
+      names = cells;
+      cols.resize(names.size());
+      continue;
+    }
+    if (cells.size() != names.size()) break;  // a torn last row
+    std::vector<double> row(cells.size());
+    bool ok = true;
+    for (std::size_t k = 0; k < cells.size() && ok; ++k) {
+      char* end = nullptr;
+      row[k] = std::strtod(cells[k].c_str(), &end);
+      ok = end != cells[k].c_str();
+    }
+    if (!ok || in.eof()) break;  // no newline after it: torn
+    for (std::size_t k = 0; k < row.size(); ++k) cols[k].push_back(row[k]);
+  }
+  if (names.empty()) throw IoError(path + ": no header");
+  py::dict d;
+  for (std::size_t k = 0; k < names.size(); ++k)
+    d[py::str(names[k])] = py::array_t<double>(static_cast<py::ssize_t>(cols[k].size()), cols[k].data());
+  return d;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(grainflow, m) {
@@ -265,6 +350,21 @@ PYBIND11_MODULE(grainflow, m) {
     }
   });
 
+  m.def("read_trace", &read_columns, py::arg("path"),
+        "A run's trace.csv (give the run directory or a CSV path: strobe.csv, final_state.csv, ...) as a dict "
+        "of NumPy arrays, one per column");
+  m.def(
+      "read_summary",
+      [](const std::string& dir) {
+        namespace fs = std::filesystem;
+        const std::string path = fs::is_directory(dir) ? (fs::path(dir) / "summary.json").string() : dir;
+        std::ifstream in(path);
+        if (!in) throw IoError(path + ": cannot open");
+        std::stringstream ss;
+        ss << in.rdbuf();
+        return py::module_::import("json").attr("loads")(ss.str());
+      },
+      py::arg("dir"), "A run's summary.json as a dict");
   m.def(
       "run",
       [](const GfConfig& cfg, const std::string& out, bool overwrite, bool quiet) {
@@ -310,6 +410,18 @@ PYBIND11_MODULE(grainflow, m) {
            py::arg("config"), py::arg("positions"), py::arg("radii"), py::arg("velocities") = py::none())
       .def_static("resume", &GfSimulation::resume, py::arg("dir"), "The newest valid checkpoint of a run directory")
       .def("checkpoint", &GfSimulation::checkpoint, py::arg("dir"), "Write a checkpoint into dir")
+      .def("open_output", &GfSimulation::open_output, py::arg("dir"), py::arg("overwrite") = false,
+           py::arg("quiet") = true,
+           "Write the CLI's outputs into dir from now on: config.toml, trace.csv (this state is its first row), "
+           "strobe.csv, VTK frames and checkpoints at the configured cadences; close_output() writes "
+           "final_state.csv and summary.json. Refuses a directory holding another run unless overwrite")
+      .def("close_output", &GfSimulation::close_output, "Finish the outputs; returns the summary.json path")
+      .def("__enter__", [](py::object self) { return self; })
+      .def("__exit__",
+           [](GfSimulation& s, py::object type, py::object, py::object) {
+             if (type.is_none()) s.close_output();
+             return false;
+           })
       .def("step", &GfSimulation::step, "One step (GIL released)")
       .def(
           "run",

@@ -258,22 +258,27 @@ void check_cadences(const Simulation& sim) {
         "for a checkpoint every step use output.checkpoint_every = 1");
 }
 
-int run_checked(const RunRequest& req, std::string& stage) {
-  Log log(req.quiet || req.config.simulation.quiet);
-  const std::string& dir = req.out_dir;
+// Sets up the simulation of a request (new, or resumed from DIR's newest valid checkpoint)
+// without touching the directory except for its lock.
+struct Prepared {
   std::unique_ptr<RunDirectory> rd;
   std::unique_ptr<Simulation> sim;
   std::string run_id, resumed_from;
+};
+
+Prepared prepare(const RunRequest& req, std::string& stage, Log& log) {
+  Prepared pr;
+  const std::string& dir = req.out_dir;
   // 1. Everything that can be wrong with the input is found before the directory is touched.
   if (req.resume) {
     if (!fs::is_directory(dir)) throw CheckpointError(dir + ": no such run directory (nothing to resume)");
     stage = "locking the run directory";
-    rd = std::make_unique<RunDirectory>(dir);
+    pr.rd = std::make_unique<RunDirectory>(dir);
     stage = "reading the checkpoint";
     Resumed r = load_for_resume(dir, req, log);
-    sim = std::move(r.sim);
-    run_id = r.run_id.empty() || r.run_id.find('-') != std::string::npos ? new_run_id() : r.run_id;
-    resumed_from = r.path;
+    pr.sim = std::move(r.sim);
+    pr.run_id = r.run_id.empty() || r.run_id.find('-') != std::string::npos ? new_run_id() : r.run_id;
+    pr.resumed_from = r.path;
     const std::string trace_id = trace_run_id(dir + "/trace.csv");
     if (!trace_id.empty() && !r.run_id.empty() && trace_id != r.run_id)
       throw InputError(dir + "/trace.csv belongs to run " + trace_id + ", the checkpoint " + r.path + " to run " +
@@ -289,25 +294,82 @@ int run_checked(const RunRequest& req, std::string& stage) {
     Particles<2> particles = make_particles(req.config);
     validate_particles(particles, req.config);
     stage = "setting up the simulation";
-    sim = std::make_unique<Simulation>(req.config, std::move(particles));
+    pr.sim = std::make_unique<Simulation>(req.config, std::move(particles));
   }
   if (g_stop_signal)  // a signal during set-up: stop before anything is written
     throw Error(exit_interrupted,
                 std::string("stopped by signal ") + signal_name(g_stop_signal) + " during set-up; nothing was written");
-  check_cadences(*sim);
-  const Config& cfg = sim->config();
-  const bool quiet = req.quiet || cfg.simulation.quiet;
-  Log out_log(quiet);
-  long target = cfg.simulation.steps;
-  if (req.resume && req.extra_steps >= 0) target = sim->step_count() + req.extra_steps;
-  if (req.resume && sim->step_count() >= target) {
-    // Nothing to run: leave the directory as it is (rewriting the summary from a restored state
-    // would lose the contact counts of the last step).
-    out_log.line("grainflow: " + dir + " is at step " + std::to_string(sim->step_count()) + " (target " +
-                 std::to_string(target) + "): nothing to run; to go on: grainflow resume " + dir + " --steps N");
-    return exit_ok;
-  }
+  check_cadences(*pr.sim);
+  return pr;
+}
 
+}  // namespace
+
+// What a run writes besides stepping (see run.hpp).
+struct RunSession::Impl {
+  Impl(const RunRequest& rq, Simulation& s, std::unique_ptr<RunDirectory> d, std::string id, std::string from)
+      : req(rq),
+        sim(s),
+        rd(std::move(d)),
+        run_id(std::move(id)),
+        resumed_from(std::move(from)),
+        dir(rq.out_dir),
+        out_log(rq.quiet || s.config().simulation.quiet),
+        frames(s.config().output, s.box().shaking, s.time()),
+        checkpoints(s.config().output, s.time()) {}
+
+  const RunRequest req;
+  Simulation& sim;
+  std::unique_ptr<RunDirectory> rd;
+  std::string run_id, resumed_from;
+  std::string dir;
+  Log out_log;
+  FrameClock frames;
+  CheckpointClock checkpoints;
+  std::unique_ptr<io::TraceWriter> trace;
+  std::unique_ptr<io::StrobeWriter> strobe_out;
+  std::unique_ptr<io::FrameOutput> frame_out;
+  long last_frame_step = -1, checkpointed_step = -1, first_step = 0, target = -1;
+  std::chrono::steady_clock::time_point t_start, t_last_progress;
+  std::string failure;
+  bool finished = false;
+
+  void open(std::string& stage);
+  void submit_frame() {
+    frame_out->submit(io::make_frame(sim));
+    last_frame_step = sim.step_count();
+  }
+  // A checkpoint is taken only when every frame before it is on disk, so a run killed after it
+  // resumes with a complete series: wait for the frame writer, then start a new one.
+  void checkpoint() {
+    if (frame_out) {
+      frame_out->finish();
+      frame_out = io::make_frame_output(dir, sim.config().output, true, sim.time());
+    }
+    trace->sync();
+    if (strobe_out) strobe_out->sync();
+    io::write_checkpoint(dir, sim, run_id);
+    checkpointed_step = sim.step_count();
+  }
+  // The settled bed (printed once, as the shaking starts) and the strobe rows.
+  void observe_strobe() {
+    if (sim.measure_bed_if_due()) {
+      const BedStats& b = sim.bed();
+      char buf[320];
+      std::snprintf(buf, sizeof buf,
+                    "grainflow: bed at step %ld (t = %.6g), as the shaking starts: packing fraction %.4f (between 2 d "
+                    "above the floor and 2 d below the surface), coordination %.3f, surface %.2f d, kinetic energy "
+                    "%.3g",
+                    b.step, b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy);
+      out_log.line(buf);
+    }
+    StrobeRow row;
+    if (sim.sample_strobe(row) && strobe_out) strobe_out->write(row);
+  }
+};
+
+void RunSession::Impl::open(std::string& stage) {
+  const Config& cfg = sim.config();
   // 2. The directory: ours alone (lock), holding no other run's files.
   if (!rd) {
     stage = "locking the run directory";
@@ -328,13 +390,14 @@ int run_checked(const RunRequest& req, std::string& stage) {
   }
   rd->clean_stray();
   std::ostringstream start;
-  start << sim->describe() << ", memory~"
-        << mib(bytes_fixed + bytes_per_grain * static_cast<double>(sim->particles().size())) << ", run " << run_id;
+  start << sim.describe() << ", memory~"
+        << mib(bytes_fixed + bytes_per_grain * static_cast<double>(sim.particles().size())) << ", run " << run_id;
   out_log.line(start.str());
   if (req.resume) {
     std::ostringstream os;
     os << "grainflow: resuming " << dir << " from " << fs::path(resumed_from).filename().string() << " at step "
-       << sim->step_count() << " (t = " << sim->time() << "), to step " << target;
+       << sim.step_count() << " (t = " << sim.time() << ")";
+    if (target >= 0) os << ", to step " << target;
     out_log.line(os.str());
   } else {
     write_file_atomically(dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " + run_id +
@@ -343,117 +406,103 @@ int run_checked(const RunRequest& req, std::string& stage) {
   }
 
   stage = "opening the outputs";
-  io::TraceWriter trace(dir + "/trace.csv", req.resume, sim->step_count(), run_id);
-  std::unique_ptr<io::StrobeWriter> strobe_out;
-  if (cfg.observe.strobe_phase >= 0 && sim->derived().omega > 0)
-    strobe_out = std::make_unique<io::StrobeWriter>(dir + "/strobe.csv", req.resume, sim->step_count(), run_id);
-  // The settled bed (printed once, as the shaking starts) and the strobe rows.
-  auto observe_strobe = [&] {
-    if (sim->measure_bed_if_due()) {
-      const BedStats& b = sim->bed();
-      char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "grainflow: bed at step %ld (t = %.6g), as the shaking starts: packing fraction %.4f (between 2 d "
-                    "above the floor and 2 d below the surface), coordination %.3f, surface %.2f d, kinetic energy "
-                    "%.3g",
-                    b.step, b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy);
-      out_log.line(buf);
-    }
-    StrobeRow row;
-    if (sim->sample_strobe(row) && strobe_out) strobe_out->write(row);
-  };
-  FrameClock frames(cfg.output, sim->box().shaking, sim->time());
+  trace = std::make_unique<io::TraceWriter>(dir + "/trace.csv", req.resume, sim.step_count(), run_id);
+  if (cfg.observe.strobe_phase >= 0 && sim.derived().omega > 0)
+    strobe_out = std::make_unique<io::StrobeWriter>(dir + "/strobe.csv", req.resume, sim.step_count(), run_id);
   // With VTK on, the first and the last state are always frames, besides the cadence.
   const double keep_frames_to =
-      req.resume && !cadence_frame_at(cfg.output, sim->box().shaking, sim->step_count(), sim->derived().dt)
-          ? sim->time() - 0.5 * sim->derived().dt
-          : sim->time();
-  auto frame_out = cfg.output.vtk ? io::make_frame_output(dir, cfg.output, req.resume, keep_frames_to) : nullptr;
-  long last_frame_step = req.resume ? sim->step_count() : -1;
-  auto submit_frame = [&] {
-    frame_out->submit(io::make_frame(*sim));
-    last_frame_step = sim->step_count();
-  };
-  CheckpointClock checkpoints(cfg.output, sim->time());
-
-  // A checkpoint is taken only when every frame before it is on disk, so a run killed after it
-  // resumes with a complete series: wait for the frame writer, then start a new one.
-  long checkpointed_step = req.resume ? sim->step_count() : -1;
-  auto checkpoint = [&] {
-    if (frame_out) {
-      frame_out->finish();
-      frame_out = io::make_frame_output(dir, cfg.output, true, sim->time());
-    }
-    trace.sync();
-    if (strobe_out) strobe_out->sync();
-    io::write_checkpoint(dir, *sim, run_id);
-    checkpointed_step = sim->step_count();
-  };
-
-  const long trace_every = cfg.simulation.trace_every;
+      req.resume && !cadence_frame_at(cfg.output, sim.box().shaking, sim.step_count(), sim.derived().dt)
+          ? sim.time() - 0.5 * sim.derived().dt
+          : sim.time();
+  frame_out = cfg.output.vtk ? io::make_frame_output(dir, cfg.output, req.resume, keep_frames_to) : nullptr;
+  last_frame_step = req.resume ? sim.step_count() : -1;
+  checkpointed_step = req.resume ? sim.step_count() : -1;
   if (!req.resume) {
     observe_strobe();
-    trace.write(sim->observe());
+    trace->write(sim.observe());
     if (frame_out) submit_frame();
   }
-
   stage = "stepping";
-  io::RunTiming timing;
-  timing.run_id = run_id;
-  const auto t_start = std::chrono::steady_clock::now();
-  auto t_last_progress = t_start;
-  const long first_step = sim->step_count();
-  int exit_code = exit_ok;
-  std::string failure;
-  while (sim->step_count() < target) {
-    sim->step();
-    const long s = sim->step_count();
-    std::string guard = sim->check_guards();
-    if (!guard.empty()) {
-      failure = guard;
-      exit_code = exit_runtime;
-      break;
-    }
-    // After the guards: binning a non-finite position would convert it to int.
-    if (sim->convection().nx > 0) sim->sample_convection();
-    observe_strobe();
-    if (s % trace_every == 0 || s == target) trace.write(sim->observe());
-    if (frame_out && frames.due(s, sim->time())) submit_frame();
-    if (checkpoints.enabled() && checkpoints.due(s, sim->time())) checkpoint();
-    if (g_stop_signal) {
-      failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);
-      exit_code = exit_interrupted;
-      break;
-    }
-    if (out_log.on() && (s & 63) == 0) {
-      const auto now = std::chrono::steady_clock::now();
-      if (now - t_last_progress > std::chrono::seconds(5)) {
-        t_last_progress = now;
-        const double el = std::chrono::duration<double>(now - t_start).count();
-        const double done = static_cast<double>(s - first_step);
-        const double rate = done / el;
-        char buf[256];
-        std::snprintf(buf, sizeof buf, "step %ld/%ld (%.0f%%), %.3g particle-steps/s, %.0f s left", s, target,
-                      100.0 * static_cast<double>(s) / static_cast<double>(target),
-                      rate * static_cast<double>(sim->particles().size()), static_cast<double>(target - s) / rate);
-        out_log.line(buf);
-      }
+  t_start = t_last_progress = std::chrono::steady_clock::now();
+  first_step = sim.step_count();
+}
+
+RunSession::RunSession(const RunRequest& req, Simulation& sim, long target)
+    : RunSession(req, sim, target, nullptr, "", "") {}
+
+RunSession::RunSession(const RunRequest& req, Simulation& sim, long target, std::unique_ptr<RunDirectory> rd,
+                       std::string run_id, std::string resumed_from)
+    : impl_(std::make_unique<Impl>(req, sim, std::move(rd), std::move(run_id), std::move(resumed_from))) {
+  impl_->target = target;
+  std::string stage;
+  impl_->open(stage);
+}
+
+RunSession::~RunSession() = default;
+
+const std::string& RunSession::run_id() const { return impl_->run_id; }
+const std::string& RunSession::failure() const { return impl_->failure; }
+
+int RunSession::after_step() {
+  Impl& m = *impl_;
+  Simulation& sim = m.sim;
+  const Config& cfg = sim.config();
+  const long s = sim.step_count();
+  std::string guard = sim.check_guards();
+  if (!guard.empty()) {
+    m.failure = guard;
+    return exit_runtime;
+  }
+  // After the guards: binning a non-finite position would convert it to int.
+  if (sim.convection().nx > 0) sim.sample_convection();
+  m.observe_strobe();
+  if (s % cfg.simulation.trace_every == 0 || s == m.target) m.trace->write(sim.observe());
+  if (m.frame_out && m.frames.due(s, sim.time())) m.submit_frame();
+  if (m.checkpoints.enabled() && m.checkpoints.due(s, sim.time())) m.checkpoint();
+  if (g_stop_signal) {
+    m.failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);
+    return exit_interrupted;
+  }
+  if (m.out_log.on() && m.target > 0 && (s & 63) == 0) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - m.t_last_progress > std::chrono::seconds(5)) {
+      m.t_last_progress = now;
+      const double el = std::chrono::duration<double>(now - m.t_start).count();
+      const double done = static_cast<double>(s - m.first_step);
+      const double rate = done / el;
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "step %ld/%ld (%.0f%%), %.3g particle-steps/s, %.0f s left", s, m.target,
+                    100.0 * static_cast<double>(s) / static_cast<double>(m.target),
+                    rate * static_cast<double>(sim.particles().size()), static_cast<double>(m.target - s) / rate);
+      m.out_log.line(buf);
     }
   }
-  stage = "writing the results";
-  timing.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
-  timing.steps_run = sim->step_count() - first_step;
-  if (frame_out && exit_code == exit_ok && last_frame_step != sim->step_count()) submit_frame();
-  if (frame_out) frame_out->finish();
-  trace.sync();
-  if (strobe_out) strobe_out->sync();
-  if (exit_code == exit_ok && checkpoints.enabled() && checkpointed_step != sim->step_count()) {
+  return exit_ok;
+}
+
+int RunSession::finish(int exit_code) {
+  Impl& m = *impl_;
+  if (m.finished) return exit_code;
+  m.finished = true;
+  Simulation& sim = m.sim;
+  const Config& cfg = sim.config();
+  const std::string& dir = m.dir;
+  io::RunTiming timing;
+  timing.run_id = m.run_id;
+  timing.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - m.t_start).count();
+  timing.steps_run = sim.step_count() - m.first_step;
+  std::string failure = m.failure;
+  if (m.frame_out && exit_code == exit_ok && m.last_frame_step != sim.step_count()) m.submit_frame();
+  if (m.frame_out) m.frame_out->finish();
+  m.trace->sync();
+  if (m.strobe_out) m.strobe_out->sync();
+  if (exit_code == exit_ok && m.checkpoints.enabled() && m.checkpointed_step != sim.step_count()) {
     // The end state too, so that `resume --steps N` continues a finished run where it stopped.
-    io::write_checkpoint(dir, *sim, run_id);
+    io::write_checkpoint(dir, sim, m.run_id);
   } else if (exit_code == exit_interrupted) {
     // After a signal: a checkpoint to continue from.
     try {
-      if (checkpointed_step != sim->step_count()) io::write_checkpoint(dir, *sim, run_id);
+      if (m.checkpointed_step != sim.step_count()) io::write_checkpoint(dir, sim, m.run_id);
       failure += "; a checkpoint was written, continue with: grainflow resume " + dir;
     } catch (const std::exception& e) {
       failure += "; could not write a checkpoint: " + std::string(e.what());
@@ -464,21 +513,51 @@ int run_checked(const RunRequest& req, std::string& stage) {
     try {
       std::error_code ec;
       fs::create_directories(failed_dir, ec);
-      io::write_checkpoint(failed_dir, *sim, run_id);
+      io::write_checkpoint(failed_dir, sim, m.run_id);
       failure += "; last state in " + io::list_checkpoints(failed_dir).front();
     } catch (const std::exception& e) {
       failure += "; could not write the last state: " + std::string(e.what());
     }
   }
   if (exit_code != exit_ok) timing.status = exit_code == exit_runtime ? "failed: " + failure : "interrupted";
-  if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *sim);
-  if (sim->convection().nx > 0) io::write_convection(dir, *sim);
-  if (sim->strobe_field().nx > 0) io::write_strobe_field(dir, *sim);
-  io::write_summary(dir + "/summary.json", *sim, timing);
+  if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", sim);
+  if (sim.convection().nx > 0) io::write_convection(dir, sim);
+  if (sim.strobe_field().nx > 0) io::write_strobe_field(dir, sim);
+  io::write_summary(dir + "/summary.json", sim, timing);
   if (exit_code == exit_runtime) throw RuntimeGuardError(failure);
   if (exit_code == exit_interrupted) throw Error(exit_interrupted, failure);
-  out_log.line("grainflow: done, state_hash " + io::hex64(sim->state_hash()) + ", summary in " + dir + "/summary.json");
+  m.out_log.line("grainflow: done, state_hash " + io::hex64(sim.state_hash()) + ", summary in " + dir +
+                 "/summary.json");
   return exit_ok;
+}
+
+namespace {
+
+int run_checked(const RunRequest& req, std::string& stage) {
+  Log log(req.quiet || req.config.simulation.quiet);
+  Prepared pr = prepare(req, stage, log);
+  Simulation& sim = *pr.sim;
+  long target = sim.config().simulation.steps;
+  if (req.resume && req.extra_steps >= 0) target = sim.step_count() + req.extra_steps;
+  if (req.resume && sim.step_count() >= target) {
+    // Nothing to run: leave the directory as it is (rewriting the summary from a restored state
+    // would lose the contact counts of the last step).
+    Log(req.quiet || sim.config().simulation.quiet)
+        .line("grainflow: " + req.out_dir + " is at step " + std::to_string(sim.step_count()) + " (target " +
+              std::to_string(target) + "): nothing to run; to go on: grainflow resume " + req.out_dir + " --steps N");
+    return exit_ok;
+  }
+  stage = "opening the run directory and its outputs";
+  RunSession session(req, sim, target, std::move(pr.rd), pr.run_id, pr.resumed_from);
+  stage = "stepping";
+  int exit_code = exit_ok;
+  while (sim.step_count() < target) {
+    sim.step();
+    exit_code = session.after_step();
+    if (exit_code != exit_ok) break;
+  }
+  stage = "writing the results";
+  return session.finish(exit_code);
 }
 
 }  // namespace

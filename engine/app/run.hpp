@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,5 +27,38 @@ struct RunRequest {
 
 // Returns the process exit code; input and I/O errors are thrown as grainflow::Error.
 int run(const RunRequest& req);
+
+class RunDirectory;
+template <int D>
+class SimulationT;
+
+// What a run writes besides stepping, for a simulation stepped by its owner: `run` drives one
+// for the command line, the Python module one for a steered Simulation (Simulation.output).
+// The constructor does what `grainflow run` does before its first step: locks req.out_dir
+// (another run's files there need req.overwrite), writes config.toml, opens trace.csv (and
+// strobe.csv, VTK series) and records the current state as their first row and frame.
+// after_step() after every step: run-time guards, observers, trace rows, frames, checkpoints,
+// stop signals, progress (with a target); exit_ok, or exit_runtime / exit_interrupted with
+// failure(). finish(code) writes the last frame, the end (or failure) checkpoint,
+// final_state.csv and summary.json, and throws for a failed or interrupted run as `run` does.
+// A session destroyed without finish() leaves a run that `grainflow resume` can continue from
+// its last checkpoint.
+class RunSession {
+ public:
+  RunSession(const RunRequest& req, SimulationT<2>& sim, long target = -1);
+  RunSession(const RunRequest& req, SimulationT<2>& sim, long target, std::unique_ptr<RunDirectory> rd,
+             std::string run_id, std::string resumed_from);
+  ~RunSession();
+  RunSession(const RunSession&) = delete;
+  RunSession& operator=(const RunSession&) = delete;
+  int after_step();
+  int finish(int exit_code);
+  const std::string& run_id() const;
+  const std::string& failure() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace grainflow

@@ -32,3 +32,8 @@ add_test(NAME bne_physics_long
           $<TARGET_FILE:grainflow> ${PROJECT_SOURCE_DIR}/samples/brazil_nut.toml
           ${CMAKE_CURRENT_BINARY_DIR}/physics_long)
 set_tests_properties(bne_physics_long PROPERTIES LABELS "long" TIMEOUT 1800 PROCESSORS 2)
+
+# tools/bne_claims.py: the paper's four claims decided on hand-made aggregates (stdlib).
+add_test(NAME bne_claims COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_claims.py
+                                 ${CMAKE_CURRENT_BINARY_DIR}/claims)
+set_tests_properties(bne_claims PROPERTIES LABELS "unit" TIMEOUT 120 ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1")

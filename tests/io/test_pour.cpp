@@ -109,8 +109,8 @@ TEST_CASE("poured layout: the seed changes the pour, the same seed repeats it", 
 
 TEST_CASE("settled bed: packing fraction against a quadrature of the disks in the band", "[pour][unit]") {
   // Measured at step 0 (no settle stage, strobe on): the band is [2 d, h95 - 2 d] above the floor.
-  const Config c = testkit::config(poured_box, {"observe.strobe_phase=0.0", "shaking.gamma=1.2",
-                                                "shaking.period=10.0", "particles.intruder_factor=0"});
+  const Config c = testkit::config(poured_box, {"observe.strobe_phase=0.0", "shaking.gamma=1.2", "shaking.period=10.0",
+                                                "particles.intruder_factor=0"});
   auto sim = testkit::simulation(c);
   REQUIRE(sim->measure_bed_if_due());
   const BedStats& b = sim->bed();
@@ -148,9 +148,8 @@ TEST_CASE("settled bed: packing fraction against a quadrature of the disks in th
 }
 
 TEST_CASE("strobe rows: one per cycle, the first step at or after the phase", "[pour][unit]") {
-  const Config c = testkit::config(poured_box, {"observe.strobe_phase=0.25", "shaking.gamma=1.2",
-                                                "shaking.period=2.0", "shaking.start_steps=50",
-                                                "shaking.start_phase=0.75"});
+  const Config c = testkit::config(poured_box, {"observe.strobe_phase=0.25", "shaking.gamma=1.2", "shaking.period=2.0",
+                                                "shaking.start_steps=50", "shaking.start_phase=0.75"});
   auto sim = testkit::simulation(c);
   const double dt = sim->derived().dt, period = sim->derived().period;
   const double dphase = dt / period;

@@ -4,7 +4,9 @@
 - the same state_hash from Python as from the CLI, on every backend;
 - the state arrays are views of the engine's memory (no copy) and outlive nothing they need;
 - writing a velocity changes the trajectory as the physics says: a free grain moves v dt per step;
-- callback cadence; checkpoint and resume give the uninterrupted run's hash; bad input raises."""
+- callback cadence; checkpoint and resume give the uninterrupted run's hash; bad input raises;
+- a steered simulation's outputs (open_output/close_output) equal the CLI's for the same steps;
+  a guard failure keeps the failing state; read_trace / read_summary."""
 import json
 import os
 import subprocess
@@ -141,3 +143,86 @@ def test_run_and_resume_write_the_clis_files(tmp_path):
     assert json.load(open(tmp_path / "py" / "summary.json"))["steps"] == 500
     with pytest.raises(grainflow.ConfigError, match="holds the files of another run"):
         grainflow.run(cfg, str(tmp_path / "py"))
+
+
+def test_a_steered_simulation_writes_the_clis_outputs(tmp_path):
+    """open_output / close_output around a Python loop of run() and step() calls writes what the CLI
+    writes for the same steps: the same trace rows and strobe rows, frames at the same steps, the
+    same checkpoints, final state and state_hash."""
+    over = ["output.checkpoint_every=200", "output.every=100", "simulation.trace_every=50",
+            "particles.count=300", "box.width=30.0", "shaking.start_steps=100", "shaking.period=0",
+            "shaking.period_steps=150"]
+    cfg = grainflow.Config.from_toml(SAMPLE, over)
+    sim = grainflow.Simulation(cfg)
+    with sim:
+        sim.open_output(str(tmp_path / "py"))
+        seen = []
+        sim.run(300, every=100, callback=lambda s: seen.append(s.step_count))
+        for _ in range(100):
+            sim.step()
+    assert seen == [100, 200, 300]
+    out = tmp_path / "cli"
+    cmd = [CLI, "run", SAMPLE, "--out", str(out), "--steps", "400", "--quiet"]
+    for o in over:
+        cmd += ["--set", o]
+    subprocess.run(cmd, check=True)
+    s_py = json.load(open(tmp_path / "py" / "summary.json"))
+    s_cli = json.load(open(out / "summary.json"))
+    assert s_py["state_hash"] == s_cli["state_hash"] == sim.state_hash()
+    assert s_py["steps"] == 400 and s_py["status"] == "ok"
+
+    def rows(path):  # without the run id line, which names each run
+        return [line for line in open(path) if not line.startswith("#")]
+
+    for name in ("trace.csv", "strobe.csv"):
+        assert rows(tmp_path / "py" / name) == rows(out / name), name
+    for name in ("final_state.csv", "strobe_field.csv", "checkpoint-000000000400.gfc", "checkpoint-000000000200.gfc"):
+        assert (tmp_path / "py" / name).exists(), name
+    assert open(tmp_path / "py" / "final_state.csv").read() == open(out / "final_state.csv").read()
+    frames = lambda d: sorted(p.name for p in (d / "grains").iterdir())  # noqa: E731
+    assert frames(tmp_path / "py") == frames(out)
+    # The directory is the CLI's: resume continues it, and another run is refused.
+    subprocess.run([CLI, "resume", str(tmp_path / "py"), "--steps", "50", "--quiet"], check=True)
+    assert json.load(open(tmp_path / "py" / "summary.json"))["steps"] == 450
+    sim2 = grainflow.Simulation(cfg)
+    with pytest.raises(grainflow.ConfigError, match="holds the files of another run"):
+        sim2.open_output(str(tmp_path / "py"))
+
+
+def test_a_guard_failure_while_writing_outputs_keeps_the_failing_state(tmp_path):
+    """A steered run whose grains blow up raises, writes summary.json with status failed and the
+    failing state under failed/, and the object says it stopped."""
+    cfg = grainflow.Config.from_dict({"simulation": {"steps": 100, "integrator": "verlet", "max_overlap": 0.5},
+                                      "particles": {"count": 2}, "box": {"width": 20.0, "height": 40.0},
+                                      "output": {"vtk": False}})
+    sim = grainflow.Simulation(cfg)
+    sim.open_output(str(tmp_path / "run"))
+    sim.velocities[0, :] = [0.0, -1e6]  # straight through the floor
+    with pytest.raises(grainflow.Error):
+        sim.run(10)
+    s = json.load(open(tmp_path / "run" / "summary.json"))
+    assert s["status"].startswith("failed")
+    assert any((tmp_path / "run" / "failed").iterdir())
+    with pytest.raises(RuntimeError, match="stopped at a run-time guard"):
+        sim.step()
+
+
+def test_trace_and_summary_as_python_objects(tmp_path):
+    """read_trace gives every column as an array (one row per trace_every steps, '#' skipped);
+    read_summary the JSON; strobe.csv reads the same way."""
+    cfg = grainflow.Config.from_toml(SAMPLE, ["particles.count=300", "box.width=30.0", "output.vtk=false",
+                                              "simulation.trace_every=50", "shaking.start_steps=100",
+                                              "shaking.period=0", "shaking.period_steps=150"])
+    sim = grainflow.Simulation(cfg)
+    with sim:
+        sim.open_output(str(tmp_path / "r"))
+        sim.run(400)
+    t = grainflow.read_trace(str(tmp_path / "r"))
+    assert list(t["step"]) == list(range(0, 401, 50))
+    assert t["kinetic_energy"].dtype == np.float64 and t["intruder_height"].shape == (9,)
+    s = grainflow.read_summary(str(tmp_path / "r"))
+    assert s["state_hash"] == sim.state_hash() and s["steps"] == 400
+    st = grainflow.read_trace(str(tmp_path / "r" / "strobe.csv"))
+    assert list(st["cycle"]) == list(range(len(st["cycle"]))) and len(st["cycle"]) >= 2
+    with pytest.raises(grainflow.Error, match="cannot open"):
+        grainflow.read_trace(str(tmp_path / "missing.csv"))
