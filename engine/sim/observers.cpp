@@ -57,20 +57,42 @@ void SimulationT<D>::accumulate_budget() {
     return s;
   };
   double pn = 0, pt = 0, es = 0, pw = 0;
-  for (std::size_t i = 0; i < p_.size(); ++i)
-    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
-      const std::uint32_t j = partner[k];
-      const double* n = bn + D * k;
-      double spin[RD], dv[D], vr[D];
-      // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
-      const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
-      for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
-      for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
-      rel_velocity(n, dv, spin, vr);
-      pn += bdn[k] * (-dot(vr, n)) * dt;
-      const double t = -dot(bft + D * k, vr) * dt - bds[k];
-      (active[k] && sliding[k] ? es : pt) += t;
-    }
+  // The pair terms in parallel, over fixed chunks of budget_chunk particles whose sums are
+  // added in chunk order: the same bits on every backend and thread count. (A serial loop
+  // here was a fifth of the shaken sample's instructions, and all of it on one thread.)
+  const std::size_t np = p_.size();
+  const std::size_t chunks = (np + budget_chunk - 1) / budget_chunk;
+  double* __restrict partial = budget_partial_.data();
+  exec_->execute([&] {
+    exec_->for_blocks(chunks, 1, site_reduce, [&](std::size_t cb, std::size_t ce) {
+      for (std::size_t ch = cb; ch < ce; ++ch) {
+        double cn = 0, ct = 0, cs = 0;
+        const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
+        for (std::size_t i = ch * budget_chunk; i < i1; ++i)
+          for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+            const std::uint32_t j = partner[k];
+            const double* n = bn + D * k;
+            double spin[RD], dv[D], vr[D];
+            // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
+            const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
+            for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
+            for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
+            rel_velocity(n, dv, spin, vr);
+            cn += bdn[k] * (-dot(vr, n)) * dt;
+            const double t = -dot(bft + D * k, vr) * dt - bds[k];
+            (active[k] && sliding[k] ? cs : ct) += t;
+          }
+        partial[3 * ch] = cn;
+        partial[3 * ch + 1] = ct;
+        partial[3 * ch + 2] = cs;
+      }
+    });
+  });
+  for (std::size_t ch = 0; ch < chunks; ++ch) {
+    pn += partial[3 * ch];
+    pt += partial[3 * ch + 1];
+    es += partial[3 * ch + 2];
+  }
   // Wall terms: only candidates can have any (the others' terms are zero, update_wall_list).
   const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
   for (std::size_t c = 0; c < count; ++c) {

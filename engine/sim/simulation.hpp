@@ -245,6 +245,8 @@ class SimulationT {
   std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape
   std::uint64_t guard_escaped_ = ~std::uint64_t{0};  // (particle << 8 | wall) escaped (atomic_ref)
   std::int32_t intruder_ = -1;
+  std::vector<double> budget_partial_;  // accumulate_budget: 3 sums per chunk of particles
+  static constexpr std::size_t budget_chunk = 256;
   Field strobe_field_;
   StrobeState strobe_;
   std::vector<V> strobe_prev_;           // small grains' positions at the last strobe (box frame)
