@@ -17,10 +17,12 @@ errors (sqrt(SE_1^2 + SE_2^2)):
       minus the height at cycle 0) is below 1 d and the mean rise + 2 SE is below 1 d.
   (b) the intruder rises for Gamma > 1 with both wall types: at every Gamma > 1 and for both
       wall types the mean rise - 2 SE is above 1 d. Reported per Gamma; "holds" only if all do.
-  (c) with frictional walls it rises faster: per Gamma > 1, the frictional rise time (cycles to
-      half its rise) is clearly shorter than the frictionless one; when no frictionless seed
-      rose (no rise time) and at least half of the frictional seeds did, it counts as faster.
-      Per Gamma: holds / does not hold (clearly the other way) / not resolved (within 2 SE).
+  (c) with frictional walls it rises faster: per Gamma > 1, the frictional ascent speed is
+      clearly higher. The speed of a run is half its rise over its rise time (the mean speed
+      over the first half of the rise, d per cycle; the rise time alone would compare different
+      distances: a bed that rises 47 d takes longer to its half-way mark than one that rises
+      9 d); a seed that did not rise (no rise time) counts as speed 0. Per Gamma: holds / does
+      not hold (clearly the other way) / not resolved (within 2 SE).
   (d) it reaches a higher stationary position with frictional walls: per Gamma > 1, the final
       height (mean over the last 20 % of the cycles, every seed, stopped or not; the number of
       seeds whose rise had stopped is shown) is clearly higher with frictional walls.
@@ -121,20 +123,34 @@ def claim_b(w):
     return {"verdict": overall(per), "rows": rows}
 
 
+def speed(g):
+    """Mean and SE over the seeds of rise / (2 rise_time), 0 for a seed without a rise time."""
+    v = []
+    for r in g.get("per_run", []):
+        rt, rise = num(r.get("rise_time")), num(r.get("rise"))
+        v.append(rise / (2.0 * rt) if rt and rise is not None and rt > 0 else 0.0)
+    n = len(v)
+    if n == 0:
+        return {"mean": None, "se": None, "n": 0, "rose": 0}
+    m = sum(v) / n
+    se = math.sqrt(sum((x - m) ** 2 for x in v) / (n - 1)) / math.sqrt(n) if n > 1 else None
+    return {"mean": m, "se": se, "n": n, "rose": sum(1 for x in v if x > 0)}
+
+
 def claim_c(w):
     rows, per = [], []
     for gam in gammas_above_one(w):
-        f, s = w["frictional"][gam]["rise_time"], w["frictionless"][gam]["rise_time"]
-        fk, sk, n = f.get("k", 0), s.get("k", 0), f.get("of", 0)
-        if fk == 0 or num(f.get("mean")) is None:
-            v = "does not hold" if sk else "not resolved"
-        elif sk == 0:
-            v = "holds" if fk >= max(1, n / 2) else "not resolved"
+        f, s = speed(w["frictional"][gam]), speed(w["frictionless"][gam])
+        if f["mean"] is None or s["mean"] is None:
+            v = "not resolved"
         else:
-            d = s["mean"] - f["mean"]
-            c = 2 * combined(f.get("se"), s.get("se"))
+            d = f["mean"] - s["mean"]
+            c = 2 * combined(f["se"], s["se"])
             v = "holds" if d > c else ("does not hold" if -d > c else "not resolved")
-        rows.append({"gamma": gam, "frictional": f, "frictionless": s, "verdict": v})
+        rows.append({"gamma": gam, "frictional": f, "frictionless": s,
+                     "rise_time": {"frictional": w["frictional"][gam]["rise_time"],
+                                   "frictionless": w["frictionless"][gam]["rise_time"]},
+                     "verdict": v})
         per.append((gam, v))
     return {"verdict": overall(per), "rows": rows}
 
@@ -172,10 +188,11 @@ def to_markdown(results):
                     f"{x['walls']}: {fmt(x['rise'])} (largest seed {x['max_seed_rise']:.2f}, "
                     f"{x['n']} seeds, {x['cycles']} strobed cycles)" if "rise" in x else f"{x['walls']}: no data"
                     for x in r["a"]["rows"]), "",
-                "| Γ | (b) rise, frictional (d) | (b) rise, frictionless (d) | (c) rise time, frictional "
-                "(cycles, k of n) | (c) rise time, frictionless | (d) final height, frictional (d, stopped) | "
+                "| Γ | (b) rise, frictional (d) | (b) rise, frictionless (d) | (c) ascent speed, frictional "
+                "(d/cycle) | (c) ascent speed, frictionless | rise time, frictional (cycles, k of n) | "
+                "rise time, frictionless | (d) final height, frictional (d, stopped) | "
                 "(d) final height, frictionless | b | c | d |",
-                "|---:|---:|---:|---:|---:|---:|---:|---|---|---|"]
+                "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|"]
         for b, c, d in zip(r["b"]["rows"], r["c"]["rows"], r["d"]["rows"]):
             def rt(x):
                 return f"{fmt(x, 1)} ({x.get('k', 0)} of {x.get('of', 0)})"
@@ -183,7 +200,9 @@ def to_markdown(results):
             def fh(x):
                 return f"{fmt(x)} ({x['stopped']} of {x['n']})"
             out.append(f"| {b['gamma']:g} | {fmt(b['frictional'])} | {fmt(b['frictionless'])} | "
-                       f"{rt(c['frictional'])} | {rt(c['frictionless'])} | {fh(d['frictional'])} | "
+                       f"{fmt(c['frictional'], 3)} | {fmt(c['frictionless'], 3)} | "
+                       f"{rt(c['rise_time']['frictional'])} | {rt(c['rise_time']['frictionless'])} | "
+                       f"{fh(d['frictional'])} | "
                        f"{fh(d['frictionless'])} | {b['verdict']} | {c['verdict']} | {d['verdict']} |")
     return "\n".join(out) + "\n"
 

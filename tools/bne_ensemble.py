@@ -297,7 +297,7 @@ def parse_spec(spec):
     return d, label, walls
 
 
-def load_sweep(sweep_dir, label=None, walls=None, allow_partial=False):
+def load_sweep(sweep_dir, label=None, walls=None, allow_partial=False, field="strobe_field"):
     """Read a sweep directory: {"dir", "label", "walls", "runs": [run], "excluded": [...]}; each run
     holds its manifest entry, summary, strobe series, field (or None), diameter and intruder."""
     manifest = read_json(os.path.join(sweep_dir, "manifest.json"))
@@ -319,7 +319,7 @@ def load_sweep(sweep_dir, label=None, walls=None, allow_partial=False):
         if len(series["cycle"]) == 0:
             excluded.append({"name": name, "status": status, "reason": "no strobe rows"})
             continue
-        field_path = os.path.join(d, "strobe_field.csv")
+        field_path = os.path.join(d, field + ".csv")  # strobe_field.csv or convection.csv (same columns)
         fs = read_final_state(os.path.join(d, "final_state.csv"))
         summary = read_json(os.path.join(d, "summary.json")) or {}
         runs.append({
@@ -373,7 +373,7 @@ def combine_fields(fields):
     for f in fields[1:]:
         if (f["nx"], f["ny"]) != (f0["nx"], f0["ny"]) or not (np.allclose(f["x"], f0["x"]) and
                                                               np.allclose(f["y"], f0["y"])):
-            raise ValueError("strobe_field.csv grids differ between the seeds of a group")
+            raise ValueError("the field grids differ between the seeds of a group")
     s = sum(f["samples"] for f in fields)
     out = {"nx": f0["nx"], "ny": f0["ny"], "x": f0["x"].copy(), "y": f0["y"].copy(), "samples": s}
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -512,9 +512,16 @@ def aggregate_sweep(sweep):
             "runs_used": len(sweep["runs"]), "excluded": sweep["excluded"], "groups": groups}
 
 
-def aggregate(specs, allow_partial=False):
-    """[(dir, label, walls)] -> [aggregate_sweep(...)]."""
-    return [aggregate_sweep(load_sweep(d, label, walls, allow_partial)) for d, label, walls in specs]
+FIELDS = ("strobe_field", "convection")
+
+
+def aggregate(specs, allow_partial=False, field="strobe_field"):
+    """[(dir, label, walls)] -> [aggregate_sweep(...)]; field: which of the runs' fields
+    (strobe_field.csv: displacement from one strobe to the next; convection.csv: the mean
+    velocity over every sampled step, all phases)."""
+    if field not in FIELDS:
+        raise ValueError(f"field '{field}': one of {', '.join(FIELDS)}")
+    return [aggregate_sweep(load_sweep(d, label, walls, allow_partial, field)) for d, label, walls in specs]
 
 
 # -- output ---------------------------------------------------------------------------------------
@@ -589,10 +596,12 @@ def main(argv=None):
     ap.add_argument("--markdown", help="write the tables to this file")
     ap.add_argument("--allow-partial", action="store_true",
                     help="also use runs that are not ok but have a strobe.csv")
+    ap.add_argument("--field", default="strobe_field", choices=FIELDS,
+                    help="the convection field to combine: strobe_field.csv (default) or convection.csv")
     args = ap.parse_args(argv)
     try:
         specs = [parse_spec(s) for s in args.sweeps]
-        results = aggregate(specs, args.allow_partial)
+        results = aggregate(specs, args.allow_partial, args.field)
     except (ValueError, OSError) as e:
         print(f"bne_ensemble: {e}", file=sys.stderr)
         return 2

@@ -16,17 +16,26 @@ sweep directory, frictional walls first. OUTDIR gets:
   fig5.png        174 mm wide: ensemble-mean intruder height above the floor (d) against
                   shaking cycles, one line per Gamma, band = ±1 standard error over the seeds.
   fig5_depth.png  the same for the intruder's depth below the surface (d).
-  rise.png        rise time (cycles) and stationary height (d) against Gamma, one series per
-                  sweep directory, error bars = ±1 SE (markers and line styles differ, so the
-                  series stay apart in greyscale).
-  convection.png  the seed-combined strobe_field.csv for a few Gammas (--gammas, default 1.0,
+  rise.png        rise time (cycles) and final height (mean over the last 20 % of the cycles,
+                  d) against Gamma, one series per sweep directory, error bars = ±1 SE; a star
+                  marks a point where most seeds were still rising (markers and line styles
+                  differ, so the series stay apart in greyscale).
+  convection.png  the seed-combined field (--field) for a few Gammas (--gammas, default 1.0,
                   1.2, 1.5 where present), one row per sweep directory: arrows = mean grain
                   displacement per cycle, coloured by speed on ONE colour scale for all panels
                   (d / cycle; length / time if the period is unknown), arrows averaged
                   (sample-weighted) over blocks of bins so they are at least --arrow-mm apart;
                   grey = where the bed is (grain samples, darker = more; blocks with fewer
                   than --min-fraction of a panel's largest count have no arrow); circle = the
-                  intruder at its ensemble-mean final position.
+                  intruder at its ensemble-mean final position. --field chooses the field: the
+                  runs' convection.csv (default: the mean grain velocity in the box frame over
+                  every sampled step, all phases: the net transport per cycle) or
+                  strobe_field.csv (each grain's displacement from one strobe to the next;
+                  where the bed is still airborne at the strobe in some cycles, as the soft
+                  sample is at Gamma >= 1.2, the bins inside the landed bed collect the rise
+                  into flight and those above it the fall back, so the field is biased up
+                  inside the bed; --min-fraction defaults to 0.5 for it, masking the bins
+                  visited only in flight).
   ensemble.md     the tables of tools/bne_ensemble.py; ensemble.json everything it computes.
 
 Text is 9 pt or more at the printed size; the Gamma colours are the Okabe-Ito colour-blind-
@@ -149,17 +158,26 @@ def plot_rise(plt, results, path, title, dpi):
         off = (i - (len(results) - 1) / 2) * 0.012 * span  # keep the error bars apart
         gs = [g for g in v["groups"] if isinstance(g["gamma"], (int, float))]
         x = np.array([g["gamma"] for g in gs], dtype=float) + off
-        for ax, key in ((ax_t, "rise_time"), (ax_h, "stationary_height")):
-            y = np.array([g[key]["mean"] for g in gs], dtype=float)
-            e = np.array([g[key]["se"] for g in gs], dtype=float)
-            e = np.where(np.isfinite(e), e, 0.0)
-            with warnings.catch_warnings():  # NaN (no seed stopped / rose): a gap in the line, not a warning
-                warnings.simplefilter("ignore", UserWarning)
-                ax.errorbar(x, y, yerr=e, color=col, marker=marker, ms=5, mfc=col if filled else "white", mec=col,
-                            mew=1.2, ls=ls, lw=1.1, capsize=2.5, elinewidth=0.9,
-                            label=panel_title(v, results).replace("\n", " "))
+        y = np.array([g["rise_time"]["mean"] for g in gs], dtype=float)
+        e = np.array([g["rise_time"]["se"] for g in gs], dtype=float)
+        e = np.where(np.isfinite(e), e, 0.0)
+        with warnings.catch_warnings():  # NaN (no seed rose): a gap in the line, not a warning
+            warnings.simplefilter("ignore", UserWarning)
+            ax_t.errorbar(x, y, yerr=e, color=col, marker=marker, ms=5, mfc=col if filled else "white", mec=col,
+                          mew=1.2, ls=ls, lw=1.1, capsize=2.5, elinewidth=0.9,
+                          label=panel_title(v, results).replace("\n", " "))
+        # (b): the final height (window mean) of every seed; a star over the points where fewer
+        # than half of the seeds had stopped rising (the value is then a lower bound).
+        hs = [[r["h_s"] for r in g["per_run"] if r.get("h_s") is not None] for g in gs]
+        y = np.array([np.mean(h) if h else np.nan for h in hs], dtype=float)
+        e = np.array([np.std(h, ddof=1) / np.sqrt(len(h)) if len(h) > 1 else 0.0 for h in hs], dtype=float)
+        ax_h.errorbar(x, y, yerr=e, color=col, marker=marker, ms=5, mfc=col if filled else "white", mec=col,
+                      mew=1.2, ls=ls, lw=1.1, capsize=2.5, elinewidth=0.9)
+        rising = np.array([sum(1 for r in g["per_run"] if r.get("stopped")) < len(g["per_run"]) / 2 for g in gs])
+        if rising.any():
+            ax_h.plot(x[rising], y[rising] + e[rising] + 2.5, ls="none", marker="*", ms=6, color=col)
     ax_t.set_ylabel("rise time (cycles)")
-    ax_h.set_ylabel("stationary intruder height\nabove floor (d)")
+    ax_h.set_ylabel("final intruder height\nabove floor (d)")
     for ax, letter in ((ax_t, "a"), (ax_h, "b")):
         ax.set_xlabel("Γ")
         ax.grid(alpha=0.25, lw=0.5)
@@ -168,10 +186,10 @@ def plot_rise(plt, results, path, title, dpi):
             ax.set_xticks(all_g)
             ax.set_xticklabels([ens.fmt_gamma(g) for g in all_g], rotation=0)
     ax_t.set_ylim(bottom=0)
-    h, lab = ax_h.get_legend_handles_labels()
+    h, lab = ax_t.get_legend_handles_labels()
     fig.legend(h, lab, loc="lower center", ncol=len(lab), frameon=False, bbox_to_anchor=(0.5, 0.0),
-               title="mean ± 1 SE over seeds; rise time: seeds that rose ≥ 1 d,\n"
-                     "stationary height: seeds that stopped")
+               title="mean ± 1 SE over seeds; (a) seeds that rose ≥ 1 d; (b) mean over the last 20 % of the\n"
+                     "cycles, every seed (* = most seeds still rising: a lower bound of the stationary height)")
     if title:
         fig.suptitle(title)
     fig.tight_layout(rect=(0, 0.2, 1, 1))
@@ -349,11 +367,18 @@ def main(argv=None):
     ap.add_argument("--title", help="a title over each figure (default none)")
     ap.add_argument("--gammas", default="1.0,1.2,1.5", help="Gammas of convection.png (default 1.0,1.2,1.5)")
     ap.add_argument("--dpi", type=int, default=300)
-    ap.add_argument("--min-fraction", type=float, default=0.05,
-                    help="no arrow where a block has fewer samples than this fraction of the panel's largest count")
+    ap.add_argument("--min-fraction", type=float, default=None,
+                    help="no arrow where a block has fewer samples than this fraction of the panel's largest count "
+                         "(default 0.1 for convection, 0.5 for strobe_field)")
     ap.add_argument("--arrow-mm", type=float, default=4.0, help="least spacing of the arrows at print size (mm)")
     ap.add_argument("--allow-partial", action="store_true", help="also use runs that are not ok but have a strobe.csv")
+    ap.add_argument("--field", default="convection", choices=ens.FIELDS,
+                    help="the field of convection.png: convection (convection.csv, the runs' mean velocity over "
+                         "every sampled step, default) or strobe_field (strobe_field.csv, displacement between "
+                         "strobes: biased where the bed is airborne at the strobe in some cycles)")
     args = ap.parse_args(argv)
+    if args.min_fraction is None:
+        args.min_fraction = 0.5 if args.field == "strobe_field" else 0.1
     if bool(args.study_dir) == bool(args.variant):
         ap.error("give either STUDY_DIR or --variant DIR:LABEL:WALLS ...")
     try:
@@ -371,7 +396,7 @@ def main(argv=None):
         out = args.out or (os.path.join(args.study_dir, "figures") if args.study_dir else None)
         if not out:
             raise ValueError("--out is required with --variant")
-        results = ordered(ens.aggregate(specs, args.allow_partial))
+        results = ordered(ens.aggregate(specs, args.allow_partial, args.field))
     except (ValueError, OSError) as e:
         print(f"plot_bne: {e}", file=sys.stderr)
         return 2

@@ -104,8 +104,9 @@ def write_sweep(out, runs, fixed=None):
         with open(os.path.join(d, "sweep_params.json"), "w") as f:
             json.dump({"config": "/nonexistent/brazil_nut.toml", "config_sha256": "0" * 64, "overrides": overrides}, f)
         write_strobe(os.path.join(d, "strobe.csv"), r["heights"], r["surfaces"], r.get("torn", False))
-        if r.get("field"):
+        if r.get("field"):  # the same grid and columns in both fields of a run
             write_field(os.path.join(d, "strobe_field.csv"), *r["field"])
+            write_field(os.path.join(d, "convection.csv"), *r["field"])
         if r.get("final_state"):
             with open(os.path.join(d, "final_state.csv"), "w") as f:
                 f.write("id,x,y,vx,vy,radius\n")
@@ -223,11 +224,12 @@ with open(os.path.join(out, "strobe.csv"), "w") as f:
     for c in range(cycles + 1):
         h = 2 + rate * c
         f.write(f"{{c}},{{8000 + 2500 * c}},{{c * 16.68}},0.25,0,{{h}},30,{{30 - h}},4000,0.1\n")
-with open(os.path.join(out, "strobe_field.csv"), "w") as f:
-    f.write("ix,iy,x,y,vx,vy,samples\n")
-    for iy in range(6):
-        for ix in range(4):
-            f.write(f"{{ix}},{{iy}},{{10 + 20 * ix}},{{12.5 + 25 * iy}},0,{{-0.01 if ix in (0, 3) else 0.01}},{{100 if iy < 3 else 0}}\n")
+for name in ("strobe_field.csv", "convection.csv"):
+    with open(os.path.join(out, name), "w") as f:
+        f.write("ix,iy,x,y,vx,vy,samples\n")
+        for iy in range(6):
+            for ix in range(4):
+                f.write(f"{{ix}},{{iy}},{{10 + 20 * ix}},{{12.5 + 25 * iy}},0,{{-0.01 if ix in (0, 3) else 0.01}},{{100 if iy < 3 else 0}}\n")
 json.dump({{"status": "ok", "grainflow_version": "0.0.0-fake", "steps": steps, "dt": 0.00667, "state_hash": "f" * 16,
            "intruder_height": 2 + rate * cycles, "shaking": {{"gamma": gamma, "period": 16.68}},
            "settled_bed": {{"step": 8000, "time": 53.4, "packing_fraction": 0.8, "coordination": 3.5,

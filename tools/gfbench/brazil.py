@@ -1,5 +1,5 @@
 """The `brazil` subcommand: the Brazil-nut sample's rate with and without its intruder, from the
-lattice as shipped and from the jittered lattice; written to brazil.csv and brazil.md."""
+poured bed as shipped and from the jittered lattice; written to brazil.csv and brazil.md."""
 
 import os
 
@@ -8,11 +8,10 @@ from .grainflow_jobs import Job, measure
 
 
 def cmd_brazil(ctx, steps=None):
-    """The sample as shipped vs the same with intruder_factor = 0, and both again from the jittered
-    lattice (particles.layout = "random"). As shipped the grains start on an exact square lattice:
-    without the intruder the columns stay stacked (about 1 contact per grain), with it the bed
-    collapses around the intruder into a dense packing (about 2 per grain), so the literal pair
-    compares different packings; the jittered pair settles both into the same kind of packing."""
+    """The sample as shipped (a poured bed) vs the same with intruder_factor = 0, and both again
+    from the jittered lattice (particles.layout = "random"). (Before the sample was poured it
+    started on an exact square lattice, whose columns stayed stacked without the intruder: the
+    literal pair then compared different packings; both pairs now settle into dense packings.)"""
     a = ctx.args
     steps = steps or a.brazil_steps
     sample = os.path.join(SRC, "samples", "brazil_nut.toml")
@@ -32,7 +31,7 @@ def cmd_brazil(ctx, steps=None):
     for label, _ in cases:
         s = sums[label]
         if s:
-            rows.append({"case": label, "layout": "random (jittered)" if "jittered" in label else "lattice (as shipped)",
+            rows.append({"case": label, "layout": "random (jittered)" if "jittered" in label else "poured (as shipped)",
                          "particles": s["particles"], "steps": steps, "integrator": s["integrator"],
                          "wall_s": round(s["wall"], 5), "wall_min_s": round(s["wall_min"], 5), "wall_max_s": round(s["wall_max"], 5),
                          "particle_steps_per_s": round(s["pps"]), "steps_per_s": round(steps / s["wall"], 2),
@@ -53,15 +52,14 @@ def cmd_brazil(ctx, steps=None):
             fmt(float(r["particle_steps_per_s"])), r["mean_contacts"], r["rebuilds"],
             ("%.1f %%" % (100 * r["rate_loss"])) if r["rate_loss"] != "" else ""))
     md.append("")
-    md.append("As shipped the grains start on an exact square lattice: without the intruder the columns stay stacked "
-              "(about one contact per grain), with it the bed collapses around the intruder into a dense packing (about "
-              "two per grain, twice the force work), so the literal pair compares two different packings. From the "
-              "jittered lattice both settle into the same kind of packing, and the difference is the intruder's cost.")
+    md.append("As shipped the grains start from a poured bed (with and without the intruder a dense random packing); "
+              "from the jittered lattice both settle into dense packings too, so in both pairs the difference is the "
+              "intruder's cost.")
     md.append("")
     write_md(os.path.join(ctx.out, "brazil.md"), md)
     for k, v in losses.items():
         print("brazil nut (%s): %s particle-steps/s with the intruder, %s without: rate loss %.1f %%" % (
-            "lattice as shipped" if k == "intruder" else "jittered lattice", fmt(sums[k]["pps"]),
+            "poured as shipped" if k == "intruder" else "jittered lattice", fmt(sums[k]["pps"]),
             fmt(sums["no-" + k]["pps"]), 100 * v))
     return losses, rows
 
