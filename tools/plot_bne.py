@@ -13,7 +13,7 @@ combined by tools/bne_ensemble.py (its docstring has the rules: which runs count
 stationary height, the stopped rule, the rise time, the wall layer). One panel (or row) per
 sweep directory, frictional walls first. OUTDIR gets:
 
-  fig5.png        174 mm wide: ensemble-mean intruder height above the floor (d) against
+  fig5.png        85 mm wide (one column), the wall types stacked: ensemble-mean intruder height above the floor (d) against
                   shaking cycles, one line per Gamma, band = ±1 standard error over the seeds.
   fig5_depth.png  the same for the intruder's depth below the surface (d).
   rise.png        rise time (cycles) and final height (mean over the last 20 % of the cycles,
@@ -113,10 +113,11 @@ def plot_series(plt, results, column, ylabel, path, title, dpi):
 
     colours = gamma_colours(results)
     n = len(results)
-    width = 174 if n > 1 else 85
-    fig, axes = plt.subplots(1, n, figsize=(width * MM, (88 if n > 1 else 80) * MM), sharey=True, squeeze=False)
+    # One column of print (85 mm), the wall types stacked: 9 pt text at the printed size.
+    fig, axes = plt.subplots(n, 1, figsize=(85 * MM, (50 * n + 34) * MM), sharex=True, sharey=True, squeeze=False)
+    axes = [[row[0] for row in axes]]
     handles = {}
-    for ax, v in zip(axes[0], results):
+    for k, (ax, v) in enumerate(zip(axes[0], results)):
         for g in v["groups"]:
             pc = g["per_cycle"]
             if not pc["cycle"]:
@@ -128,20 +129,21 @@ def plot_series(plt, results, column, ylabel, path, title, dpi):
             if np.isfinite(se).any():
                 ax.fill_between(c, mean - se, mean + se, color=col, alpha=0.22, lw=0)
             handles.setdefault(g["gamma"], (line, g["label"]))
-        ax.set_title(panel_title(v, results))
-        ax.set_xlabel("cycles")
+        ax.set_title(panel_title(v, results).replace("\n", " "))
+        if k == n - 1:
+            ax.set_xlabel("cycles")
         ax.set_xlim(left=0)
         ax.grid(alpha=0.25, lw=0.5)
-    axes[0][0].set_ylabel(ylabel)
+        ax.set_ylabel(ylabel)
     keys = sorted(handles, key=lambda g: (not isinstance(g, (int, float)), g if isinstance(g, (int, float)) else 0))
-    ncol = min(len(keys), 7 if n > 1 else 4)
-    fig.legend([handles[k][0] for k in keys], [handles[k][1] for k in keys], loc="lower center", ncol=ncol,
-               frameon=False, bbox_to_anchor=(0.5, 0.0), handlelength=1.6, columnspacing=1.2,
-               title="lines: mean over seeds, bands: ±1 standard error")
+    ncol = min(len(keys), 4)
+    fig.legend([handles[k][0] for k in keys], [handles[k][1].replace("Γ = ", "") for k in keys], loc="lower center",
+               ncol=ncol, frameon=False, bbox_to_anchor=(0.5, 0.0), handlelength=1.6, columnspacing=1.2,
+               title="Γ (lines: mean over seeds, bands: ±1 standard error)")
     rows = math.ceil(len(keys) / max(ncol, 1)) + 1
     if title:
         fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.065 * rows + 0.01, 1, 1))
+    fig.tight_layout(rect=(0, (5.0 * rows + 2) / (50 * n + 34), 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
@@ -149,8 +151,8 @@ def plot_series(plt, results, column, ylabel, path, title, dpi):
 def plot_rise(plt, results, path, title, dpi):
     import numpy as np
 
-    fig, axes = plt.subplots(1, 2, figsize=(174 * MM, 75 * MM), squeeze=False)
-    ax_t, ax_h = axes[0]
+    fig, axes = plt.subplots(2, 1, figsize=(85 * MM, 135 * MM), sharex=True, squeeze=False)
+    ax_t, ax_h = axes[0][0], axes[1][0]
     all_g = sorted({g["gamma"] for v in results for g in v["groups"] if isinstance(g["gamma"], (int, float))})
     span = (all_g[-1] - all_g[0]) if len(all_g) > 1 else 1.0
     for i, v in enumerate(results):
@@ -179,7 +181,8 @@ def plot_rise(plt, results, path, title, dpi):
     ax_t.set_ylabel("rise time (cycles)")
     ax_h.set_ylabel("final intruder height\nabove floor (d)")
     for ax, letter in ((ax_t, "a"), (ax_h, "b")):
-        ax.set_xlabel("Γ")
+        if ax is ax_h:
+            ax.set_xlabel("Γ")
         ax.grid(alpha=0.25, lw=0.5)
         ax.text(0.02, 0.97, f"({letter})", transform=ax.transAxes, va="top", ha="left", fontweight="bold")
         if all_g:
@@ -187,12 +190,12 @@ def plot_rise(plt, results, path, title, dpi):
             ax.set_xticklabels([ens.fmt_gamma(g) for g in all_g], rotation=0)
     ax_t.set_ylim(bottom=0)
     h, lab = ax_t.get_legend_handles_labels()
-    fig.legend(h, lab, loc="lower center", ncol=len(lab), frameon=False, bbox_to_anchor=(0.5, 0.0),
-               title="mean ± 1 SE over seeds; (a) seeds that rose ≥ 1 d; (b) mean over the last 20 % of the\n"
-                     "cycles, every seed (* = most seeds still rising: a lower bound of the stationary height)")
+    fig.legend(h, lab, loc="lower center", ncol=1, frameon=False, bbox_to_anchor=(0.5, 0.0),
+               title="mean ± 1 SE over seeds; (a) seeds that rose ≥ 1 d;\n(b) mean over the last 20 % of the cycles,\n"
+                     "every seed (* = most seeds still rising:\na lower bound of the stationary height)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0.2, 1, 1))
+    fig.tight_layout(rect=(0, 0.26, 1, 1))
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
 
