@@ -75,6 +75,16 @@ grainflow_layer(grainflow_core core
   engine/core/version.cpp
 )
 target_compile_definitions(grainflow_core PUBLIC EIGEN_MPL2_ONLY PRIVATE GRAINFLOW_VERSION_STRING="${PROJECT_VERSION}")
+# The commit the binary was built from (summary.json "grainflow_commit", --version): refreshed
+# at every build, the header rewritten only when it changes.
+set(GRAINFLOW_COMMIT_HEADER ${CMAKE_CURRENT_BINARY_DIR}/generated/grainflow_git_commit.hpp)
+add_custom_target(grainflow_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${GRAINFLOW_COMMIT_HEADER}
+          -P ${PROJECT_SOURCE_DIR}/tools/cmake/git_commit.cmake
+  BYPRODUCTS ${GRAINFLOW_COMMIT_HEADER}
+  COMMENT "grainflow: recording the git commit")
+add_dependencies(grainflow_core grainflow_git_commit)
+target_include_directories(grainflow_core PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 # -ffp-contract=off is a usage requirement, not a private flag: the laws and integrators are
 # inline templates compiled in the consumer's translation units, and bit-identical results need
 # every build to round alike (no FMA contraction).

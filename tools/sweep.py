@@ -262,6 +262,7 @@ class Sweep:
         run["results"] = {
             "intruder_height": summary.get("intruder_height"),
             "state_hash": summary.get("state_hash"),
+            "grainflow_commit": summary.get("grainflow_commit"),  # the binary's source commit
             "steps": summary.get("steps"),
             "simulated_time": summary.get("simulated_time"),
             "particles": summary.get("particles"),

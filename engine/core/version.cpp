@@ -1,5 +1,7 @@
 #include "engine/core/version.hpp"
 
+#include "grainflow_git_commit.hpp"  // generated at build time (tools/cmake/git_commit.cmake)
+
 #ifndef GRAINFLOW_VERSION_STRING
 #error "GRAINFLOW_VERSION_STRING is set by CMake"
 #endif
@@ -7,5 +9,6 @@
 namespace grainflow {
 
 const char* version() { return GRAINFLOW_VERSION_STRING; }
+const char* build_commit() { return GRAINFLOW_GIT_COMMIT; }
 
 }  // namespace grainflow

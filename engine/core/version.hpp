@@ -4,5 +4,7 @@
 namespace grainflow {
 
 const char* version();
+// `git describe --always --dirty` of the tree the binary was built from ("unknown" outside git).
+const char* build_commit();
 
 }  // namespace grainflow

@@ -145,6 +145,7 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   const auto n = static_cast<double>(sim.particles().size());
   json j;
   j["grainflow_version"] = version();
+  j["grainflow_commit"] = build_commit();  // git describe of the tree the binary was built from
   j["status"] = timing.status;
   if (!timing.run_id.empty()) j["run_id"] = timing.run_id;
   j["config"] = c.source;
