@@ -29,6 +29,7 @@ struct ContactParams {
   double hertz_damping = 0.0;   // derived from restitution by HertzMindlin::prepare
   // Rolling resistance (algorithms/laws/rolling.hpp).
   double rolling_friction = 0.0;  // mu_r: the couple is at most mu_r R* F_n
+  double rolling_damping = 0.3;   // eta_r of the EPSD rolling dashpot (Ai et al. 2011: 0.3)
 };
 
 struct LinearSpringDashpot {

@@ -9,10 +9,11 @@
 #include "algorithms/laws/hertz_mindlin.hpp"
 #include "algorithms/laws/linear_spring.hpp"
 #include "algorithms/laws/rolling.hpp"
+#include "algorithms/laws/rolling_epsd.hpp"
 
 namespace grainflow {
 
-enum class LawKind { linear, hertz, linear_rolling };
+enum class LawKind { linear, hertz, linear_rolling, linear_epsd };
 
 // One parameter of a law: the TOML key (in [material] and [walls]), the field, its constraint
 // and the text of its meaning (for `grainflow config --defaults` and the README).
@@ -65,14 +66,23 @@ inline constexpr LawParam rolling_param[] = {
      "rolling resistance mu_r: a couple of at most mu_r R* F_n against the relative rotation"},
 };
 inline constexpr auto linear_rolling_params = join(linear_params, rolling_param);
+inline constexpr LawParam epsd_params_own[] = {
+    {"rolling_friction", &ContactParams::rolling_friction, LawParam::Check::non_negative,
+     "rolling resistance mu_r: the rolling spring's couple is capped at mu_r R* F_n"},
+    {"rolling_damping", &ContactParams::rolling_damping, LawParam::Check::non_negative,
+     "EPSD rolling damping ratio eta_r: C_r = eta_r 2 sqrt(0.4 m* R*^2 k_r), k_r = 2.25 kn mu_r^2 R*^2"},
+};
+inline constexpr auto linear_epsd_params = join(linear_params, epsd_params_own);
 
-inline constexpr std::array<LawInfo, 3> laws{{
+inline constexpr std::array<LawInfo, 4> laws{{
     {LinearSpringDashpot::name, LawKind::linear, linear_params, std::size(linear_params),
      "linear spring-dashpot normal force, Cundall-Strack tangential spring, Coulomb cap (the paper)"},
     {HertzMindlin::name, LawKind::hertz, hertz_params, std::size(hertz_params),
      "Hertz normal force, Mindlin tangential stiffness, damping for a speed-independent restitution, Coulomb cap"},
     {LinearRolling::name, LawKind::linear_rolling, linear_rolling_params.data(), linear_rolling_params.size(),
      "the linear law with a constant directional rolling-resistance couple (CDT), regularised at rest"},
+    {LinearEpsd::name, LawKind::linear_epsd, linear_epsd_params.data(), linear_epsd_params.size(),
+     "the linear law with an elastic-plastic spring-dashpot rolling couple (EPSD, its own history)"},
 }};
 
 inline const LawInfo& law_info(LawKind k) {
@@ -89,6 +99,8 @@ decltype(auto) with_law(LawKind k, F&& f) {
       return f(HertzMindlin{});
     case LawKind::linear_rolling:
       return f(LinearRolling{});
+    case LawKind::linear_epsd:
+      return f(LinearEpsd{});
     case LawKind::linear:
     default:
       return f(LinearSpringDashpot{});
