@@ -1,5 +1,6 @@
-"""A disk that fills up mid-run (row D1 of docs/bad_inputs.md): the output directory is a 300 KiB
-tmpfs. The run must stop with exit code 4 and one line on stderr naming the file it could not
+"""A disk that fills up mid-run (row D1 of docs/bad_inputs.md): the output directory is a 640 KiB
+tmpfs (room for the first checkpoint of the poured 300-grain bed and its frames, full long before
+the end). The run must stop with exit code 4 and one line on stderr naming the file it could not
 write, leaving complete trace rows, parseable .pvd files that list only existing files, and only
 valid checkpoints: after the tmpfs is enlarged, `resume` finishes with the state_hash of an
 uninterrupted run. Needs root (mount); exits 77 (skipped) when the mount is not allowed."""
@@ -27,7 +28,7 @@ def main():
 
     mnt = os.path.join(a.work, "small_disk")
     os.makedirs(mnt)
-    m = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=420k", "tmpfs", mnt], capture_output=True, text=True)
+    m = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=640k", "tmpfs", mnt], capture_output=True, text=True)
     if m.returncode != 0:
         print("disk_full: skipped, cannot mount a tmpfs: " + (m.stderr.strip() or "mount failed"))
         sys.exit(gftest.SKIP)
