@@ -65,16 +65,30 @@ def by_walls(variants):
     return out
 
 
+def mean_se(values):
+    """{"mean", "se", "n"} of a list: the sample mean and sd (ddof 1) / sqrt(n); None if undefined."""
+    n = len(values)
+    if n == 0:
+        return {"mean": None, "se": None, "n": 0}
+    m = sum(values) / n
+    se = math.sqrt(sum((x - m) ** 2 for x in values) / (n - 1)) / math.sqrt(n) if n > 1 else None
+    return {"mean": m, "se": se, "n": n}
+
+
+def clearly_greater(f, s):
+    """holds / does not hold / not resolved: f's mean above s's by more than 2 combined SEs."""
+    if f["mean"] is None or s["mean"] is None:
+        return "not resolved"
+    d = f["mean"] - s["mean"]
+    c = 2 * combined(f["se"], s["se"])
+    return "holds" if d > c else ("does not hold" if -d > c else "not resolved")
+
+
 def final_height(g):
     """Mean and SE over every seed of the window mean (h_s) of the runs."""
     hs = [r["h_s"] for r in g.get("per_run", []) if num(r.get("h_s")) is not None]
     stopped = sum(1 for r in g.get("per_run", []) if r.get("stopped"))
-    n = len(hs)
-    if n == 0:
-        return {"mean": None, "se": None, "n": 0, "stopped": 0}
-    m = sum(hs) / n
-    se = math.sqrt(sum((h - m) ** 2 for h in hs) / (n - 1)) / math.sqrt(n) if n > 1 else None
-    return {"mean": m, "se": se, "n": n, "stopped": stopped}
+    return {**mean_se(hs), "stopped": stopped if hs else 0}
 
 
 def claim_a(w):
@@ -129,24 +143,14 @@ def speed(g):
     for r in g.get("per_run", []):
         rt, rise = num(r.get("rise_time")), num(r.get("rise"))
         v.append(rise / (2.0 * rt) if rt and rise is not None and rt > 0 else 0.0)
-    n = len(v)
-    if n == 0:
-        return {"mean": None, "se": None, "n": 0, "rose": 0}
-    m = sum(v) / n
-    se = math.sqrt(sum((x - m) ** 2 for x in v) / (n - 1)) / math.sqrt(n) if n > 1 else None
-    return {"mean": m, "se": se, "n": n, "rose": sum(1 for x in v if x > 0)}
+    return {**mean_se(v), "rose": sum(1 for x in v if x > 0)}
 
 
 def claim_c(w):
     rows, per = [], []
     for gam in gammas_above_one(w):
         f, s = speed(w["frictional"][gam]), speed(w["frictionless"][gam])
-        if f["mean"] is None or s["mean"] is None:
-            v = "not resolved"
-        else:
-            d = f["mean"] - s["mean"]
-            c = 2 * combined(f["se"], s["se"])
-            v = "holds" if d > c else ("does not hold" if -d > c else "not resolved")
+        v = clearly_greater(f, s)
         rows.append({"gamma": gam, "frictional": f, "frictionless": s,
                      "rise_time": {"frictional": w["frictional"][gam]["rise_time"],
                                    "frictionless": w["frictionless"][gam]["rise_time"]},
@@ -159,12 +163,7 @@ def claim_d(w):
     rows, per = [], []
     for gam in gammas_above_one(w):
         f, s = final_height(w["frictional"][gam]), final_height(w["frictionless"][gam])
-        if f["mean"] is None or s["mean"] is None:
-            v = "not resolved"
-        else:
-            d = f["mean"] - s["mean"]
-            c = 2 * combined(f["se"], s["se"])
-            v = "holds" if d > c else ("does not hold" if -d > c else "not resolved")
+        v = clearly_greater(f, s)
         rows.append({"gamma": gam, "frictional": f, "frictionless": s, "verdict": v})
         per.append((gam, v))
     return {"verdict": overall(per), "rows": rows}
