@@ -27,15 +27,12 @@ sweep directory, frictional walls first. OUTDIR gets:
                   (sample-weighted) over blocks of bins so they are at least --arrow-mm apart;
                   grey = where the bed is (grain samples, darker = more; blocks with fewer
                   than --min-fraction of a panel's largest count have no arrow); circle = the
-                  intruder at its ensemble-mean final position. --field chooses the field: the
-                  runs' convection.csv (default: the mean grain velocity in the box frame over
-                  every sampled step, all phases: the net transport per cycle) or
-                  strobe_field.csv (each grain's displacement from one strobe to the next;
-                  where the bed is still airborne at the strobe in some cycles, as the soft
-                  sample is at Gamma >= 1.2, the bins inside the landed bed collect the rise
-                  into flight and those above it the fall back, so the field is biased up
-                  inside the bed; --min-fraction defaults to 0.5 for it, masking the bins
-                  visited only in flight).
+                  intruder at its ensemble-mean final position. --field chooses the field:
+                  strobe_field.csv (default: each grain's displacement from one strobe to
+                  the next, at the fixed phase observe.strobe_phase, in the frame of the
+                  bed's centre of mass, so that a bed still in flight at the strobe in some
+                  cycles does not count its lift as transport) or convection.csv (the mean
+                  grain velocity in the box frame over every sampled step, all phases).
   ensemble.md     the tables of tools/bne_ensemble.py; ensemble.json everything it computes.
 
 Text is 9 pt or more at the printed size; the Gamma colours are the Okabe-Ito colour-blind-
@@ -372,16 +369,16 @@ def main(argv=None):
     ap.add_argument("--dpi", type=int, default=300)
     ap.add_argument("--min-fraction", type=float, default=None,
                     help="no arrow where a block has fewer samples than this fraction of the panel's largest count "
-                         "(default 0.1 for convection, 0.5 for strobe_field)")
+                         "(default 0.1)")
     ap.add_argument("--arrow-mm", type=float, default=4.0, help="least spacing of the arrows at print size (mm)")
     ap.add_argument("--allow-partial", action="store_true", help="also use runs that are not ok but have a strobe.csv")
-    ap.add_argument("--field", default="convection", choices=ens.FIELDS,
-                    help="the field of convection.png: convection (convection.csv, the runs' mean velocity over "
-                         "every sampled step, default) or strobe_field (strobe_field.csv, displacement between "
-                         "strobes: biased where the bed is airborne at the strobe in some cycles)")
+    ap.add_argument("--field", default="strobe_field", choices=ens.FIELDS,
+                    help="the field of convection.png: strobe_field (strobe_field.csv, displacement from one strobe "
+                         "to the next in the bed's centre-of-mass frame, default) or convection (convection.csv, "
+                         "the runs' mean velocity over every sampled step, all phases)")
     args = ap.parse_args(argv)
     if args.min_fraction is None:
-        args.min_fraction = 0.5 if args.field == "strobe_field" else 0.1
+        args.min_fraction = 0.1
     if bool(args.study_dir) == bool(args.variant):
         ap.error("give either STUDY_DIR or --variant DIR:LABEL:WALLS ...")
     try:

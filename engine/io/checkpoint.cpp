@@ -1,11 +1,12 @@
 // Checkpoint format (little-endian, native doubles):
-//   v3: magic "GFCKPT01" | u32 version = 3 | u64 payload bytes | 16-byte run id | u32 dimension
+//   v4: magic "GFCKPT01" | u32 version = 4 | u64 payload bytes | 16-byte run id | u32 dimension
 //       | payload | u64 FNV-1a of run id + dimension + payload
+//   v3: the same without the bed's centre-of-mass height in the strobe state (still read)
 //   v2: the same without the strobe section of the payload (still read)
 //   v1: magic | u32 version = 1 | u64 payload bytes | payload | u64 FNV-1a of payload (still read)
 // payload: config TOML | dynamic state | particle arrays | pair list (rows, partners, springs)
 //          | wall springs | neighbour reference positions | convection accumulators
-//          | v3: strobe state | strobe field accumulators | positions at the last strobe
+//          | v3: strobe state (v4: with the bed's cm height) | strobe field accumulators | positions at the last strobe
 #include "engine/io/checkpoint.hpp"
 
 #include <fcntl.h>
@@ -199,6 +200,7 @@ void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::st
     o.pod<std::int64_t>(b.step);
     for (double v : {b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy}) o.pod(v);
     o.pod<std::uint64_t>(b.contacts);
+    o.pod(b.cm_height);  // v4
   }
   const auto& sf = sim.strobe_field();
   o.vec(sf.vx);
@@ -321,11 +323,14 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
     for (double* v : {&b.time, &b.packing_fraction, &b.coordination, &b.surface_height, &b.kinetic_energy})
       *v = r.pod<double>();
     b.contacts = r.pod<std::uint64_t>();
+    if (ver >= 4) b.cm_height = r.pod<double>();
     r.vec(svx);
     r.vec(svy);
     r.vec(scount);
     r.vec(s_prev);
     if (!s_prev.empty() && s_prev.size() != n) throw CheckpointError(path + ": inconsistent strobe positions");
+    // A format-3 strobe stored floor-frame positions: start the bed-frame field afresh.
+    if (ver < 4) s_prev.clear();
   }
   if (!r.done()) throw CheckpointError(path + ": unexpected data after the payload");
   if (n == 0 || row[0] != 0 || row[n] != partner.size()) throw CheckpointError(path + ": inconsistent pair list");

@@ -11,6 +11,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -94,6 +95,9 @@ struct BedStats {
   double surface_height = 0.0;    // h95 in small-grain diameters above the floor
   double kinetic_energy = 0.0;
   std::uint64_t contacts = 0;
+  // The small grains' centre of mass above the floor: the strobe field's vertical reference
+  // (NaN until measured; a format-3 checkpoint does not have it and takes the next strobe's).
+  double cm_height = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One row of strobe.csv: the bed once per shaking cycle at observe.strobe_phase.
@@ -249,9 +253,10 @@ class SimulationT {
   static constexpr std::size_t budget_chunk = 256;
   Field strobe_field_;
   StrobeState strobe_;
-  std::vector<V> strobe_prev_;           // small grains' positions at the last strobe (box frame)
+  std::vector<V> strobe_prev_;           // positions at the last strobe (box frame, bed's cm at cm_height)
   mutable std::vector<double> scratch_;  // heights for the surface quantile (no allocation per cycle)
   double small_diameter_ = 0.0;          // mean diameter of the small grains
+  double bed_cm_height() const;          // the small grains' mean height above the floor
   double surface_h95() const;            // h95 above the floor (length)
   Field field_;
 };

@@ -27,6 +27,20 @@ double measure_below(double h, double r) {
 
 }  // namespace
 
+// Mean height of the small grains above the floor.
+template <int D>
+double SimulationT<D>::bed_cm_height() const {
+  const double floor = box_.floor_y(st_.time);
+  double sum = 0.0;
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    if (p_.type[i] == ParticleType::grain) {
+      sum += p_.x[i][1] - floor;
+      ++count;
+    }
+  return count ? sum / static_cast<double>(count) : 0.0;
+}
+
 template <int D>
 double SimulationT<D>::surface_h95() const {
   const double floor = box_.floor_y(st_.time);
@@ -71,6 +85,7 @@ bool SimulationT<D>::measure_bed_if_due() {
   b.coordination = p_.size() ? 2.0 * static_cast<double>(o.contacts) / static_cast<double>(p_.size()) : 0.0;
   b.surface_height = h95 / d;
   b.kinetic_energy = o.kinetic;
+  b.cm_height = bed_cm_height();
   return true;
 }
 
@@ -112,14 +127,19 @@ bool SimulationT<D>::sample_strobe(StrobeRow& row) {
   }
   row.kinetic_energy = ke;
   row.contacts = count_contacts();
-  // Displacements since the last strobe, binned where they started, per period.
+  // Displacements since the last strobe, per period, binned where they started, in the frame
+  // of the bed's centre of mass (placed at the settled bed's): a bed still in flight at the
+  // strobe is lifted as a whole, which would otherwise put its grains into the bins above the
+  // landed bed and count the lift and the fall back as transport (docs/bne/README.md).
+  if (std::isnan(strobe_.bed.cm_height)) strobe_.bed.cm_height = bed_cm_height();
+  const double lift = bed_cm_height() - strobe_.bed.cm_height;
   Field& f = strobe_field_;
   const std::size_t n = p_.size();
   const bool have_prev = strobe_prev_.size() == n;
   if (!have_prev) strobe_prev_.assign(n, V::Zero());
   for (std::size_t i = 0; i < n; ++i) {
     V now = p_.x[i];
-    now[1] -= floor;
+    now[1] -= floor + lift;
     if (have_prev && f.nx > 0 && p_.type[i] == ParticleType::grain) {
       const V& from = strobe_prev_[i];
       const int cx = static_cast<int>(std::floor(from[0] / f.dx));
@@ -138,6 +158,8 @@ bool SimulationT<D>::sample_strobe(StrobeRow& row) {
   return true;
 }
 
+template double SimulationT<2>::bed_cm_height() const;
+template double SimulationT<3>::bed_cm_height() const;
 template double SimulationT<2>::surface_h95() const;
 template double SimulationT<3>::surface_h95() const;
 template bool SimulationT<2>::measure_bed_if_due();

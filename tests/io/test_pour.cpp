@@ -185,3 +185,47 @@ TEST_CASE("strobe rows: one per cycle, the first step at or after the phase", "[
     CHECK(rows[k].phase < 0.25 + dphase + 1e-9);
   }
 }
+
+TEST_CASE("strobe field: a bed moving as a whole transports nothing (bed frame)", "[pour][unit]") {
+  // Free disks, no gravity, no walls, no contacts, all with the velocity (u, v): between two
+  // strobes every disk moves by (u, v) T. In the frame of the bed's centre of mass (what the
+  // field is measured in) the vertical part is the bed's lift, not transport: v_y = 0 in every
+  // bin; the horizontal drift u stays. (In the floor frame v_y would be v.)
+  Config c = default_config();
+  c.box.walls = {false, false, false, false};
+  c.gravity = {0.0, 0.0};
+  c.box.width = 20.0;
+  c.box.height = 40.0;
+  c.simulation.integrator = IntegratorKind::verlet;
+  c.shaking.amplitude = 0.5;
+  c.shaking.period = 2.0;
+  c.observe.strobe_phase = 0.0;
+  c.observe.convection_nx = 4;
+  c.observe.convection_ny = 8;
+  const double u = 0.01, v = 0.05;
+  Particles<2> p;
+  for (int k = 0; k < 24; ++k)
+    p.add(Vec<2>(2.0 + 3.0 * (k % 6), 8.0 + 3.0 * (k / 6)), Vec<2>(u, v), 0.0, 0.5 + 0.01 * k, 1.0,
+          ParticleType::grain);
+  SimulationT<2> sim(c, std::move(p));
+  StrobeRow r;
+  int rows = 0;
+  const long steps = static_cast<long>(std::ceil(5.0 * 2.0 / sim.derived().dt));
+  for (long s = 0; s < steps; ++s) {
+    sim.step();
+    sim.measure_bed_if_due();
+    if (sim.sample_strobe(r)) ++rows;
+  }
+  REQUIRE(rows >= 4);
+  const auto& f = sim.strobe_field();
+  double samples = 0.0, sum_vx = 0.0;
+  for (std::size_t b = 0; b < f.count.size(); ++b) {
+    INFO("bin " << b << " vy " << f.vy[b] << " count " << f.count[b]);
+    CHECK(std::abs(f.vy[b]) <= 1e-9 * f.count[b]);  // rounding of the moves (v = 0.05)
+    sum_vx += f.vx[b];
+    samples += f.count[b];
+  }
+  REQUIRE(samples >= 24.0 * 3);
+  // The strobes fall on steps: each interval is the period to within a step.
+  CHECK(sum_vx / samples == Approx(u).epsilon(2.0 * sim.derived().dt / 2.0));
+}
