@@ -33,6 +33,9 @@ sweep directory, frictional walls first. OUTDIR gets:
                   bed's centre of mass, so that a bed still in flight at the strobe in some
                   cycles does not count its lift as transport) or convection.csv (the mean
                   grain velocity in the box frame over every sampled step, all phases).
+                  A block with fewer than --min-fraction (0.5 for strobe_field) of the
+                  panel's largest sample count has no arrow: above the surface only grains
+                  in flight at a strobe are binned.
   ensemble.md     the tables of tools/bne_ensemble.py; ensemble.json everything it computes.
 
 Text is 9 pt or more at the printed size; the Gamma colours are the Okabe-Ito colour-blind-
@@ -369,7 +372,7 @@ def main(argv=None):
     ap.add_argument("--dpi", type=int, default=300)
     ap.add_argument("--min-fraction", type=float, default=None,
                     help="no arrow where a block has fewer samples than this fraction of the panel's largest count "
-                         "(default 0.1)")
+                         "(default 0.5 for strobe_field, masking the bins visited only in flight; 0.1 for convection)")
     ap.add_argument("--arrow-mm", type=float, default=4.0, help="least spacing of the arrows at print size (mm)")
     ap.add_argument("--allow-partial", action="store_true", help="also use runs that are not ok but have a strobe.csv")
     ap.add_argument("--field", default="strobe_field", choices=ens.FIELDS,
@@ -378,7 +381,7 @@ def main(argv=None):
                          "the runs' mean velocity over every sampled step, all phases)")
     args = ap.parse_args(argv)
     if args.min_fraction is None:
-        args.min_fraction = 0.1
+        args.min_fraction = 0.5 if args.field == "strobe_field" else 0.1
     if bool(args.study_dir) == bool(args.variant):
         ap.error("give either STUDY_DIR or --variant DIR:LABEL:WALLS ...")
     try:

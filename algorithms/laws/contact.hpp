@@ -124,7 +124,8 @@ __attribute__((always_inline)) inline TorqueFactor<D> torque_factor(const double
 }
 
 // The Cundall-Strack tangential spring with viscous damping and the Coulomb cap, shared by the
-// laws: the old elongation s_old turned into the current tangent plane and grown by v_t dt,
+// laws: the old elongation s_old turned into the current tangent plane (3D: keeping its length)
+// and grown by v_t dt,
 // F_t = -kt s - gt v_t, capped at mu F_n with the spring rescaled to carry the capped force.
 // Fills o.ft, o.f (= fn n + F_t; o.fn is read) and o.sliding, and the new elongation s_next.
 template <int D>
@@ -133,10 +134,23 @@ __attribute__((always_inline)) inline void tangential_spring(const ContactGeomet
                                                              double dt, ContactForce<D>& o, double s_next[D]) {
   double vt[D];
   tangential_velocity(g, vn, vt);
-  double sn = s_old[0] * g.n[0];  // rotate the history into the tangent plane
+  double sn = s_old[0] * g.n[0];  // turn the history into the tangent plane
   for (int c = 1; c < D; ++c) sn += s_old[c] * g.n[c];
   double s[D], ft[D];
-  for (int c = 0; c < D; ++c) s[c] = (s_old[c] - sn * g.n[c]) + vt[c] * dt;
+  for (int c = 0; c < D; ++c) s[c] = s_old[c] - sn * g.n[c];
+  if constexpr (D == 3) {
+    // 3D: the projection rescaled to the old length, so that the spring turns with the contact
+    // frame (a rigidly rotating pair keeps its spring; LAMMPS pair granular, LIGGGHTS do the
+    // same). 2D keeps the plain projection: it loses (omega dt)^2 / 2 of the spring per step of a
+    // rotating pair, and changing it would change every 2D bit.
+    const double old2 = s_old[0] * s_old[0] + s_old[1] * s_old[1] + s_old[2] * s_old[2];
+    const double new2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
+    if (new2 > 0.0 && old2 > new2) {
+      const double k = std::sqrt(old2 / new2);
+      for (int c = 0; c < 3; ++c) s[c] *= k;
+    }
+  }
+  for (int c = 0; c < D; ++c) s[c] += vt[c] * dt;
   for (int c = 0; c < D; ++c) ft[c] = -kt * s[c] - gt * vt[c];
   const double cap = mu * o.fn;
   double ft2 = ft[0] * ft[0];

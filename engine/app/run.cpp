@@ -209,12 +209,14 @@ class CheckpointClock {
 };
 
 // The newest valid checkpoint, falling back to older ones with a warning naming what is wrong.
+template <int D>
 struct Resumed {
-  std::unique_ptr<Simulation> sim;
+  std::unique_ptr<SimulationT<D>> sim;
   std::string path, run_id;
 };
 
-Resumed load_for_resume(const std::string& dir, const RunRequest& req, Log& log) {
+template <int D>
+Resumed<D> load_for_resume(const std::string& dir, const RunRequest& req, Log& log) {
   const auto all = io::list_checkpoints(dir);
   if (all.empty()) {
     const std::string trace = dir + "/trace.csv";
@@ -227,9 +229,9 @@ Resumed load_for_resume(const std::string& dir, const RunRequest& req, Log& log)
   }
   std::string errors;
   for (const auto& path : all) {
-    Resumed r;
+    Resumed<D> r;
     try {
-      r.sim = io::read_checkpoint(path, req.overrides, &r.run_id, req.origins);
+      r.sim = io::read_checkpoint_d<D>(path, req.overrides, &r.run_id, req.origins);
     } catch (const CheckpointError& e) {
       errors += std::string(errors.empty() ? "" : "; ") + e.what();
       continue;
@@ -242,7 +244,8 @@ Resumed load_for_resume(const std::string& dir, const RunRequest& req, Log& log)
 }
 
 // Time cadences below the step would fire every step and make the catch-up loops spin: refused.
-void check_cadences(const Simulation& sim) {
+template <int D>
+void check_cadences(const SimulationT<D>& sim) {
   const auto& o = sim.config().output;
   const double dt = sim.derived().dt;
   auto check = [&](const char* key, double v, const char* instead) {
@@ -260,14 +263,16 @@ void check_cadences(const Simulation& sim) {
 
 // Sets up the simulation of a request (new, or resumed from DIR's newest valid checkpoint)
 // without touching the directory except for its lock.
+template <int D>
 struct Prepared {
   std::unique_ptr<RunDirectory> rd;
-  std::unique_ptr<Simulation> sim;
+  std::unique_ptr<SimulationT<D>> sim;
   std::string run_id, resumed_from;
 };
 
-Prepared prepare(const RunRequest& req, std::string& stage, Log& log) {
-  Prepared pr;
+template <int D>
+Prepared<D> prepare(const RunRequest& req, std::string& stage, Log& log) {
+  Prepared<D> pr;
   const std::string& dir = req.out_dir;
   // 1. Everything that can be wrong with the input is found before the directory is touched.
   if (req.resume) {
@@ -275,7 +280,7 @@ Prepared prepare(const RunRequest& req, std::string& stage, Log& log) {
     stage = "locking the run directory";
     pr.rd = std::make_unique<RunDirectory>(dir);
     stage = "reading the checkpoint";
-    Resumed r = load_for_resume(dir, req, log);
+    Resumed<D> r = load_for_resume<D>(dir, req, log);
     pr.sim = std::move(r.sim);
     pr.run_id = r.run_id.empty() || r.run_id.find('-') != std::string::npos ? new_run_id() : r.run_id;
     pr.resumed_from = r.path;
@@ -291,10 +296,10 @@ Prepared prepare(const RunRequest& req, std::string& stage, Log& log) {
                      (req.config.particles.file.empty() ? std::to_string(req.config.particles.count)
                                                         : req.config.particles.file));
     stage = "setting up the particles";
-    Particles<2> particles = make_particles(req.config);
+    Particles<D> particles = make_particles_d<D>(req.config);
     validate_particles(particles, req.config);
     stage = "setting up the simulation";
-    pr.sim = std::make_unique<Simulation>(req.config, std::move(particles));
+    pr.sim = std::make_unique<SimulationT<D>>(req.config, std::move(particles));
   }
   if (g_stop_signal)  // a signal during set-up: stop before anything is written
     throw Error(exit_interrupted,
@@ -303,25 +308,26 @@ Prepared prepare(const RunRequest& req, std::string& stage, Log& log) {
   return pr;
 }
 
-}  // namespace
-
-// What a run writes besides stepping (see run.hpp).
-struct RunSession::Impl {
-  Impl(const RunRequest& rq, Simulation& s, std::unique_ptr<RunDirectory> d, std::string id, std::string from)
+// What a run writes besides stepping (see run.hpp), for D dimensions.
+template <int D>
+struct SessionImpl final : RunSession::Impl {
+  SessionImpl(const RunRequest& rq, SimulationT<D>& s, std::unique_ptr<RunDirectory> d, std::string id,
+              std::string from)
       : req(rq),
         sim(s),
         rd(std::move(d)),
-        run_id(std::move(id)),
         resumed_from(std::move(from)),
         dir(rq.out_dir),
         out_log(rq.quiet || s.config().simulation.quiet),
         frames(s.config().output, s.box().shaking, s.time()),
-        checkpoints(s.config().output, s.time()) {}
+        checkpoints(s.config().output, s.time()) {
+    run_id = std::move(id);
+  }
 
   const RunRequest req;
-  Simulation& sim;
+  SimulationT<D>& sim;
   std::unique_ptr<RunDirectory> rd;
-  std::string run_id, resumed_from;
+  std::string resumed_from;
   std::string dir;
   Log out_log;
   FrameClock frames;
@@ -331,10 +337,11 @@ struct RunSession::Impl {
   std::unique_ptr<io::FrameOutput> frame_out;
   long last_frame_step = -1, checkpointed_step = -1, first_step = 0, target = -1;
   std::chrono::steady_clock::time_point t_start, t_last_progress;
-  std::string failure;
   bool finished = false;
 
   void open(std::string& stage);
+  int after_step() override;
+  int finish(int exit_code) override;
   void submit_frame() {
     frame_out->submit(io::make_frame(sim));
     last_frame_step = sim.step_count();
@@ -368,7 +375,8 @@ struct RunSession::Impl {
   }
 };
 
-void RunSession::Impl::open(std::string& stage) {
+template <int D>
+void SessionImpl<D>::open(std::string& stage) {
   const Config& cfg = sim.config();
   // 2. The directory: ours alone (lock), holding no other run's files.
   if (!rd) {
@@ -406,7 +414,7 @@ void RunSession::Impl::open(std::string& stage) {
   }
 
   stage = "opening the outputs";
-  trace = std::make_unique<io::TraceWriter>(dir + "/trace.csv", req.resume, sim.step_count(), run_id);
+  trace = std::make_unique<io::TraceWriter>(dir + "/trace.csv", req.resume, sim.step_count(), run_id, D);
   if (cfg.observe.strobe_phase >= 0 && sim.derived().omega > 0)
     strobe_out = std::make_unique<io::StrobeWriter>(dir + "/strobe.csv", req.resume, sim.step_count(), run_id);
   // With VTK on, the first and the last state are always frames, besides the cadence.
@@ -427,25 +435,10 @@ void RunSession::Impl::open(std::string& stage) {
   first_step = sim.step_count();
 }
 
-RunSession::RunSession(const RunRequest& req, Simulation& sim, long target)
-    : RunSession(req, sim, target, nullptr, "", "") {}
-
-RunSession::RunSession(const RunRequest& req, Simulation& sim, long target, std::unique_ptr<RunDirectory> rd,
-                       std::string run_id, std::string resumed_from)
-    : impl_(std::make_unique<Impl>(req, sim, std::move(rd), std::move(run_id), std::move(resumed_from))) {
-  impl_->target = target;
-  std::string stage;
-  impl_->open(stage);
-}
-
-RunSession::~RunSession() = default;
-
-const std::string& RunSession::run_id() const { return impl_->run_id; }
-const std::string& RunSession::failure() const { return impl_->failure; }
-
-int RunSession::after_step() {
-  Impl& m = *impl_;
-  Simulation& sim = m.sim;
+template <int D>
+int SessionImpl<D>::after_step() {
+  SessionImpl& m = *this;
+  SimulationT<D>& sim = m.sim;
   const Config& cfg = sim.config();
   const long s = sim.step_count();
   std::string guard = sim.check_guards();
@@ -480,11 +473,12 @@ int RunSession::after_step() {
   return exit_ok;
 }
 
-int RunSession::finish(int exit_code) {
-  Impl& m = *impl_;
+template <int D>
+int SessionImpl<D>::finish(int exit_code) {
+  SessionImpl& m = *this;
   if (m.finished) return exit_code;
   m.finished = true;
-  Simulation& sim = m.sim;
+  SimulationT<D>& sim = m.sim;
   const Config& cfg = sim.config();
   const std::string& dir = m.dir;
   io::RunTiming timing;
@@ -531,12 +525,43 @@ int RunSession::finish(int exit_code) {
   return exit_ok;
 }
 
+}  // namespace
+
+template <int D>
+RunSession::RunSession(const RunRequest& req, SimulationT<D>& sim, long target)
+    : RunSession(req, sim, target, nullptr, "", "") {}
+
+template <int D>
+RunSession::RunSession(const RunRequest& req, SimulationT<D>& sim, long target, std::unique_ptr<RunDirectory> rd,
+                       std::string run_id, std::string resumed_from) {
+  auto impl = std::make_unique<SessionImpl<D>>(req, sim, std::move(rd), std::move(run_id), std::move(resumed_from));
+  impl->target = target;
+  std::string stage;
+  impl->open(stage);
+  impl_ = std::move(impl);
+}
+
+template RunSession::RunSession(const RunRequest&, SimulationT<2>&, long);
+template RunSession::RunSession(const RunRequest&, SimulationT<3>&, long);
+template RunSession::RunSession(const RunRequest&, SimulationT<2>&, long, std::unique_ptr<RunDirectory>, std::string,
+                                std::string);
+template RunSession::RunSession(const RunRequest&, SimulationT<3>&, long, std::unique_ptr<RunDirectory>, std::string,
+                                std::string);
+
+RunSession::~RunSession() = default;
+
+const std::string& RunSession::run_id() const { return impl_->run_id; }
+const std::string& RunSession::failure() const { return impl_->failure; }
+int RunSession::after_step() { return impl_->after_step(); }
+int RunSession::finish(int exit_code) { return impl_->finish(exit_code); }
+
 namespace {
 
+template <int D>
 int run_checked(const RunRequest& req, std::string& stage) {
   Log log(req.quiet || req.config.simulation.quiet);
-  Prepared pr = prepare(req, stage, log);
-  Simulation& sim = *pr.sim;
+  Prepared<D> pr = prepare<D>(req, stage, log);
+  SimulationT<D>& sim = *pr.sim;
   long target = sim.config().simulation.steps;
   if (req.resume && req.extra_steps >= 0) target = sim.step_count() + req.extra_steps;
   if (req.resume && sim.step_count() >= target) {
@@ -566,7 +591,17 @@ int run(const RunRequest& req) {
   StopSignals signals;
   std::string stage = "starting";
   try {
-    return run_checked(req, stage);
+    // The dimension of a new run is its config's; a resumed run's is its newest checkpoint's
+    // (a directory without a readable one goes the 2D way, which says what is missing).
+    int dim = req.config.simulation.dimension;
+    if (req.resume) {
+      std::error_code ec;
+      const auto all =
+          fs::is_directory(req.out_dir, ec) ? io::list_checkpoints(req.out_dir) : std::vector<std::string>{};
+      dim = all.empty() ? 2 : io::checkpoint_dimension(all.front());
+      if (dim == 0) dim = 2;
+    }
+    return dim == 3 ? run_checked<3>(req, stage) : run_checked<2>(req, stage);
   } catch (const std::bad_alloc&) {
     throw IoError("out of memory while " + stage + " (see --max-memory and the memory estimate of the start line)");
   }

@@ -45,8 +45,10 @@ class SimulationT;
 // its last checkpoint.
 class RunSession {
  public:
-  RunSession(const RunRequest& req, SimulationT<2>& sim, long target = -1);
-  RunSession(const RunRequest& req, SimulationT<2>& sim, long target, std::unique_ptr<RunDirectory> rd,
+  template <int D>
+  RunSession(const RunRequest& req, SimulationT<D>& sim, long target = -1);
+  template <int D>
+  RunSession(const RunRequest& req, SimulationT<D>& sim, long target, std::unique_ptr<RunDirectory> rd,
              std::string run_id, std::string resumed_from);
   ~RunSession();
   RunSession(const RunSession&) = delete;
@@ -56,8 +58,15 @@ class RunSession {
   const std::string& run_id() const;
   const std::string& failure() const;
 
+  // The session of D dimensions behind this interface (run.cpp).
+  struct Impl {
+    virtual ~Impl() = default;
+    virtual int after_step() = 0;
+    virtual int finish(int exit_code) = 0;
+    std::string run_id, failure;
+  };
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

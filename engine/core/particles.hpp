@@ -3,6 +3,7 @@
 // decomposition will need a separate id array and ghost rows; see docs/DESIGN-NOTES.md.)
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -24,6 +25,10 @@ struct Particles {
   // Accumulated force and torque of the current step (contacts + walls + gravity).
   std::vector<V> f;
   std::vector<S> tau;
+  // 3D: the orientation as a unit quaternion (w, x, y, z), advanced with the angular velocity
+  // after each step's correction and kept normalised (outputs, future non-spherical grains);
+  // empty in 2D, where the angle q is the orientation.
+  std::vector<std::array<double, 4>> orientation;
   // Constant properties.
   std::vector<double> radius, mass, inv_mass, inertia, inv_inertia;
   std::vector<ParticleType> type;
@@ -38,6 +43,7 @@ struct Particles {
     for (auto* a : {&d2, &d3, &d4, &d5, &f}) a->push_back(zv);
     q.push_back(zs);
     w.push_back(omega);
+    if constexpr (D == 3) orientation.push_back({1.0, 0.0, 0.0, 0.0});
     for (auto* a : {&q2, &q3, &q4, &q5, &tau}) a->push_back(zs);
     const double m = D == 2 ? density * pi * r * r : density * 4.0 / 3.0 * pi * r * r * r;
     // Disk: I = m r^2 / 2; sphere: 2/5 m r^2.

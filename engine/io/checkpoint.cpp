@@ -154,6 +154,20 @@ std::string checkpoint_run_id(const std::string& path) {
   return std::string(head + header_v1, run_id_length);
 }
 
+int checkpoint_dimension(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char head[header_v2];
+  if (!in.read(head, header_v1)) return 0;
+  if (std::memcmp(head, checkpoint_magic, sizeof checkpoint_magic) != 0) return 0;
+  std::uint32_t ver;
+  std::memcpy(&ver, head + 8, sizeof ver);
+  if (ver < 2) return 2;  // version 1 was 2D only
+  if (!in.read(head + header_v1, header_v2 - header_v1)) return 0;
+  std::uint32_t dim;
+  std::memcpy(&dim, head + header_v1 + run_id_length, sizeof dim);
+  return dim == 2 || dim == 3 ? static_cast<int>(dim) : 0;
+}
+
 bool resume_may_change(const std::string& key) {
   static const char* const keys[] = {
       "simulation.steps",     "simulation.trace_every", "simulation.quiet",        "output.every",
@@ -176,6 +190,7 @@ void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::st
   o.pod<std::uint64_t>(p.size());
   for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) o.vec(*a);
   for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) o.vec(*a);
+  if constexpr (D == 3) o.vec(p.orientation);  // v4
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) o.vec(*a);
   o.vec(p.type);
   const auto& l = sim.pairs();
@@ -291,6 +306,12 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   Particles<D> p;
   for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) r.vec(*a, n);
   for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) r.vec(*a, n);
+  if constexpr (D == 3) {
+    if (ver >= 4)
+      r.vec(p.orientation, n);
+    else
+      p.orientation.assign(n, {1.0, 0.0, 0.0, 0.0});
+  }
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) r.vec(*a, n);
   r.vec(p.type, n);
   // Read everything before building the simulation, and check what would be unsafe to run on.

@@ -39,6 +39,9 @@ std::unique_ptr<Simulation> load_newest_checkpoint(const std::string& dir, const
 std::vector<std::string> list_checkpoints(const std::string& dir);
 // The run id in a checkpoint's header ("" for version 1, or when the file is not a checkpoint).
 std::string checkpoint_run_id(const std::string& path);
+// The dimension recorded in a checkpoint's header (2 for version 1), 0 when the file is not
+// a checkpoint (the reader then says what is wrong).
+int checkpoint_dimension(const std::string& path);
 // The keys that may change on resume: step count, output cadences, and the parallel settings
 // that give bit-identical results.
 bool resume_may_change(const std::string& key);

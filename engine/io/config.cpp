@@ -51,9 +51,11 @@ std::string show(const toml::node& n) {
     os << '"' << s->get() << '"';
   else if (n.is_table())
     os << "(a table)";
-  else if (n.is_array())
-    os << "(an array)";
-  else if (auto i = n.as_integer())
+  else if (auto a = n.as_array()) {
+    os << '[';
+    for (std::size_t k = 0; k < a->size() && k < 8; ++k) os << (k ? ", " : "") << show(*a->get(k));
+    os << (a->size() > 8 ? ", ...]" : "]");
+  } else if (auto i = n.as_integer())
     os << i->get();
   else if (auto f = n.as_floating_point())
     os << f->get();
@@ -149,21 +151,24 @@ class Reader {
     for (auto& [name, e] : names) all += std::string(all.empty() ? "" : ", ") + name;
     fail(s + "." + k, show(*n), "must be one of " + all);
   }
-  std::array<double, 2> vec2(const std::string& s, const std::string& k, std::array<double, 2> def) {
-    const auto* n = find(s, k);
-    if (!n) return def;
-    auto* a = n->as_array();
-    if (!a || a->size() != 2) fail(s + "." + k, show(*n), "must be an array of 2 numbers");
-    std::array<double, 2> out{};
-    for (std::size_t i = 0; i < 2; ++i) {
+  // An array of n numbers (n = 2 or 3) into the first n components of def.
+  std::array<double, 3> vecn(const std::string& s, const std::string& k, std::array<double, 3> def, std::size_t n,
+                             const std::string& why) {
+    const auto* node = find(s, k);
+    if (!node) return def;
+    auto* a = node->as_array();
+    const std::string need = "must be an array of " + std::to_string(n) + " numbers" + why;
+    if (!a || a->size() != n) fail(s + "." + k, show(*node), need);
+    std::array<double, 3> out{};
+    for (std::size_t i = 0; i < n; ++i) {
       const auto& e = *a->get(i);
       if (auto f = e.as_floating_point())
         out[i] = f->get();
       else if (auto in = e.as_integer())
         out[i] = static_cast<double>(in->get());
       else
-        fail(s + "." + k, show(*n), "must be an array of 2 numbers");
-      if (!std::isfinite(out[i])) fail(s + "." + k, show(*n), "must be finite");
+        fail(s + "." + k, show(*node), need);
+      if (!std::isfinite(out[i])) fail(s + "." + k, show(*node), "must be finite");
     }
     return out;
   }
@@ -408,6 +413,8 @@ Config parse_config(const std::string& text, const std::string& source, const st
   Check ck{r};
 
   auto& sim = c.simulation;
+  sim.dimension = static_cast<int>(r.integer_in("simulation", "dimension", sim.dimension, 2, 3));
+  const bool three_d = sim.dimension == 3;
   sim.steps = r.integer("simulation", "steps", sim.steps);
   if (sim.steps < 0) r.fail("simulation.steps", std::to_string(sim.steps), "must be >= 0");
   sim.dt = r.number("simulation", "dt", sim.dt);
@@ -486,6 +493,10 @@ Config parse_config(const std::string& text, const std::string& source, const st
     if (walls && walls->is_table() && walls->as_table()->get(wall_section_names[w]))
       c.material.walls[w] = read_law((std::string("walls.") + wall_section_names[w]).c_str(), c.material.wall);
   }
+  for (std::size_t w = 4; w < 6; ++w)  // back, front
+    if (c.material.walls[w] && !three_d)
+      r.fail(std::string("walls.") + wall_section_names[w], "[walls." + std::string(wall_section_names[w]) + "]",
+             "the back and front walls exist in 3D only (simulation.dimension = 3)");
 
   auto& b = c.box;
   b.width = r.number("box", "width", b.width);
@@ -496,6 +507,18 @@ Config parse_config(const std::string& text, const std::string& source, const st
   b.walls[1] = r.boolean("box", "top", b.walls[1]);
   b.walls[2] = r.boolean("box", "left", b.walls[2]);
   b.walls[3] = r.boolean("box", "right", b.walls[3]);
+  if (three_d) {
+    if (!r.find("box", "depth"))
+      r.fail("box.depth", "(missing)", "a 3D box (simulation.dimension = 3) needs its depth along z");
+    b.depth = r.number("box", "depth", b.depth);
+    ck.positive("box.depth", b.depth);
+    b.walls[4] = r.boolean("box", "back", b.walls[4]);
+    b.walls[5] = r.boolean("box", "front", b.walls[5]);
+  } else {
+    for (const char* k : {"depth", "back", "front"})
+      if (const auto* n = r.find("box", k))
+        r.fail(std::string("box.") + k, show(*n), "a key of 3D boxes only (set simulation.dimension = 3)");
+  }
 
   auto& sh = c.shaking;
   sh.gamma = r.number("shaking", "gamma", sh.gamma);
@@ -522,7 +545,8 @@ Config parse_config(const std::string& text, const std::string& source, const st
   if (!(sh.start_phase >= 0 && sh.start_phase < 1))
     r.fail("shaking.start_phase", Check::fmt(sh.start_phase), "must be in [0, 1)");
 
-  c.gravity = r.vec2("gravity", "vector", c.gravity);
+  c.gravity = r.vecn("gravity", "vector", c.gravity, three_d ? 3 : 2,
+                     three_d ? " in 3D (simulation.dimension = 3)" : " in 2D (simulation.dimension = 2)");
 
   auto& nb = c.neighbours;
   nb.skin = r.number("neighbours", "skin", nb.skin);
@@ -671,6 +695,7 @@ std::string config_to_toml(const Config& c) {
   TomlOut t;
   const auto& sim = c.simulation;
   t.section("simulation");
+  t.integer("dimension", sim.dimension);
   t.integer("steps", sim.steps);
   if (sim.dt > 0)
     t.num("dt", sim.dt);
@@ -718,6 +743,11 @@ std::string config_to_toml(const Config& c) {
   t.boolean("top", c.box.walls[1]);
   t.boolean("left", c.box.walls[2]);
   t.boolean("right", c.box.walls[3]);
+  if (sim.dimension == 3) {
+    t.num("depth", c.box.depth);
+    t.boolean("back", c.box.walls[4]);
+    t.boolean("front", c.box.walls[5]);
+  }
 
   const auto& sh = c.shaking;
   t.section("shaking");
@@ -734,7 +764,8 @@ std::string config_to_toml(const Config& c) {
   t.num("start_phase", sh.start_phase);
 
   t.section("gravity");
-  t.raw("vector = [" + toml_number(c.gravity[0]) + ", " + toml_number(c.gravity[1]) + "]");
+  t.raw("vector = [" + toml_number(c.gravity[0]) + ", " + toml_number(c.gravity[1]) +
+        (sim.dimension == 3 ? ", " + toml_number(c.gravity[2]) : std::string()) + "]");
 
   const auto& nb = c.neighbours;
   t.section("neighbours");

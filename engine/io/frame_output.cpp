@@ -114,7 +114,10 @@ Frame make_frame(const SimulationT<D>& sim) {
     g.type[i] = static_cast<std::uint8_t>(p.type[i]);
     g.coordination[i] = __builtin_popcount(wall_active[i]);
   }
-  if constexpr (D == 2) g.angle = p.q;
+  if constexpr (D == 2)
+    g.angle = p.q;
+  else
+    g.orientation = p.orientation;
   // Love-Weber stress of each grain, sigma = (1/V) sum_c r_c (x) f_c over its contacts (grain and
   // wall), r_c from the centre to the contact point, f_c the force on the grain; V = pi r^2 (2D,
   // per unit thickness) or 4/3 pi r^3. Row-major sigma_ab = (1/V) sum r_a f_b; tension positive
@@ -186,16 +189,25 @@ Frame make_frame(const SimulationT<D>& sim) {
   }
   const auto& box = sim.box();
   const double y0 = box.floor_y(sim.time()), w = box.width, h = box.height;
-  auto seg = [&](int id, double ax, double ay, double bx, double by) {
-    fr.box.a.push_back({ax, ay, 0.0});
-    fr.box.b.push_back({bx, by, 0.0});
+  const double dz = D == 3 ? box.depth : 0.0;
+  auto seg = [&](int id, double ax, double ay, double az, double bx, double by, double bz) {
+    fr.box.a.push_back({ax, ay, az});
+    fr.box.b.push_back({bx, by, bz});
     fr.box.wall.push_back(id);
   };
-  // The box outline in the x-y plane (3D: its back face).
-  if (box.enabled[wall_bottom]) seg(wall_bottom, 0, y0, w, y0);
-  if (box.enabled[wall_top]) seg(wall_top, 0, y0 + h, w, y0 + h);
-  if (box.enabled[wall_left]) seg(wall_left, 0, y0, 0, y0 + h);
-  if (box.enabled[wall_right]) seg(wall_right, w, y0, w, y0 + h);
+  // The outline in the x-y plane (2D); in 3D the cuboid's edges: the bottom and top faces'
+  // with their wall, the vertical ones with the side wall at x = 0 or x = width.
+  for (double z : D == 3 ? std::vector<double>{0.0, dz} : std::vector<double>{0.0}) {
+    if (box.enabled[wall_bottom]) seg(wall_bottom, 0, y0, z, w, y0, z);
+    if (box.enabled[wall_top]) seg(wall_top, 0, y0 + h, z, w, y0 + h, z);
+    if (box.enabled[wall_left]) seg(wall_left, 0, y0, z, 0, y0 + h, z);
+    if (box.enabled[wall_right]) seg(wall_right, w, y0, z, w, y0 + h, z);
+  }
+  if constexpr (D == 3)
+    for (double x : {0.0, w}) {
+      if (box.enabled[wall_bottom]) seg(wall_bottom, x, y0, 0, x, y0, dz);
+      if (box.enabled[wall_top]) seg(wall_top, x, y0 + h, 0, x, y0 + h, dz);
+    }
   return fr;
 }
 

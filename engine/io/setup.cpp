@@ -11,6 +11,7 @@
 #include <fstream>
 #include <map>
 #include <random>
+#include <span>
 #include <sstream>
 #include <string_view>
 
@@ -78,37 +79,50 @@ Particles<2> pour_particles(const Config& cfg) {
 
 }  // namespace
 
-Particles<2> make_particles(const Config& cfg) {
+template <int D>
+Particles<D> make_particles_d(const Config& cfg) {
+  using V = Vec<D>;
   const auto& pc = cfg.particles;
-  if (!pc.file.empty()) {
-    Particles<2> p = read_particle_csv(pc.file, pc.density);
-    return p;
+  if (!pc.file.empty()) return read_particle_csv_d<D>(pc.file, pc.density);
+  if (pc.layout == "poured") {
+    if constexpr (D == 2)
+      return pour_particles(cfg);
+    else
+      throw InputError(cfg.source + ": key 'particles.layout' = \"poured\": the deposition is 2D only; in 3D use " +
+                       "\"random\" and let gravity settle the spheres (samples/pour_3d.toml)");
   }
-  if (pc.layout == "poured") return pour_particles(cfg);
   std::mt19937_64 rng(pc.seed);
   const double r_max = pc.radius * (1.0 + pc.polydispersity);
   const double spacing = 2.0 * r_max * (1.0 + pc.gap);
   const double width = cfg.box.width;
   const bool top = cfg.box.walls[1];
   const double height = cfg.box.height;
-  Particles<2> p;
+  Particles<D> p;
   double r_intruder = 0.0;
-  Vec<2> c_intruder(0, 0);
+  V c_intruder = V::Zero();
   if (pc.intruder_factor > 0) {
     r_intruder = pc.intruder_factor * r_max;
-    c_intruder = Vec<2>(0.5 * width, r_intruder * (1.0 + pc.gap));
+    c_intruder[0] = 0.5 * width;
+    c_intruder[1] = r_intruder * (1.0 + pc.gap);
+    if constexpr (D == 3) c_intruder[2] = 0.5 * cfg.box.depth;
   }
-  const double columns = std::floor(width / spacing);
-  if (!(columns >= 1))
-    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": narrower than one grain spacing " +
-                     fmt(spacing));
-  if (!(columns <= 1e8))  // also keeps the conversion to int defined
-    throw InputError(cfg.source + ": key 'box.width' = " + fmt(width) + ": more than 1e8 grain spacings " +
-                     fmt(spacing) + " wide");
-  const int cols = static_cast<int>(columns);
+  // Lattice sites across the box (x, and z in 3D), layer by layer from the floor up.
+  auto count_across = [&](const char* key, double extent) {
+    const double n = std::floor(extent / spacing);
+    if (!(n >= 1))
+      throw InputError(cfg.source + ": key '" + key + "' = " + fmt(extent) + ": narrower than one grain spacing " +
+                       fmt(spacing));
+    if (!(n <= 1e8))  // also keeps the conversion to int defined
+      throw InputError(cfg.source + ": key '" + key + "' = " + fmt(extent) + ": more than 1e8 grain spacings " +
+                       fmt(spacing) + " wide");
+    return static_cast<int>(n);
+  };
+  const int cols = count_across("box.width", width);
+  const int deep = D == 3 ? count_across("box.depth", cfg.box.depth) : 1;
   const double x_margin = 0.5 * (width - cols * spacing);
+  const double z_margin = D == 3 ? 0.5 * (cfg.box.depth - deep * spacing) : 0.0;
   const double jitter = pc.layout == "random" ? 0.5 * (spacing - 2.0 * r_max) : 0.0;
-  std::vector<Vec<2>> sites;
+  std::vector<V> sites;
   for (long row = 0; static_cast<long>(sites.size()) < pc.count; ++row) {
     if (stop_requested())
       throw Error(exit_interrupted, "stopped by a signal during set-up (particle generation); nothing was written");
@@ -117,31 +131,44 @@ Particles<2> make_particles(const Config& cfg) {
       throw InputError(cfg.source + ": key 'particles.count' = " + std::to_string(pc.count) + ": only " +
                        std::to_string(sites.size()) + " grains fit in the box (box.height = " + fmt(height) +
                        ", box.top = true)");
-    for (int c = 0; c < cols && static_cast<long>(sites.size()) < pc.count; ++c) {
-      const Vec<2> s(x_margin + (c + 0.5) * spacing, y);
-      if (r_intruder > 0 && (s - c_intruder).norm() < r_intruder + spacing * 0.5 + r_max * pc.gap) continue;
-      sites.push_back(s);
-    }
+    for (int k = 0; k < deep && static_cast<long>(sites.size()) < pc.count; ++k)
+      for (int c = 0; c < cols && static_cast<long>(sites.size()) < pc.count; ++c) {
+        V s;
+        s[0] = x_margin + (c + 0.5) * spacing;
+        s[1] = y;
+        if constexpr (D == 3) s[2] = z_margin + (k + 0.5) * spacing;
+        if (r_intruder > 0 && (s - c_intruder).norm() < r_intruder + spacing * 0.5 + r_max * pc.gap) continue;
+        sites.push_back(s);
+      }
     if (row > 100000000) break;
   }
+  auto spread = [&](double a) {
+    V u;
+    // Drawn from the last component to the first: the order in which GCC evaluated the
+    // arguments of the 2D code's Vec<2>(draw, draw), kept (now explicit, so portable) so that 2D
+    // starts did not change a bit.
+    for (int c = D - 1; c >= 0; --c) u[c] = a * (2 * uniform01(rng) - 1);
+    return u;
+  };
   std::size_t made = 0;
   for (const auto& s : sites) {
     // A long generation listens to the stop signals (SIGINT, SIGTERM, ...) of the run.
     if ((++made & 0xffff) == 0 && stop_requested())
       throw Error(exit_interrupted, "stopped by a signal during set-up (particle generation); nothing was written");
     const double r = pc.radius * (1.0 + pc.polydispersity * (2.0 * uniform01(rng) - 1.0));
-    Vec<2> pos = s;
-    if (jitter > 0) pos += Vec<2>(jitter * (2 * uniform01(rng) - 1), jitter * (2 * uniform01(rng) - 1));
-    Vec<2> vel(0, 0);
-    if (pc.velocity_spread > 0)
-      vel = Vec<2>(pc.velocity_spread * (2 * uniform01(rng) - 1), pc.velocity_spread * (2 * uniform01(rng) - 1));
-    p.add(pos, vel, 0.0, r, pc.density, ParticleType::grain);
+    V pos = s;
+    if (jitter > 0) pos += spread(jitter);
+    V vel = V::Zero();
+    if (pc.velocity_spread > 0) vel = spread(pc.velocity_spread);
+    p.add(pos, vel, SpinTraits<D>::zero(), r, pc.density, ParticleType::grain);
   }
-  if (r_intruder > 0) p.add(c_intruder, Vec<2>(0, 0), 0.0, r_intruder, pc.density, ParticleType::intruder);
+  if (r_intruder > 0)
+    p.add(c_intruder, V::Zero(), SpinTraits<D>::zero(), r_intruder, pc.density, ParticleType::intruder);
   return p;
 }
 
-Particles<2> read_particle_csv(const std::string& path, double density) {
+template <int D>
+Particles<D> read_particle_csv_d(const std::string& path, double density) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path + ": cannot open particle file (key 'particles.file'): is a directory");
@@ -150,10 +177,11 @@ Particles<2> read_particle_csv(const std::string& path, double density) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
-  return read_particle_csv_text(text.str(), path, density);
+  return read_particle_csv_text_d<D>(text.str(), path, density);
 }
 
-Particles<2> read_particle_csv_text(const std::string& text_in, const std::string& path, double density) {
+template <int D>
+Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::string& path, double density) {
   // What spreadsheets and editors write: a UTF-8 byte order mark, CRLF line ends, '#' comment
   // lines (before the header too), blank lines.
   const std::string_view bom = "\xEF\xBB\xBF";
@@ -171,7 +199,8 @@ Particles<2> read_particle_csv_text(const std::string& text_in, const std::strin
     }
     return false;
   };
-  if (!next_line()) throw InputError(path + ":1: empty particle file (expected a header x,y,radius)");
+  const char* header_hint = D == 2 ? "x,y,radius" : "x,y,z,radius";
+  if (!next_line()) throw InputError(path + ":1: empty particle file (expected a header " + header_hint + ")");
   const long header_line = lineno;
   std::map<std::string, int> col;
   std::size_t ncol = 0;
@@ -188,10 +217,24 @@ Particles<2> read_particle_csv_text(const std::string& text_in, const std::strin
       ++ncol;
     }
   }
-  for (const char* need : {"x", "y", "radius"})
+  for (const char* need : {"x", "y", "z", "radius"}) {
+    if (D == 2 && need[0] == 'z') continue;
     if (!col.count(need))
-      throw InputError(path + ":" + std::to_string(header_line) + ": header lacks column '" + std::string(need) + "'");
-  Particles<2> p;
+      throw InputError(path + ":" + std::to_string(header_line) + ": header lacks column '" + std::string(need) + "'" +
+                       (D == 3 && need[0] == 'z' ? " (simulation.dimension = 3: spheres need x,y,z,radius)" : ""));
+  }
+  // Columns of the other dimension are an error, not ignored: a 3D file read as 2D would
+  // silently lose its z.
+  static constexpr const char* other_2d[] = {"z", "vz", "wx", "wy", "wz"};
+  static constexpr const char* other_3d[] = {"omega"};
+  const auto others = D == 2 ? std::span<const char* const>(other_2d) : std::span<const char* const>(other_3d);
+  for (const char* other : others)
+    if (col.count(other))
+      throw InputError(path + ":" + std::to_string(header_line) + ": column '" + other + "' in a " +
+                       (D == 2 ? "2D particle file (columns x,y,radius[,vx,vy,omega]; a 3D file needs "
+                                 "simulation.dimension = 3)"
+                               : "3D particle file (the spin of a sphere is wx,wy,wz)"));
+  Particles<D> p;
   while (next_line()) {
     std::vector<std::string> cells;
     std::stringstream ss(line);
@@ -212,11 +255,16 @@ Particles<2> read_particle_csv_text(const std::string& text_in, const std::strin
         throw InputError(path + ":" + std::to_string(lineno) + ": column '" + name + "' has bad value '" + s + "'");
       return v;
     };
-    const double x = get("x", 0), y = get("y", 0), r = get("radius", 0);
+    const double r = get("radius", 0);
     if (!(r > 0))
       throw InputError(path + ":" + std::to_string(lineno) + ": column 'radius' has bad value '" +
                        cells[static_cast<std::size_t>(col.at("radius"))] + "' (must be > 0)");
-    p.add(Vec<2>(x, y), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, density, ParticleType::grain);
+    if constexpr (D == 2)
+      p.add(Vec<2>(get("x", 0), get("y", 0)), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, density,
+            ParticleType::grain);
+    else
+      p.add(Vec<3>(get("x", 0), get("y", 0), get("z", 0)), Vec<3>(get("vx", 0), get("vy", 0), get("vz", 0)),
+            Eigen::Vector3d(get("wx", 0), get("wy", 0), get("wz", 0)), r, density, ParticleType::grain);
   }
   if (p.size() == 0) throw InputError(path + ": no particles (only a header)");
   // The largest grain, if it is much larger than the rest, is the intruder.
@@ -231,7 +279,8 @@ Particles<2> read_particle_csv_text(const std::string& text_in, const std::strin
   return p;
 }
 
-void validate_particles(const Particles<2>& p, const Config& cfg) {
+template <int D>
+void validate_particles(const Particles<D>& p, const Config& cfg) {
   const auto& b = cfg.box;
   const std::string where = cfg.particles.file.empty() ? cfg.source : cfg.particles.file;
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -244,12 +293,19 @@ void validate_particles(const Particles<2>& p, const Config& cfg) {
       throw InputError(os.str());
     }
     const double tol = cfg.particles.max_start_overlap * r;
-    const bool out = (b.walls[0] && y - r < -tol) || (b.walls[1] && y + r > b.height + tol) ||
-                     (b.walls[2] && x - r < -tol) || (b.walls[3] && x + r > b.width + tol);
+    bool out = (b.walls[0] && y - r < -tol) || (b.walls[1] && y + r > b.height + tol) || (b.walls[2] && x - r < -tol) ||
+               (b.walls[3] && x + r > b.width + tol);
+    if constexpr (D == 3) {
+      const double z = p.x[i].z();
+      out = out || (b.walls[4] && z - r < -tol) || (b.walls[5] && z + r > b.depth + tol);
+    }
     if (out) {
       std::ostringstream os;
-      os << where << ": particle " << i << " at (" << x << ", " << y << ") radius " << r
-         << " is outside the box (box.width = " << b.width << ", box.height = " << b.height << ")";
+      os << where << ": particle " << i << " at (" << x << ", " << y;
+      if constexpr (D == 3) os << ", " << p.x[i].z();
+      os << ") radius " << r << " is outside the box (box.width = " << b.width << ", box.height = " << b.height;
+      if constexpr (D == 3) os << ", box.depth = " << b.depth;
+      os << ")";
       throw InputError(os.str());
     }
   }
@@ -257,8 +313,8 @@ void validate_particles(const Particles<2>& p, const Config& cfg) {
   Config c = cfg;
   c.parallel.backend = BackendKind::serial;
   auto exec = make_executor(c.parallel.executor());
-  CellGrid<2> grid(p);
-  PairList list;
+  CellGrid<D> grid(p);
+  PairListT<D> list;
   grid.build_pairs(p, 0.0, CellInsertion::counting, *exec, 1024, list);
   for (std::size_t i = 0; i < p.size(); ++i)
     for (std::uint32_t k = list.row[i]; k < list.row[i + 1]; ++k) {
@@ -273,5 +329,14 @@ void validate_particles(const Particles<2>& p, const Config& cfg) {
       }
     }
 }
+
+template Particles<2> make_particles_d<2>(const Config&);
+template Particles<3> make_particles_d<3>(const Config&);
+template Particles<2> read_particle_csv_d<2>(const std::string&, double);
+template Particles<3> read_particle_csv_d<3>(const std::string&, double);
+template Particles<2> read_particle_csv_text_d<2>(const std::string&, const std::string&, double);
+template Particles<3> read_particle_csv_text_d<3>(const std::string&, const std::string&, double);
+template void validate_particles(const Particles<2>&, const Config&);
+template void validate_particles(const Particles<3>&, const Config&);
 
 }  // namespace grainflow

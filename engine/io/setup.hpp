@@ -9,13 +9,26 @@
 
 namespace grainflow {
 
-Particles<2> make_particles(const Config& cfg);
-// CSV with header columns x,y,radius and optional vx,vy,omega (any order).
-Particles<2> read_particle_csv(const std::string& path, double density);
+// The particles of a configuration in D dimensions (simulation.dimension).
+template <int D>
+Particles<D> make_particles_d(const Config& cfg);
+inline Particles<2> make_particles(const Config& cfg) { return make_particles_d<2>(cfg); }
+// CSV with header columns x,y,radius and optional vx,vy,omega (any order); in 3D x,y,z,radius
+// and optional vx,vy,vz,wx,wy,wz. A column of the other dimension is an error.
+template <int D>
+Particles<D> read_particle_csv_d(const std::string& path, double density);
+inline Particles<2> read_particle_csv(const std::string& path, double density) {
+  return read_particle_csv_d<2>(path, density);
+}
 // The same from the file's text; name stands for the file in messages (name:line: ...).
-Particles<2> read_particle_csv_text(const std::string& text, const std::string& name, double density);
+template <int D>
+Particles<D> read_particle_csv_text_d(const std::string& text, const std::string& name, double density);
+inline Particles<2> read_particle_csv_text(const std::string& text, const std::string& name, double density) {
+  return read_particle_csv_text_d<2>(text, name, density);
+}
 // Throws InputError for a particle outside the enabled walls or overlapping another by more
 // than particles.max_start_overlap of the smaller radius.
-void validate_particles(const Particles<2>& p, const Config& cfg);
+template <int D>
+void validate_particles(const Particles<D>& p, const Config& cfg);
 
 }  // namespace grainflow

@@ -27,6 +27,17 @@ const char* trace_header =
     "right_torque\n";
 constexpr const char* wall_names[] = {"bottom", "top", "left", "right", "back", "front"};
 
+// 3D: intruder_z after intruder_y, and per wall (six) the force and the torque as 3 components.
+std::string trace_header_3d() {
+  std::string h =
+      "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
+      "intruder_x,intruder_y,intruder_z,intruder_height,wall_work,dissipated_normal,dissipated_tangential,"
+      "dissipated_sliding";
+  for (const char* w : wall_names)
+    for (const char* c : {"_fx", "_fy", "_fz", "_tx", "_ty", "_tz"}) h += std::string(",") + w + c;
+  return h + "\n";
+}
+
 }  // namespace
 
 std::string hex64(unsigned long long v) {
@@ -73,8 +84,10 @@ void RowFile::sync() {
   if (fd_ >= 0) ::fsync(fd_);
 }
 
-TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
-    : RowFile(path, trace_header, append, after_step, run_id) {}
+TraceWriter::TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id,
+                         int dimension)
+    : RowFile(path, dimension == 3 ? trace_header_3d().c_str() : trace_header, append, after_step, run_id),
+      dimension_(dimension) {}
 
 StrobeWriter::StrobeWriter(const std::string& path, bool append, long after_step, const std::string& run_id)
     : RowFile(
@@ -91,20 +104,27 @@ void StrobeWriter::write(const StrobeRow& r) {
 }
 
 void TraceWriter::write(const Observables& o) {
-  char buf[1024];
-  const int n =
-      std::snprintf(buf, sizeof buf,
-                    "%ld,%.10g,%ld,%.6f,%.10g,%.10g,%.10g,%zu,%zu,%zu,%.10g,%.10g,%.10g,%.6f,%.10g,%.10g,%.10g,%.10g\n",
-                    o.step, o.time, o.cycle, o.phase, o.kinetic, o.potential, o.elastic, o.contacts, o.wall_contacts,
-                    o.sliding, o.floor_y, o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0,
-                    o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
-                    o.energy.tangential_damping, o.energy.sliding);
-  // The wall columns go into the same buffer (no allocation per row): 30 numbers fit in 1 KiB.
-  std::size_t len = static_cast<std::size_t>(n) - 1;  // without its newline
-  for (int w = 0; w < 4; ++w) {  // the force each wall receives and its torque about the wall's midpoint
+  char buf[2048];
+  const bool three = dimension_ == 3;
+  int n = std::snprintf(buf, sizeof buf, "%ld,%.10g,%ld,%.6f,%.10g,%.10g,%.10g,%zu,%zu,%zu,%.10g,%.10g,%.10g", o.step,
+                        o.time, o.cycle, o.phase, o.kinetic, o.potential, o.elastic, o.contacts, o.wall_contacts,
+                        o.sliding, o.floor_y, o.has_intruder ? o.intruder_x : 0.0, o.has_intruder ? o.intruder_y : 0.0);
+  if (three)
+    n +=
+        std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.10g", o.has_intruder ? o.intruder_z : 0.0);
+  n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%.10g,%.10g,%.10g,%.10g",
+                     o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
+                     o.energy.tangential_damping, o.energy.sliding);
+  // The wall columns go into the same buffer (no allocation per row): 2D 4 walls x 3 numbers,
+  // 3D 6 x 6, both fit in 2 KiB.
+  std::size_t len = static_cast<std::size_t>(n);
+  for (int w = 0; w < (three ? 6 : 4); ++w) {  // the force each wall receives and its torque about its midpoint
     const auto wu = static_cast<std::size_t>(w);
-    const int m = std::snprintf(buf + len, sizeof buf - len, ",%.10g,%.10g,%.10g", o.wall_force[wu][0],
-                                o.wall_force[wu][1], o.wall_torque[wu][2]);
+    const auto& f = o.wall_force[wu];
+    const auto& t = o.wall_torque[wu];
+    const int m = three ? std::snprintf(buf + len, sizeof buf - len, ",%.10g,%.10g,%.10g,%.10g,%.10g,%.10g", f[0], f[1],
+                                        f[2], t[0], t[1], t[2])
+                        : std::snprintf(buf + len, sizeof buf - len, ",%.10g,%.10g,%.10g", f[0], f[1], t[2]);
     len += static_cast<std::size_t>(m);
     if (len + 1 >= sizeof buf) throw IoError("trace row too long for " + path_);  // unreachable with %.10g
   }

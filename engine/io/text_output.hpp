@@ -28,8 +28,12 @@ class RowFile {
 
 class TraceWriter : public RowFile {
  public:
-  TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "");
+  // dimension 3: the 3D columns (intruder_z; six walls, force and torque as 3 components).
+  TraceWriter(const std::string& path, bool append, long after_step, const std::string& run_id = "", int dimension = 2);
   void write(const Observables& o);
+
+ private:
+  int dimension_;
 };
 
 // strobe.csv: one row per shaking cycle at observe.strobe_phase (see StrobeRow).

@@ -205,9 +205,8 @@ Observables SimulationT<D>::observe() const {
   Observables o;
   o.step = st_.step;
   o.time = st_.time;
-  V g = V::Zero();
-  g[0] = cfg_.gravity[0];
-  g[1] = cfg_.gravity[1];
+  V g;
+  for (int c = 0; c < D; ++c) g[c] = cfg_.gravity[static_cast<std::size_t>(c)];
   const std::size_t n = p_.size();
   for (std::size_t i = 0; i < n; ++i) {
     double rot;
@@ -278,6 +277,7 @@ Observables SimulationT<D>::observe() const {
     o.has_intruder = true;
     o.intruder_x = p_.x[static_cast<std::size_t>(intruder_)][0];
     o.intruder_y = p_.x[static_cast<std::size_t>(intruder_)][1];
+    if constexpr (D == 3) o.intruder_z = p_.x[static_cast<std::size_t>(intruder_)][2];
     o.intruder_height = (o.intruder_y - o.floor_y) / d_.mean_diameter;
   }
   o.energy = st_.energy;
@@ -297,6 +297,7 @@ std::uint64_t SimulationT<D>::state_hash() const {
     } else {
       for (int c = 0; c < 3; ++c) h.f64(p_.q[i][c]);
       for (int c = 0; c < 3; ++c) h.f64(p_.w[i][c]);
+      for (double c : p_.orientation[i]) h.f64(c);
     }
   }
   return h.value();

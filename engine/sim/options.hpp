@@ -25,6 +25,7 @@ inline const char* to_string(ForceMode f) { return f == ForceMode::pair_twice ? 
 inline constexpr std::array<const char*, 3> simd_names{"auto", "avx2", "sse2"};
 
 struct SimulationConfig {
+  int dimension = 2;  // 2: disks in the x-y plane; 3: spheres (y is up in both)
   long steps = 1000;
   double dt = 0.0;  // 0: dt_fraction * collision time of the lightest pair
   // dt = dt_fraction * t_c when dt is not given. Default (< 0): the integrator's own
@@ -57,7 +58,8 @@ struct ParticlesConfig {
 inline constexpr std::array<const char*, 3> layout_names{"lattice", "random", "poured"};
 
 // The sub-sections of [walls] for one wall each, in WallId order.
-inline constexpr std::array<const char*, 4> wall_section_names{"bottom", "top", "left", "right"};
+// By WallId; back (z = 0) and front (z = box.depth) exist in 3D only.
+inline constexpr std::array<const char*, 6> wall_section_names{"bottom", "top", "left", "right", "back", "front"};
 
 struct MaterialConfig {
   LawKind law = LawKind::linear;  // the contact law of every contact (material.law)
@@ -70,7 +72,9 @@ struct MaterialConfig {
 
 struct BoxConfig {
   double width = 80.0, height = 200.0;
-  std::array<bool, 4> walls{true, false, true, true};  // bottom, top, left, right
+  double depth = 0.0;  // 3D: the extent along z (required); 2D: unused
+  // By WallId: bottom, top, left, right, and in 3D back, front.
+  std::array<bool, 6> walls{true, false, true, true, true, true};
 };
 
 struct ShakingConfig {
@@ -131,7 +135,7 @@ struct Config {
   MaterialConfig material;
   BoxConfig box;
   ShakingConfig shaking;
-  std::array<double, 2> gravity{0.0, -1.0};
+  std::array<double, 3> gravity{0.0, -1.0, 0.0};  // the z component is 0 in 2D
   NeighbourConfig neighbours;
   ParallelConfig parallel;
   OutputConfig output;

@@ -20,6 +20,28 @@ void atomic_max(std::atomic<double>& a, double v) {
   }
 }
 
+// 3D: q <- dq(w dt) q, the exact rotation by the angle |w| dt about w (the step's corrected
+// angular velocity), then normalised. Reads w only: the dynamics never see it.
+template <int D>
+void advance_orientation(Particles<D>& p, std::size_t b, std::size_t e, double dt) {
+  for (std::size_t i = b; i < e; ++i) {
+    const auto& w = p.w[i];
+    const double wn = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    if (!(wn > 0)) continue;
+    const double half = 0.5 * wn * dt;
+    const double c = std::cos(half), sn = std::sin(half) / wn;
+    const double rw = c, rx = sn * w[0], ry = sn * w[1], rz = sn * w[2];
+    auto& q = p.orientation[i];
+    const double qw = q[0], qx = q[1], qy = q[2], qz = q[3];
+    double nw = rw * qw - rx * qx - ry * qy - rz * qz;
+    double nx = rw * qx + rx * qw + ry * qz - rz * qy;
+    double ny = rw * qy - rx * qz + ry * qw + rz * qx;
+    double nz = rw * qz + rx * qy - ry * qx + rz * qw;
+    const double inv = 1.0 / std::sqrt(nw * nw + nx * nx + ny * ny + nz * nz);
+    q = {nw * inv, nx * inv, ny * inv, nz * inv};
+  }
+}
+
 template <int D>
 StateArrays state_arrays(Particles<D>& p) {
   return {flat(p.x), flat(p.v), flat(p.d2), flat(p.d3), flat(p.d4), flat(p.d5),
@@ -33,8 +55,10 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   const std::size_t n = p_.size();
   box_.width = cfg_.box.width;
   box_.height = cfg_.box.height;
-  if constexpr (D == 3) box_.depth = cfg_.box.width;  // no box.depth key until 3D runs (the 3D issue)
-  for (int w = 0; w < 4; ++w) box_.enabled[static_cast<std::size_t>(w)] = cfg_.box.walls[static_cast<std::size_t>(w)];
+  // A 3D simulation built without a box.depth (the library's tests) gets a cube's depth.
+  if constexpr (D == 3) box_.depth = cfg_.box.depth > 0 ? cfg_.box.depth : cfg_.box.width;
+  for (int w = 0; w < walls; ++w)
+    box_.enabled[static_cast<std::size_t>(w)] = cfg_.box.walls[static_cast<std::size_t>(w)];
   grain_ = static_cast<std::size_t>(cfg_.parallel.grain);
 
   bool avx2 = false;
@@ -76,7 +100,9 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
        << " of the stiffest contact (set simulation.allow_large_dt = true to run anyway)";
     throw InputError(os.str());
   }
-  d_.g = std::hypot(cfg_.gravity[0], cfg_.gravity[1]);
+  d_.g = D == 2 ? std::hypot(cfg_.gravity[0], cfg_.gravity[1])
+                : std::sqrt(cfg_.gravity[0] * cfg_.gravity[0] + cfg_.gravity[1] * cfg_.gravity[1] +
+                            cfg_.gravity[2] * cfg_.gravity[2]);
   const auto& sh = cfg_.shaking;
   d_.period = sh.period > 0 ? sh.period : static_cast<double>(sh.period_steps) * d_.dt;
   d_.omega = d_.period > 0 ? 2.0 * pi / d_.period : 0.0;
@@ -358,13 +384,13 @@ void SimulationT<D>::stage_correct() {
   a.pf = flat(p_.f);
   a.pt = flat(p_.tau);
   a.s = state_arrays(p_);
-  a.g[0] = cfg_.gravity[0];
-  a.g[1] = cfg_.gravity[1];
+  for (int c = 0; c < D; ++c) a.g[c] = cfg_.gravity[static_cast<std::size_t>(c)];
   a.dt = d_.dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
   const auto kernel = state_kernels_->correct;
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
     if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+    if constexpr (D == 3) advance_orientation(p_, b, e, d_.dt);
   });
 }
 
@@ -382,9 +408,10 @@ template <int D>
 std::string SimulationT<D>::describe() const {
   std::ostringstream os;
   os.precision(6);
-  os << "grainflow: " << p_.size() << " particles, dt=" << d_.dt << ", t_c=" << d_.collision_time << " (dt = t_c/"
-     << d_.collision_time / d_.dt << "), A=" << d_.amplitude << ", omega=" << d_.omega << ", Gamma=" << d_.gamma
-     << ", g=" << d_.g << ", A/d=" << d_.amplitude / d_.mean_diameter << ", period=" << d_.period << " ("
+  os << "grainflow: " << p_.size() << (D == 3 ? " spheres (3D: density per volume, m = rho 4/3 pi r^3)" : " particles")
+     << ", dt=" << d_.dt << ", t_c=" << d_.collision_time << " (dt = t_c/" << d_.collision_time / d_.dt
+     << "), A=" << d_.amplitude << ", omega=" << d_.omega << ", Gamma=" << d_.gamma << ", g=" << d_.g
+     << ", A/d=" << d_.amplitude / d_.mean_diameter << ", period=" << d_.period << " ("
      << (d_.dt > 0 ? d_.period / d_.dt : 0) << " steps), skin=" << d_.skin
      << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
      << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads

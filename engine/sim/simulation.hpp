@@ -60,7 +60,7 @@ struct Observables {
   long cycle = 0;
   double phase = 0.0;
   bool has_intruder = false;
-  double intruder_x = 0.0, intruder_y = 0.0, intruder_height = 0.0;  // height in mean diameters
+  double intruder_x = 0.0, intruder_y = 0.0, intruder_z = 0.0, intruder_height = 0.0;  // height in mean diameters
   EnergyBudget energy;
   // What each wall receives from the grains (the reaction to its contact forces, so the floor
   // under a resting bed receives minus its weight), and the torque about the wall's midpoint

@@ -1,5 +1,5 @@
-// The engine is written for D and instantiated for D = 2 and D = 3; 3D physics (spheres'
-// generator, quaternions, outputs) is the 3D issue's. This compiles and runs the D = 3 engine
+// The engine is written for D and instantiated for D = 2 and D = 3 (3D physics: tests/system/test_spheres.cpp).
+// This compiles and runs the D = 3 engine
 // on two spheres and checks what the normal contact problem fixes whatever the dimension:
 // a head-on collision of two equal spheres along x with the clamped linear dashpot conserves
 // momentum exactly (Newton's third law, pairs evaluated once with exact negation) and leaves
@@ -26,7 +26,7 @@ TEST_CASE("D = 3: two spheres collide head-on with the 2D restitution and exact 
   p.add(Vec<3>(0.0, 0.0, 40.0), Vec<3>(1.0, 0.0, 0.0), Vec<3>::Zero(), 1.0, 1.0, ParticleType::grain);
   p.add(Vec<3>(2.5, 0.0, 40.0), Vec<3>(-1.0, 0.0, 0.0), Vec<3>::Zero(), 1.0, 1.0, ParticleType::grain);
   SimulationT<3> sim(c, std::move(p));
-  // The back and front walls (z = 0 and z = depth = box.width until a box.depth key exists) stay
+  // The back and front walls (z = 0 and z = depth; a Config without box.depth gets box.width) stay
   // on: the spheres fly at mid depth, far from both.
   const double dt = sim.derived().dt;
   const long steps = static_cast<long>(std::ceil(1.5 / dt));

@@ -193,6 +193,21 @@ def cases():
     add(Case("B90", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.intruder_factor' = 10: the intruder \(radius 10\) is wider "
              r"than the box \(box\.width = 20\)$",
              toml=BASE.replace("count = 50", "count = 50\nlayout = \"poured\"\nintruder_factor = 10.0")))
+    # --- 3D (simulation.dimension = 3) ----------------------------------------------------------
+    b3 = BASE.replace("steps = 20", "dimension = 3\nsteps = 20").replace("height = 40.0", "height = 40.0\ndepth = 20.0")
+    add(Case("B91", 2, r"^grainflow: \S+/beds\.csv:1: column 'z' in a 2D particle file \(columns "
+             r"x,y,radius\[,vx,vy,omega\]; a 3D file needs simulation\.dimension = 3\)$",
+             csv="x,y,z,radius\n3,3,3,1\n6,3,3,1\n"))
+    add(Case("B92", 2, r"^grainflow: \S+/bad\.toml: key 'box\.depth' = \(missing\): a 3D box \(simulation\.dimension = 3\) "
+             r"needs its depth along z$", toml=BASE.replace("steps = 20", "dimension = 3\nsteps = 20")))
+    add(Case("B93", 2, r"^grainflow: \S+/bad\.toml: key 'gravity\.vector' = \[0, -1\]: must be an array of 3 numbers in 3D "
+             r"\(simulation\.dimension = 3\)$", toml=b3 + "[gravity]\nvector = [0, -1]\n"))
+    add(Case("B94", 2, r"^grainflow: \S+/bad\.toml: key 'box\.depth' = 10: a key of 3D boxes only \(set "
+             r"simulation\.dimension = 3\)$", toml=BASE.replace("height = 40.0", "height = 40.0\ndepth = 10")))
+    add(Case("B95", 2, r"^grainflow: \S+/beds\.csv:1: header lacks column 'z' \(simulation\.dimension = 3: spheres need "
+             r"x,y,z,radius\)$", toml=b3, csv=CSV_OK))
+    add(Case("B96", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.dimension' = 4: must be in 2\.\.3$",
+             toml=BASE.replace("steps = 20", "dimension = 4\nsteps = 20")))
     return c
 
 

@@ -18,8 +18,21 @@ add_test(NAME vtk_render
   COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_render.sh
           ${PROJECT_SOURCE_DIR}/tools/paraview/view_run.py
           ${CMAKE_CURRENT_BINARY_DIR}/demo_run ${CMAKE_CURRENT_BINARY_DIR}/render_out)
-set_tests_properties(vtk_render PROPERTIES FIXTURES_REQUIRED vtk_demo_run SKIP_RETURN_CODE 77 LABELS "unit")
+# One X server at a time: two `xvfb-run -a` started together can race for a display number.
+set_tests_properties(vtk_render PROPERTIES FIXTURES_REQUIRED vtk_demo_run SKIP_RETURN_CODE 77 LABELS "unit"
+  RESOURCE_LOCK xvfb)
 
 add_test(NAME vtk_cadence
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cadence.py $<TARGET_FILE:grainflow> ${CMAKE_CURRENT_BINARY_DIR}/cadence)
 set_tests_properties(vtk_cadence PROPERTIES LABELS "unit")
+
+# The same headless render of a 3D run (spheres at their true radius, the cut at mid depth).
+add_test(NAME vtk_demo_run_3d
+  COMMAND grainflow run ${CMAKE_CURRENT_SOURCE_DIR}/render_run_3d.toml --out ${CMAKE_CURRENT_BINARY_DIR}/demo_run_3d --overwrite --quiet)
+set_tests_properties(vtk_demo_run_3d PROPERTIES FIXTURES_SETUP vtk_demo_run_3d LABELS "unit")
+add_test(NAME vtk_render_3d
+  COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_render.sh
+          ${PROJECT_SOURCE_DIR}/tools/paraview/view_run.py
+          ${CMAKE_CURRENT_BINARY_DIR}/demo_run_3d ${CMAKE_CURRENT_BINARY_DIR}/render_out_3d)
+set_tests_properties(vtk_render_3d PROPERTIES FIXTURES_REQUIRED vtk_demo_run_3d SKIP_RETURN_CODE 77 LABELS "unit"
+  RESOURCE_LOCK xvfb)

@@ -23,7 +23,7 @@ import subprocess
 import sys
 import tempfile
 
-from paraview.simple import (ColorBy, CreateView, GetColorTransferFunction, GetScalarBar,
+from paraview.simple import (Clip, ColorBy, CreateView, GetColorTransferFunction, GetScalarBar,
                              Glyph, PVDReader, PythonAnnotation, Render, SaveScreenshot,
                              SetActiveView, Show, Text, Threshold, Transform, Tube)
 
@@ -102,7 +102,7 @@ def pvd_steps(run_dir, name):
 def read_run_info(run_dir):
     """What the labels and the framing need from summary.json and config.toml (both optional)."""
     info = {"amplitude": 0.0, "omega": 0.0, "period": 0.0, "start_time": None,
-            "start_angle": None, "standard_units": False, "dt": 0.0}
+            "start_angle": None, "standard_units": False, "dt": 0.0, "dimension": 2, "depth": 0.0}
     try:
         with open(os.path.join(run_dir, "summary.json")) as f:
             summary = json.load(f)
@@ -125,6 +125,8 @@ def read_run_info(run_dir):
         config = {}
     sh = config.get("shaking", {})
     info["dt"] = dt = float(summary.get("dt", 0.0) or 0.0)
+    info["dimension"] = int(config.get("simulation", {}).get("dimension", 2))
+    info["depth"] = float(config.get("box", {}).get("depth", 0.0))
     if config:
         start_steps = int(sh.get("start_steps", 0))
         info["start_time"] = float(sh.get("start_time", 0.0)) + start_steps * dt
@@ -440,9 +442,19 @@ def main(argv):
     # A sphere of radius 1 scaled by `radius` has the grain's true size (ParaView's default
     # glyph sphere has radius 0.5); seen down -z its silhouette is the grain's disk. The
     # intruder (type 1) is split off and drawn in its own colour.
-    plain = grains
+    # 3D (spheres): seen down -z the front spheres would hide the bed; the view is a cut through
+    # the middle of the box: the spheres whose centres lie behind the mid-depth plane, and the
+    # intruder (which starts on it) whole.
+    source = grains
+    if info["dimension"] == 3 and info["depth"] > 0:
+        source = Clip(registrationName="cut_at_mid_depth", Input=grains)
+        source.ClipType = "Plane"
+        source.ClipType.Origin = [0.0, 0.0, 0.5 * info["depth"]]
+        source.ClipType.Normal = [0.0, 0.0, 1.0]
+        source.Invert = 1  # keep z below the plane
+    plain = source
     if has_type:
-        plain = Threshold(registrationName="grains_only", Input=grains)
+        plain = Threshold(registrationName="grains_only", Input=source)
         plain.Scalars = ["POINTS", "type"]
         plain.LowerThreshold = plain.UpperThreshold = 0
         plain.ThresholdMethod = "Between"
@@ -468,6 +480,8 @@ def main(argv):
     style_bar(GetScalarBar(lut, view), labels["speed"], layout, 0)
 
     if has_intruder:
+        # (Not cut: it is centred on the mid-depth plane, and the spheres left in front of the
+        # cut reach at most one small radius in front of it.)
         intruder = Threshold(registrationName="intruder", Input=grains)
         intruder.Scalars = ["POINTS", "type"]
         intruder.LowerThreshold = intruder.UpperThreshold = 1
@@ -501,9 +515,28 @@ def main(argv):
             rmin, rmax = min(rmin, lo), max(rmax, hi)
         # Lifted above the spheres (z > max radius) so the chains are not hidden by the grains;
         # thin, so that they do not hide the grains either.
-        lifted = Transform(registrationName="lifted_contacts", Input=contacts)
+        chains = contacts
+        lift_z = 1.05 * rmax
+        if info["dimension"] == 3 and info["depth"] > 0:
+            # 3D: the contacts of the slab one diameter deep behind the cut, flattened onto a
+            # plane in front of it.
+            mid = 0.5 * info["depth"]
+            behind = Clip(registrationName="contacts_behind_cut", Input=contacts)
+            behind.ClipType = "Plane"
+            behind.ClipType.Origin = [0.0, 0.0, mid]
+            behind.ClipType.Normal = [0.0, 0.0, 1.0]
+            behind.Invert = 1
+            chains = Clip(registrationName="contacts_slab", Input=behind)
+            chains.ClipType = "Plane"
+            chains.ClipType.Origin = [0.0, 0.0, mid - 2.0 * rmax]
+            chains.ClipType.Normal = [0.0, 0.0, 1.0]
+            chains.Invert = 0
+            lift_z = mid + 1.05 * rmax
+        lifted = Transform(registrationName="lifted_contacts", Input=chains)
         lifted.Transform = "Transform"
-        lifted.Transform.Translate = [0.0, 0.0, 1.05 * rmax]
+        if info["dimension"] == 3:
+            lifted.Transform.Scale = [1.0, 1.0, 0.0]
+        lifted.Transform.Translate = [0.0, 0.0, lift_z]
         tubes = Tube(registrationName="force_chains", Input=lifted)
         tubes.Radius = max(0.1 * rmin, 0.9 / layout.scale)  # >= ~2 px wide
         tubes.NumberofSides = 8
@@ -519,7 +552,7 @@ def main(argv):
             fmax = max(fmax, array_range(walls, "POINTS", "normal_force", shown_times)[1])
             lifted_walls = Transform(registrationName="lifted_wall_contacts", Input=walls)
             lifted_walls.Transform = "Transform"
-            lifted_walls.Transform.Translate = [0.0, 0.0, 1.1 * rmax]
+            lifted_walls.Transform.Translate = [0.0, 0.0, lift_z + 0.05 * rmax]
             dots = Glyph(registrationName="wall_contact_dots", Input=lifted_walls,
                          GlyphType="Sphere")
             dots.GlyphType.Radius = max(0.3 * rmin, 2.0 / layout.scale)

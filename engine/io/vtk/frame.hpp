@@ -19,11 +19,12 @@ struct GrainFrame {
   std::vector<std::int32_t> coordination;  // number of active contacts
   std::vector<std::uint8_t> type;          // 0 grain, 1 intruder
   // Optional (empty: not written).
-  std::vector<double> angle;                  // rotation angle about z (2D)
-  std::vector<std::array<double, 9>> stress;  // Love-Weber stress, row-major 3x3 (see make_frame)
+  std::vector<double> angle;                       // rotation angle about z (2D)
+  std::vector<std::array<double, 4>> orientation;  // unit quaternion w, x, y, z (3D)
+  std::vector<std::array<double, 9>> stress;       // Love-Weber stress, row-major 3x3 (see make_frame)
 };
 
-// The box as line segments (2D) at its current, shaken position.
+// The box as line segments at its current, shaken position (3D: the cuboid's edges).
 struct BoxFrame {
   std::vector<std::array<double, 3>> a;  // segment start
   std::vector<std::array<double, 3>> b;  // segment end

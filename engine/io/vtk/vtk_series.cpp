@@ -131,6 +131,17 @@ vtkSmartPointer<vtkDoubleArray> make_tensor(const char* name, const std::vector<
   return a;
 }
 
+vtkSmartPointer<vtkDoubleArray> make_quaternion(const char* name, const std::vector<std::array<double, 4>>& values) {
+  auto a = vtkSmartPointer<vtkDoubleArray>::New();
+  a->SetName(name);
+  a->SetNumberOfComponents(4);
+  static const char* const labels[] = {"w", "x", "y", "z"};  // ParaView's component labels
+  for (int c = 0; c < 4; ++c) a->SetComponentName(c, labels[c]);
+  a->SetNumberOfTuples(static_cast<vtkIdType>(values.size()));
+  for (std::size_t k = 0; k < values.size(); ++k) a->SetTypedTuple(static_cast<vtkIdType>(k), values[k].data());
+  return a;
+}
+
 // TimeValue is what ParaView shows as the time of a single opened file.
 void add_time(vtkDataObject* data, const Frame& frame) {
   data->GetFieldData()->AddArray(make_array<vtkDoubleArray>("TimeValue", std::vector{frame.time}));
@@ -184,6 +195,10 @@ void write_grains_vtp(const std::string& path, const Frame& frame) {
   if (!g.angle.empty()) {
     check_size(n, g.angle.size(), "angle");
     pd->AddArray(make_array<vtkDoubleArray>("angle", g.angle));
+  }
+  if (!g.orientation.empty()) {
+    check_size(n, g.orientation.size(), "orientation");
+    pd->AddArray(make_quaternion("orientation", g.orientation));
   }
   if (!g.stress.empty()) {
     check_size(n, g.stress.size(), "stress");
