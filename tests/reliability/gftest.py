@@ -184,6 +184,19 @@ def doc_rows(source, prefix):
 # The small dense system of the restart tests: samples/brazil_nut.toml cut down to 300 grains in
 # a 30 wide box, grains thrown in with random velocities, shaking from step 300 with a period of
 # 1000 steps, frames every 250 steps, checkpoints every 400.
+def small_bnut_3d(source, integrator="verlet", backend="serial"):
+    """The 3D sample cut down: 600 spheres in a 16 x 12 box, shaken every 1000 steps."""
+    args = [os.path.join(source, "samples", "brazil_nut_3d.toml"),
+            "--set", "particles.count=600", "--set", "box.width=16", "--set", "box.depth=12",
+            "--set", "particles.intruder_factor=2.5", "--set", "particles.velocity_spread=0.5",
+            "--set", "shaking.start_steps=300", "--set", "shaking.period=0", "--set", "shaking.period_steps=1000",
+            "--set", "simulation.trace_every=100", "--set", "output.every=250", "--set", "output.checkpoint_every=400",
+            "--integrator", integrator, "--backend", backend, "--threads", "2"]
+    if integrator == "gear":
+        args += ["--set", "simulation.dt_fraction=0.005"]
+    return args
+
+
 def small_bnut(source, integrator="verlet", backend="serial"):
     args = [os.path.join(source, "samples", "brazil_nut.toml"),
             "--set", "particles.count=300", "--set", "box.width=30",

@@ -2,7 +2,8 @@
 state_hash, on each backend (serial, tbb, openmp with 2 threads) and integrator (gear, verlet),
 with the same trace.csv (complete rows, strictly increasing steps) and the same grains.pvd
 (parsing, times increasing, files present). T is not a multiple of the checkpoint cadence, so
-this also needs the checkpoint written at the end of a run."""
+this also needs the checkpoint written at the end of a run. The same for the 3D sample cut down
+(spheres: state, trace.csv, strobe.csv, the VTK series, one hash per integrator)."""
 import os
 import sys
 
@@ -56,6 +57,34 @@ def main():
                 c.check(fr_split == fr_straight, tag + ": " + stream + ".pvd equals the uninterrupted run's")
             with open(os.path.join(straight, "convection.csv")) as f1, open(os.path.join(split, "convection.csv")) as f2:
                 c.check(f1.read() == f2.read(), tag + ": convection.csv equals the uninterrupted run's")
+    # 3D: the same for spheres (state, trace, frames; the strobe rows too).
+    for integrator in ("gear", "verlet"):
+        for backend in ("serial", "tbb", "openmp"):
+            tag = "3D %s/%s" % (integrator, backend)
+            base = gftest.small_bnut_3d(a.source, integrator, backend) + ["--quiet"]
+            straight = os.path.join(a.work, "3d-" + integrator + "-" + backend + "-straight")
+            split = os.path.join(a.work, "3d-" + integrator + "-" + backend + "-split")
+            rc1, _, e1 = gftest.run(a.grainflow, ["run"] + base + ["--out", straight, "--steps", str(2 * T)])
+            rc2, _, e2 = gftest.run(a.grainflow, ["run"] + base + ["--out", split, "--steps", str(T)])
+            rc3, _, e3 = gftest.run(a.grainflow, ["resume", split, "--steps", str(T), "--quiet"])
+            if not c.equal((rc1, rc2, rc3), (0, 0, 0), tag + ": exit codes (%s)" % (e1 + e2 + e3).strip()):
+                continue
+            s1, s2 = gftest.summary(straight), gftest.summary(split)
+            print("%-18s 2T %s   T+T %s" % (tag, s1["state_hash"], s2["state_hash"]))
+            c.equal(s2["state_hash"], s1["state_hash"], tag + ": state_hash after T + resume T")
+            c.equal(s1["dimension"], 3, tag + ": summary dimension")
+            # (Gear's t_c/200 covers 15 t_c in 2T: the spheres are still landing.)
+            c.check(s1["contacts"] > (100 if integrator == "verlet" else 0) and s1["wall_contacts"] > 0,
+                    tag + ": a bed with contacts (%d, %d)" % (s1["contacts"], s1["wall_contacts"]))
+            hashes[tag] = (s1["state_hash"], s2["state_hash"], s1["state_hash"])
+            for name in ("trace.csv", "strobe.csv"):
+                (t1, _), (t2, _) = (gftest.trace_rows_text(os.path.join(d, name)) for d in (straight, split))
+                c.check(t1 == t2, tag + ": " + name + " equals the uninterrupted run's")
+            for stream in ("grains", "box", "contacts"):
+                fr_split = gftest.check_pvd(c, os.path.join(split, stream + ".pvd"), 2 * T // 250 + 1)
+                c.check(fr_split == gftest.pvd_frames(os.path.join(straight, stream + ".pvd")),
+                        tag + ": " + stream + ".pvd equals the uninterrupted run's")
+
     # Time-based cadences: frames every 1.0 and checkpoints every 3.0 time units (plus the
     # sample's stroboscopic frames). The resumed run must take its frames at the same steps.
     tag = "verlet/serial, time-based output"
@@ -80,6 +109,8 @@ def main():
     for integrator in ("gear", "verlet"):
         values = {v[0] for k, v in hashes.items() if k.startswith(integrator)}
         c.check(len(values) == 1, integrator + ": all backends give one state_hash: %s" % sorted(values))
+        values = {v[0] for k, v in hashes.items() if k.startswith("3D " + integrator)}
+        c.check(len(values) == 1, "3D " + integrator + ": all backends give one state_hash: %s" % sorted(values))
     c.finish()
 
 
