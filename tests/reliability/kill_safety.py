@@ -6,7 +6,9 @@ as XML and list only files that exist. The last `resume` reaches the configured 
 the state_hash, trace.csv and frame lists of an uninterrupted run.
 
 SIGINT / SIGTERM: the run stops with exit code 6 and one line on stderr after writing a
-checkpoint at the step it names; `resume` then finishes with the uninterrupted run's state."""
+checkpoint at the step it names; `resume` then finishes with the uninterrupted run's state.
+
+3D: a sphere run killed after a checkpoint resumes to the uninterrupted run's state and trace."""
 import os
 import re
 import signal
@@ -99,6 +101,27 @@ def main():
     c.check("is at step %d (target %d): nothing to run" % (STEPS, STEPS) in err, "says there is nothing to run: %r" % err)
     after = {n: open(os.path.join(run_dir, n), "rb").read() for n in before}
     c.check(after == before, "resume of a finished run leaves summary.json, trace.csv, grains.pvd as they were")
+
+    # --- 3D: SIGKILL after a checkpoint, resume to the uninterrupted run's state ----------------
+    steps3 = 6000
+    base3 = gftest.small_bnut_3d(a.source, "verlet", "serial") + ["--steps", str(steps3), "--quiet"]
+    ref3 = os.path.join(a.work, "reference-3d")
+    rc, _, err = gftest.run(a.grainflow, ["run"] + base3 + ["--out", ref3])
+    if c.equal(rc, 0, "3D reference run (" + err.strip() + ")"):
+        run_dir = os.path.join(a.work, "killed-3d")
+        proc = start(a.grainflow, ["run"] + base3 + ["--out", run_dir])
+        ok = wait_for_checkpoint_after(proc, run_dir, 400)
+        c.check(ok, "3D run was still going after its second checkpoint")
+        proc.kill()
+        proc.communicate()
+        steps = check_consistent(c, "3D, after SIGKILL of run", run_dir)
+        c.check(not steps or steps[-1] < steps3, "3D: the run was killed before its end")
+        rc, _, err = gftest.run(a.grainflow, ["resume", run_dir, "--quiet"])
+        c.equal(rc, 0, "3D resume exit code (" + err.strip() + ")")
+        c.equal(gftest.summary(run_dir)["state_hash"], gftest.summary(ref3)["state_hash"],
+                "3D state_hash after a kill and resume")
+        c.check(gftest.trace_rows_text(os.path.join(run_dir, "trace.csv"))[0] ==
+                gftest.trace_rows_text(os.path.join(ref3, "trace.csv"))[0], "3D trace.csv equals the uninterrupted run's")
 
     # --- SIGINT, SIGTERM ------------------------------------------------------------------------
     for sig, name in ((signal.SIGINT, "SIGINT"), (signal.SIGTERM, "SIGTERM")):
