@@ -14,7 +14,8 @@
 
 using namespace grainflow;
 
-TEST_CASE("D = 3: two spheres collide head-on with the 2D restitution and exact momentum", "[dimension][unit]") {
+TEST_CASE("D = 3: two spheres collide head-on with the 2D restitution, contact time and exact momentum",
+          "[dimension][unit]") {
   Config c = default_config();
   c.box.walls = {false, false, false, false};
   c.gravity = {0.0, 0.0};
@@ -30,7 +31,22 @@ TEST_CASE("D = 3: two spheres collide head-on with the 2D restitution and exact 
   // on: the spheres fly at mid depth, far from both.
   const double dt = sim.derived().dt;
   const long steps = static_cast<long>(std::ceil(1.5 / dt));
-  for (long s = 0; s < steps; ++s) sim.step();
+  long first = -1, last = -1;
+  for (long s = 0; s < steps; ++s) {
+    sim.step();
+    const auto& l = sim.pairs();
+    bool pushing = false;
+    for (std::size_t k = 0; k < l.slots(); ++k) pushing |= l.active[k] && l.fn[k] > 0.0;
+    if (pushing) {
+      if (first < 0) first = s;
+      last = s;
+    }
+  }
+  // Contact duration: first touch until the clamped force returns to zero, in 1/omega0 with
+  // omega0 = sqrt(k_n / m_eff) (the same analytic value as 2D: the normal problem is 1D).
+  const double omega0 = std::sqrt(c.material.grain.kn / (0.5 * sim.particles().mass[0]));
+  REQUIRE(first >= 0);
+  CHECK(static_cast<double>(last - first + 1) * dt * omega0 == Approx(analytic::duration_clamped(0.3)).epsilon(2e-3));
   const auto& q = sim.particles();
   const double v_rel = q.v[1].x() - q.v[0].x();
   CHECK(v_rel / 2.0 == Approx(analytic::restitution_clamped(0.3)).epsilon(1e-3));
