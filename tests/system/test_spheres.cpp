@@ -88,6 +88,9 @@ TEST_CASE("3D: a sphere rolls without slipping at 5/7 g sin(theta) below tan(the
   const std::string integrator = GENERATE("gear", "verlet");
   const double theta = GENERATE(20.0, 60.0);  // tan 20 = 0.36, tan 60 = 1.73 < 1.75 (mu = 0.5)
   const Motion m = incline(theta, 0.5, backend, integrator);
+  const double want = 5.0 / 7.0 * std::sin(theta * M_PI / 180.0);
+  std::printf("[incline] %s/%s %.0f deg: a = %.6f, 5/7 g sin = %.6f (%+.4f %%), slip %.2e\n", backend.c_str(),
+              integrator.c_str(), theta, m.accel, want, 100.0 * (m.accel / want - 1.0), m.slip);
   CAPTURE(backend, integrator, theta, m.accel, m.slip);
   CHECK(m.accel == Approx(5.0 / 7.0 * std::sin(theta * M_PI / 180.0)).epsilon(0.005));
   CHECK(m.slip < 0.005);
@@ -99,6 +102,9 @@ TEST_CASE("3D: a sphere slides at g (sin - mu cos) above tan(theta) = 7/2 mu", "
   const double theta = 65.0, mu = 0.5;  // tan 65 = 2.14 > 1.75
   const double th = theta * M_PI / 180.0;
   const Motion m = incline(theta, mu, backend, integrator);
+  const double want = std::sin(th) - mu * std::cos(th);
+  std::printf("[incline] %s/%s %.0f deg: a = %.6f, g (sin - mu cos) = %.6f (%+.4f %%), slip %.2f\n", backend.c_str(),
+              integrator.c_str(), theta, m.accel, want, 100.0 * (m.accel / want - 1.0), m.slip);
   CAPTURE(backend, integrator, m.accel, m.slip);
   CHECK(m.accel == Approx(std::sin(th) - mu * std::cos(th)).epsilon(0.005));
   CHECK(m.slip > 0.05);
@@ -347,6 +353,7 @@ period = 5.0
     return sim->state_hash();
   };
   const std::uint64_t ref = hash({});
+  std::printf("[3D hash] serial, cells: %016llx\n", static_cast<unsigned long long>(ref));
   for (const std::string& b : testkit::backends())
     for (int threads : {1, 2, 4})
       for (const char* det : {"cells", "verlet-list", "all-pairs"}) {
