@@ -79,9 +79,11 @@ class Log {
 };
 
 // Memory of a run: particles (state, derivatives, properties), the pair list with its history
-// and per-slot results (about 6 candidates per grain), wall contacts, outputs. Measured 592 MiB
-// for 10^6 grains (docs/bench); this estimate errs high.
-constexpr double bytes_per_grain = 700.0;
+// and per-slot results (about 6 candidates per grain in 2D, ~12 in 3D), wall contacts, outputs.
+// Measured 592 MiB for 10^6 disks (docs/bench) and 367 MiB peak for 10^5 spheres with the
+// energy budget on (samples/brazil_nut_3d.toml widened, 3.6 KB per sphere); the estimate errs high.
+constexpr double bytes_per_grain_2d = 700.0, bytes_per_grain_3d = 4000.0;
+double bytes_per_grain(int dimension) { return dimension == 3 ? bytes_per_grain_3d : bytes_per_grain_2d; }
 constexpr double bytes_fixed = 64.0 * 1024 * 1024;
 
 std::uint64_t available_memory() {
@@ -109,8 +111,8 @@ double requested_grains(const Config& c) {
   return ec ? 0.0 : static_cast<double>(size) / 8.0;  // a row has at least "x,y,r\n"
 }
 
-void check_memory(double grains, std::uint64_t max_memory, const std::string& what) {
-  const double need = bytes_fixed + grains * bytes_per_grain;
+void check_memory(double grains, int dimension, std::uint64_t max_memory, const std::string& what) {
+  const double need = bytes_fixed + grains * bytes_per_grain(dimension);
   const std::uint64_t limit = max_memory ? max_memory : available_memory();
   if (limit > 0 && need > static_cast<double>(limit))
     throw InputError(what + ": the run needs about " + mib(need) + ", more than the " +
@@ -290,7 +292,7 @@ Prepared<D> prepare(const RunRequest& req, std::string& stage, Log& log) {
                        r.run_id + ": two runs are mixed in " + dir + " (start a new run with --overwrite)");
   } else {
     stage = "checking the memory";
-    check_memory(requested_grains(req.config), req.max_memory,
+    check_memory(requested_grains(req.config), D, req.max_memory,
                  req.config.source + ": key 'particles." + (req.config.particles.file.empty() ? "count" : "file") +
                      "' = " +
                      (req.config.particles.file.empty() ? std::to_string(req.config.particles.count)
@@ -399,7 +401,7 @@ void SessionImpl<D>::open(std::string& stage) {
   rd->clean_stray();
   std::ostringstream start;
   start << sim.describe() << ", memory~"
-        << mib(bytes_fixed + bytes_per_grain * static_cast<double>(sim.particles().size())) << ", run " << run_id;
+        << mib(bytes_fixed + bytes_per_grain(D) * static_cast<double>(sim.particles().size())) << ", run " << run_id;
   out_log.line(start.str());
   if (req.resume) {
     std::ostringstream os;
