@@ -73,6 +73,18 @@ constexpr bool law_rolls_() {
 template <class Law>
 inline constexpr bool law_rolls = law_rolls_<Law>();
 
+// The energy a rolling law's own spring holds (Law::rolling_energy; 0 for a law without one,
+// such as the constant directional torque): the energy budget books the rest of its couple's
+// work as dissipated.
+template <class Law, int D>
+inline double law_rolling_energy(const typename Law::Params& p, const typename Law::PairConstants& pc,
+                                 const typename Law::template History<D>& h) {
+  if constexpr (requires { Law::template rolling_energy<D>(p, pc, h); })
+    return Law::template rolling_energy<D>(p, pc, h);
+  else
+    return 0.0;
+}
+
 // Normal component of the relative velocity, v_rel . n (the overlap grows at -vn).
 template <int D>
 __attribute__((always_inline)) inline double normal_velocity(const ContactGeometry<D>& g) {

@@ -6,7 +6,7 @@
 // |M_r| <= I* |w_rel| / dt with I* = 0.4 m* R*^2, below the reduced moment of inertia of any
 // pair of disks or spheres (and of a grain on a wall), so it cannot reverse the rotation.
 // A disk rolling on a flat floor at v0 stops after s = 3 v0^2 / (4 mu_r g) (sphere:
-// 7 v0^2 / (10 mu_r g)). The energy budget does not book the rolling dissipation.
+// 7 v0^2 / (10 mu_r g)). The energy budget books the couple's work as rolling dissipation.
 #pragma once
 
 #include <cmath>

@@ -12,7 +12,7 @@
 // rolls the spring sits at the cap, so a rolling disk decelerates as with the CDT law and stops
 // after s = 3 v0^2 / (4 mu_r g) (sphere: 7 v0^2 / (10 mu_r g)) plus the spring's short elastic
 // phases. In 3D the twisting part of w_rel (along the normal) is left out. The energy budget
-// does not book the rolling dissipation (as for the CDT law).
+// books the couple's work less the spring's energy change as rolling dissipation.
 #pragma once
 
 #include <cmath>
@@ -66,9 +66,17 @@ struct LinearEpsd {
   static double tangential_energy_change(const Params& p, const History<D>& next, const History<D>& old) {
     return Base::tangential_energy_change(p, base(next), base(old));
   }
+  // The rolling spring's energy |M_k|^2 / (2 k_r).
+  template <int D>
+  static double rolling_energy(const Params&, const PairConstants& c, const History<D>& h) {
+    if (!(c.k_r > 0.0)) return 0.0;
+    double m2 = h.m[0] * h.m[0];
+    for (int k = 1; k < rot_dofs<D>; ++k) m2 += h.m[k] * h.m[k];
+    return 0.5 * m2 / c.k_r;
+  }
   template <int D>
   static double stored_energy(const Params& p, const PairConstants& c, double delta, const History<D>& h) {
-    return Base::stored_energy(p, {c.gamma_n}, delta, base(h));
+    return Base::stored_energy(p, {c.gamma_n}, delta, base(h)) + rolling_energy<D>(p, c, h);
   }
 
   template <int D>

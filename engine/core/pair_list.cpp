@@ -25,6 +25,7 @@ void PairListT<D>::size_slots(bool energy, bool slot_results) {
     bud_delta.assign(m, 0.0);
     bud_ft.assign(m, V::Zero());
     bud_n.assign(m, V::Zero());
+    if (rolling_budget) bud_dr.assign(m, 0.0);
   }
 }
 

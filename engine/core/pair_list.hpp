@@ -41,6 +41,10 @@ struct PairListT {
   // law's stored tangential energy.
   std::vector<double> bud_dn, bud_ds, bud_delta;
   std::vector<V> bud_ft, bud_n;
+  // A rolling law's dissipation of the step: -(couple . w_rel) dt minus the change of its
+  // spring's energy (empty for laws that do not roll: rolling_budget false).
+  std::vector<double> bud_dr;
+  bool rolling_budget = false;
   // Transpose of the half list: slots whose partner is this particle, ascending lower id.
   std::vector<std::uint32_t> in_row, in_slot;
   // Full adjacency (pair-twice force mode only).

@@ -1,6 +1,8 @@
 // Checkpoint format (little-endian, native doubles):
-//   v4: magic "GFCKPT01" | u32 version = 4 | u64 payload bytes | 16-byte run id | u32 dimension
+//   v5: magic "GFCKPT01" | u32 version = 5 | u64 payload bytes | 16-byte run id | u32 dimension
 //       | payload | u64 FNV-1a of run id + dimension + payload
+//   v4: the same with the energy budget's four terms (no rolling term) in the dynamic state
+//       (still read)
 //   v3: the same without the bed's centre-of-mass height in the strobe state (still read)
 //   v2: the same without the strobe section of the payload (still read)
 //   v1: magic | u32 version = 1 | u64 payload bytes | payload | u64 FNV-1a of payload (still read)
@@ -301,7 +303,24 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   } catch (const InputError& e) {
     throw;  // a bad override is an input error, not a damaged checkpoint
   }
-  const auto st = r.pod<DynamicState>();
+  DynamicState st;
+  if (ver >= 5) {
+    st = r.pod<DynamicState>();
+  } else {  // the dynamic state before the rolling term of the energy budget
+    struct DynamicStateV4 {
+      long step;
+      double time;
+      long steps_since_rebuild, rebuilds;
+      double wall_work, normal_damping, tangential_damping, sliding;
+    };
+    static_assert(sizeof(DynamicStateV4) == 64, "the v4 layout: 8 eight-byte fields");
+    const auto o = r.pod<DynamicStateV4>();
+    st.step = o.step;
+    st.time = o.time;
+    st.steps_since_rebuild = o.steps_since_rebuild;
+    st.rebuilds = o.rebuilds;
+    st.energy = {o.wall_work, o.normal_damping, o.tangential_damping, o.sliding, 0.0};
+  }
   const auto n = r.pod<std::uint64_t>();
   Particles<D> p;
   for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) r.vec(*a, n);

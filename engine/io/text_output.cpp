@@ -23,7 +23,8 @@ namespace {
 const char* trace_header =
     "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
     "intruder_x,intruder_y,intruder_height,wall_work,dissipated_normal,dissipated_tangential,dissipated_sliding,"
-    "bottom_fx,bottom_fy,bottom_torque,top_fx,top_fy,top_torque,left_fx,left_fy,left_torque,right_fx,right_fy,"
+    "dissipated_rolling,bottom_fx,bottom_fy,bottom_torque,top_fx,top_fy,top_torque,left_fx,left_fy,left_torque,right_"
+    "fx,right_fy,"
     "right_torque\n";
 constexpr const char* wall_names[] = {"bottom", "top", "left", "right", "back", "front"};
 
@@ -32,7 +33,7 @@ std::string trace_header_3d() {
   std::string h =
       "step,time,cycle,phase,kinetic_energy,potential_energy,elastic_energy,contacts,wall_contacts,sliding,floor_y,"
       "intruder_x,intruder_y,intruder_z,intruder_height,wall_work,dissipated_normal,dissipated_tangential,"
-      "dissipated_sliding";
+      "dissipated_sliding,dissipated_rolling";
   for (const char* w : wall_names)
     for (const char* c : {"_fx", "_fy", "_fz", "_tx", "_ty", "_tz"}) h += std::string(",") + w + c;
   return h + "\n";
@@ -112,9 +113,9 @@ void TraceWriter::write(const Observables& o) {
   if (three)
     n +=
         std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.10g", o.has_intruder ? o.intruder_z : 0.0);
-  n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%.10g,%.10g,%.10g,%.10g",
+  n += std::snprintf(buf + n, sizeof buf - static_cast<std::size_t>(n), ",%.6f,%.10g,%.10g,%.10g,%.10g,%.10g",
                      o.has_intruder ? o.intruder_height : 0.0, o.energy.wall_work, o.energy.normal_damping,
-                     o.energy.tangential_damping, o.energy.sliding);
+                     o.energy.tangential_damping, o.energy.sliding, o.energy.rolling);
   // The wall columns go into the same buffer (no allocation per row): 2D 4 walls x 3 numbers,
   // 3D 6 x 6, both fit in 2 KiB.
   std::size_t len = static_cast<std::size_t>(n);
@@ -212,7 +213,8 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   j["energy"] = {{"wall_work", o.energy.wall_work},
                  {"dissipated_normal", o.energy.normal_damping},
                  {"dissipated_tangential", o.energy.tangential_damping},
-                 {"dissipated_sliding", o.energy.sliding}};
+                 {"dissipated_sliding", o.energy.sliding},
+                 {"dissipated_rolling", o.energy.rolling}};
   const auto& st = sim.stage_seconds();
   auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
   // The paper's five routines; wall motion is in predict and wall forces in forces.

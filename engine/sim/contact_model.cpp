@@ -57,6 +57,7 @@ class ContactModelFor final : public ContactModel<D> {
     (void)avx2;
   }
   const char* name() const override { return Law::name; }
+  bool rolls() const override { return law_rolls<Law>; }
   std::size_t history_stride() const override { return sizeof(History) / sizeof(double); }
   std::size_t constant_stride() const override { return sizeof(Constants) / sizeof(double); }
   const Params& params(int who) const { return who < 0 ? grain_ : walls_[static_cast<std::size_t>(who)]; }

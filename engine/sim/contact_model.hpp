@@ -34,6 +34,7 @@ class ContactModel {
                                    const double* radius, std::size_t b, std::size_t e, double* out) const = 0;
   virtual double stored_energy(int who, const double* constants, double delta, const double* history) const = 0;
   virtual bool can_slide(int who) const = 0;
+  virtual bool rolls() const = 0;  // the law has a rolling couple (its own energy-budget term)
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;

@@ -30,6 +30,7 @@ struct SlotOutputs {
   double* bud_ft = nullptr;     // D per slot
   double* bud_n = nullptr;      // D per slot
   double* bud_delta = nullptr;  // the overlap (the lever arms are r - delta/2)
+  double* bud_dr = nullptr;     // a rolling law's dissipation (null for the others)
   double* force = nullptr;      // pair-twice mode with outputs: D per slot, the force on the lower id
 };
 
@@ -100,6 +101,7 @@ struct WallForceArgs {
   double* bud_ds = nullptr;
   double* bud_ft = nullptr;         // D per (particle, wall id)
   double* bud_delta = nullptr;      // the overlap per (particle, wall id)
+  double* bud_dr = nullptr;         // a rolling law's dissipation per (particle, wall id)
   std::uint8_t* sliding = nullptr;  // per particle: bit w = sliding on wall w
   double dt = 0.0;
   double max_overlap = 0.0;

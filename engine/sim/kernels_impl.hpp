@@ -65,6 +65,7 @@ struct PairEval {
   ContactForce<D> c;
   double n[D];
   double delta;
+  double w_rel[R<D>];  // a rolling law's relative spin (its energy budget)
   double tau_lo[R<D>], tau_hi[R<D>];
 };
 
@@ -91,7 +92,7 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double*
     for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * al + w[3 * hi + c] * ah;
   }
   if constexpr (law_rolls<Law>)
-    for (int c = 0; c < R<D>; ++c) g.w_rel[c] = w[R<D> * lo + c] - w[R<D> * hi + c];
+    for (int c = 0; c < R<D>; ++c) e.w_rel[c] = g.w_rel[c] = w[R<D> * lo + c] - w[R<D> * hi + c];
   e.c = Law::evaluate(law, pc, g, old, next, dt);
   const TorqueFactor<D> t = torque_factor<D>(e.n, e.c.ft);
   if constexpr (D == 2) {
@@ -111,23 +112,36 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double*
   return e;
 }
 
+// A rolling law's dissipation in one step: the work its couple takes from the relative
+// rotation, -(M . w_rel) dt, less what its spring stored (rolling_energy, 0 for a law without).
+template <class Law, int D>
+GRAINFLOW_INLINE double rolling_dissipation(const typename Law::Params& law, const typename Law::PairConstants& pc,
+                                            const ContactForce<D>& c, const double* w_rel, double dt,
+                                            const History<Law, D>& old, const History<Law, D>& next) {
+  double p = c.tr[0] * w_rel[0];
+  for (int k = 1; k < R<D>; ++k) p += c.tr[k] * w_rel[k];
+  return -p * dt - (law_rolling_energy<Law, D>(law, pc, next) - law_rolling_energy<Law, D>(law, pc, old));
+}
+
 // Books a slot: not in contact (the history is gone; energy budget: all of it dissipated).
 template <class Law, int D>
-GRAINFLOW_INLINE void book_open(const SlotOutputs<D>& out, const typename Law::Params& law, std::size_t k,
-                                const History<Law, D>& old) {
+GRAINFLOW_INLINE void book_open(const SlotOutputs<D>& out, const typename Law::Params& law, const double* constants_k,
+                                std::size_t k, const History<Law, D>& old) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   for (std::size_t c = 0; c < hs; ++c) out.h_new[hs * k + c] = 0.0;
   if (out.bud_dn) {
     out.bud_dn[k] = 0.0;
     for (int c = 0; c < D; ++c) out.bud_ft[D * k + c] = 0.0;
     out.bud_ds[k] = -Law::tangential_energy(law, old);
+    if constexpr (law_rolls<Law>)
+      if (out.bud_dr) out.bud_dr[k] = law_rolling_energy<Law, D>(law, load_constants<Law>(constants_k), old);
   }
 }
 
 template <class Law, int D>
 GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law::Params& law,
                                    const typename Law::PairConstants& pc, std::size_t k, const PairEval<D>& e,
-                                   const History<Law, D>& old, const History<Law, D>& next) {
+                                   const History<Law, D>& old, const History<Law, D>& next, double dt) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   store_history<Law, D>(out.h_new + hs * k, next);
   if (out.force)
@@ -145,6 +159,8 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
     }
     out.bud_ds[k] = Law::tangential_energy_change(law, next, old);
     out.bud_delta[k] = e.delta;
+    if constexpr (law_rolls<Law>)
+      if (out.bud_dr) out.bud_dr[k] = rolling_dissipation<Law, D>(law, pc, e.c, e.w_rel, dt, old, next);
   }
 }
 
@@ -196,7 +212,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       if (!touching) {
         for (int c = 0; c < D; ++c) force[D * k + c] = 0.0;
         for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = -0.0;
-        book_open<Law, D>(out, law, k, old);
+        book_open<Law, D>(out, law, constants + cs * k, k, old);
         continue;
       }
       bad |= reach - dist > overlap_limit * std::min(ri, r[j]);
@@ -211,7 +227,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
         tl[c] += pe.tau_lo[c];
         tau_hi[R<D> * k + c] = pe.tau_hi[c];
       }
-      book_contact<Law, D>(out, law, pc, k, pe, old, next);
+      book_contact<Law, D>(out, law, pc, k, pe, old, next, h);
     }
     for (int c = 0; c < D; ++c) pf[D * i + c] = fl[c];
     for (int c = 0; c < R<D>; ++c) pt[R<D> * i + c] = tl[c];
@@ -233,7 +249,7 @@ GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename 
       const bool lower = i < j;
       const History<Law, D> old = load_history<Law, D>(a.h_old + hs * k);
       if (!a.active[k]) {
-        if (lower) book_open<Law, D>(a.out, law, k, old);
+        if (lower) book_open<Law, D>(a.out, law, a.constants + cs * k, k, old);
         continue;
       }
       const std::size_t lo = lower ? i : j, hi = lower ? j : i;
@@ -246,7 +262,7 @@ GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename 
       if (lower) {
         for (int c = 0; c < D; ++c) fl[c] += pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tl[c] += pe.tau_lo[c];
-        book_contact<Law, D>(a.out, law, pc, k, pe, old, next);
+        book_contact<Law, D>(a.out, law, pc, k, pe, old, next, a.dt);
       } else {
         for (int c = 0; c < D; ++c) fu[c] += -pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tu[c] += pe.tau_hi[c];
@@ -295,6 +311,8 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
           a.bud_dn[slot] = 0.0;
           for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = 0.0;
           a.bud_ds[slot] = -Law::tangential_energy(law, old);
+          if constexpr (law_rolls<Law>)
+            if (a.bud_dr) a.bud_dr[slot] = law_rolling_energy<Law, D>(law, pc, old);
         }
         for (std::size_t k = 0; k < hs; ++k) hist[k] = 0.0;
         continue;
@@ -321,6 +339,8 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
         a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, pc, delta);
         for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
         a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
+        if constexpr (law_rolls<Law>)
+          if (a.bud_dr) a.bud_dr[slot] = rolling_dissipation<Law, D>(law, pc, cf, g.w_rel, a.dt, old, next);
         if (cf.sliding) slides |= static_cast<std::uint8_t>(1u << wid);
       }
       store_history<Law, D>(hist, next);

@@ -120,6 +120,7 @@ void SimulationT<D>::update_wall_list() {
         wall_bud_dn_[a] = 0.0;
         wall_bud_ds_[a] = 0.0;
         wall_bud_ft_[a] = V::Zero();
+        if (!wall_bud_dr_.empty()) wall_bud_dr_[a] = 0.0;
       }
     }
   }

@@ -56,7 +56,8 @@ void SimulationT<D>::accumulate_budget() {
     for (int c = 1; c < D; ++c) s += a[c] * b[c];
     return s;
   };
-  double pn = 0, pt = 0, es = 0, pw = 0;
+  double pn = 0, pt = 0, es = 0, pw = 0, er = 0;
+  const double* __restrict bdr = l.rolling_budget ? l.bud_dr.data() : nullptr;
   // The pair terms in parallel, over fixed chunks of budget_chunk particles whose sums are
   // added in chunk order: the same bits on every backend and thread count. (A serial loop
   // here was a fifth of the shaken sample's instructions, and all of it on one thread.)
@@ -66,7 +67,7 @@ void SimulationT<D>::accumulate_budget() {
   exec_->execute([&] {
     exec_->for_blocks(chunks, 1, site_reduce, [&](std::size_t cb, std::size_t ce) {
       for (std::size_t ch = cb; ch < ce; ++ch) {
-        double cn = 0, ct = 0, cs = 0;
+        double cn = 0, ct = 0, cs = 0, cr = 0;
         const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
         for (std::size_t i = ch * budget_chunk; i < i1; ++i)
           for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
@@ -81,17 +82,20 @@ void SimulationT<D>::accumulate_budget() {
             cn += bdn[k] * (-dot(vr, n)) * dt;
             const double t = -dot(bft + D * k, vr) * dt - bds[k];
             (active[k] && sliding[k] ? cs : ct) += t;
+            if (bdr) cr += bdr[k];
           }
-        partial[3 * ch] = cn;
-        partial[3 * ch + 1] = ct;
-        partial[3 * ch + 2] = cs;
+        partial[4 * ch] = cn;
+        partial[4 * ch + 1] = ct;
+        partial[4 * ch + 2] = cs;
+        partial[4 * ch + 3] = cr;
       }
     });
   });
   for (std::size_t ch = 0; ch < chunks; ++ch) {
-    pn += partial[3 * ch];
-    pt += partial[3 * ch + 1];
-    es += partial[3 * ch + 2];
+    pn += partial[4 * ch];
+    pt += partial[4 * ch + 1];
+    es += partial[4 * ch + 2];
+    er += partial[4 * ch + 3];
   }
   // Wall terms: only candidates can have any (the others' terms are zero, update_wall_list).
   const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
@@ -114,11 +118,13 @@ void SimulationT<D>::accumulate_budget() {
       pn += wall_bud_dn_[a] * (-dot(vr, n)) * dt;
       const double t = -dot(ft, vr) * dt - wall_bud_ds_[a];
       ((wall_sliding_[i] >> wi & 1) ? es : pt) += t;
+      if (!wall_bud_dr_.empty()) er += wall_bud_dr_[a];
     }
   }
   st_.energy.normal_damping += pn;
   st_.energy.tangential_damping += pt;
   st_.energy.sliding += es;
+  st_.energy.rolling += er;
   st_.energy.wall_work += pw;
 }
 

@@ -155,6 +155,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     wall_bud_ds_.assign(walls * n, 0.0);
     wall_bud_delta_.assign(walls * n, 0.0);
     wall_bud_ft_.assign(walls * n, V::Zero());
+    if (law_->rolls()) wall_bud_dr_.assign(walls * n, 0.0);
     wall_sliding_.assign(n, 0);
   }
   for (std::size_t i = 0; i < n; ++i)
@@ -169,6 +170,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   for (auto* l : {list_.get(), next_.get()}) {
     l->history_stride = hs;
     l->constant_stride = cs;
+    l->rolling_budget = cfg_.simulation.energy_budget && law_->rolls();
   }
   list_->row.assign(n + 1, 0);
 
@@ -200,7 +202,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     small_diameter_ = grains ? sum / static_cast<double>(grains) : d_.mean_diameter;
     scratch_.reserve(grains);
   }
-  budget_partial_.assign(3 * ((n + budget_chunk - 1) / budget_chunk), 0.0);
+  budget_partial_.assign(4 * ((n + budget_chunk - 1) / budget_chunk), 0.0);
 
   exec_ = make_executor(cfg_.parallel.executor());
   runner_ = make_step_runner([this](Stage s) { run_stage(s); }, *exec_);
@@ -308,6 +310,7 @@ SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
     o.bud_ft = flat(l.bud_ft);
     o.bud_n = flat(l.bud_n);
     o.bud_delta = l.bud_delta.data();
+    if (l.rolling_budget) o.bud_dr = l.bud_dr.data();
   }
   return o;
 }

@@ -49,6 +49,7 @@ struct EnergyBudget {
   double normal_damping = 0.0;  // dissipated in normal damping
   double tangential_damping = 0.0;
   double sliding = 0.0;  // dissipated in Coulomb sliding
+  double rolling = 0.0;  // dissipated by a rolling-resistance law (its couple's work less its spring's energy)
 };
 
 struct Observables {
@@ -234,6 +235,7 @@ class SimulationT {
   std::array<double, walls> wall_ref_offset_{};  // each wall's offset along its normal at the build
   // Energy budget of the wall contacts (2 D per particle), as PairList::bud_* for pairs.
   std::vector<double> wall_bud_dn_, wall_bud_ds_, wall_bud_delta_;
+  std::vector<double> wall_bud_dr_;  // a rolling law's dissipation of the step (empty for the others)
   std::vector<V> wall_bud_ft_;
   std::vector<std::uint8_t> wall_sliding_;
   std::array<Wall<D>, walls> walls_{};
@@ -249,7 +251,7 @@ class SimulationT {
   std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape
   std::uint64_t guard_escaped_ = ~std::uint64_t{0};  // (particle << 8 | wall) escaped (atomic_ref)
   std::int32_t intruder_ = -1;
-  std::vector<double> budget_partial_;  // accumulate_budget: 3 sums per chunk of particles
+  std::vector<double> budget_partial_;  // accumulate_budget: 4 sums per chunk of particles
   static constexpr std::size_t budget_chunk = 256;
   Field strobe_field_;
   StrobeState strobe_;

@@ -49,6 +49,7 @@ void SimulationT<D>::stage_wall_forces() {
     a.bud_ds = wall_bud_ds_.data();
     a.bud_ft = flat(wall_bud_ft_);
     a.bud_delta = wall_bud_delta_.data();
+    if (!wall_bud_dr_.empty()) a.bud_dr = wall_bud_dr_.data();
     a.sliding = wall_sliding_.data();
   }
   a.dt = d_.dt;

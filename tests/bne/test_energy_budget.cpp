@@ -59,14 +59,19 @@ skin = 0.3
 
 double mechanical(const Observables& o) { return o.kinetic + o.potential + o.elastic; }
 double dissipated(const Observables& o) {
-  return o.energy.normal_damping + o.energy.tangential_damping + o.energy.sliding;
+  return o.energy.normal_damping + o.energy.tangential_damping + o.energy.sliding + o.energy.rolling;
 }
 
 }  // namespace
 
 TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][energy]") {
   const std::string friction = GENERATE("0.5", "0");
-  const Config c = testkit::config(shaken_bed, {"walls.friction=" + friction});
+  // The sample's law, and with rolling resistance (EPSD, mu_r = 0.1: the pair and wall couples'
+  // rolling dissipation must be in the budget too).
+  const std::string law = GENERATE("linear", "linear-epsd");
+  std::vector<std::string> ov = {"walls.friction=" + friction, "material.law=\"" + law + "\""};
+  if (law != "linear") ov.push_back("material.rolling_friction=0.1");
+  const Config c = testkit::config(shaken_bed, ov);
   auto sim = testkit::simulation(c);
   const long every = c.simulation.trace_every;
   const long settle = c.shaking.start_steps;
@@ -82,9 +87,9 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
   REQUIRE(std::fabs(os.energy.wall_work) < 1e-9 * loss);  // the box starts moving at this step
   const double settle_residual = loss - dissipated(os);
   std::printf(
-      "[energy budget, wall friction %s] settling: mechanical energy lost %.6g, dissipated %.6g, "
+      "[energy budget, %s, wall friction %s] settling: mechanical energy lost %.6g, dissipated %.6g, "
       "residual %.4g (%.3g %% of the loss)\n",
-      friction.c_str(), loss, dissipated(os), settle_residual, 100.0 * settle_residual / loss);
+      law.c_str(), friction.c_str(), loss, dissipated(os), settle_residual, 100.0 * settle_residual / loss);
   CHECK(loss > 0.0);
   CHECK(std::fabs(settle_residual) < 0.01 * loss);
 
@@ -114,10 +119,11 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
     final_ratio = ratio;
   }
   std::printf(
-      "[energy budget, wall friction %s] shaking %ld cycles: worst residual %.4g %% of the wall work "
-      "(at cycle %.2f), final %.4g %%, %ld of %ld traced steps at or above 1 %%\n",
-      friction.c_str(), cycles, 100.0 * worst, worst_at, 100.0 * final_ratio, failed, checked);
-  CAPTURE(friction, worst, worst_at, final_ratio, failed, checked);
+      "[energy budget, %s, wall friction %s] shaking %ld cycles: worst residual %.4g %% of the wall work "
+      "(at cycle %.2f), final %.4g %%, %ld of %ld traced steps at or above 1 %%, rolling dissipation %.4g\n",
+      law.c_str(), friction.c_str(), cycles, 100.0 * worst, worst_at, 100.0 * final_ratio, failed, checked,
+      sim->observe().energy.rolling);
+  CAPTURE(law, friction, worst, worst_at, final_ratio, failed, checked);
   CHECK(checked > 0);
   CHECK(failed == 0);
 }
@@ -211,4 +217,53 @@ vector = [0.0, 0.0]
       fraction.c_str(), e, loss, dissipated(o1), 100.0 * residual / loss);
   CAPTURE(fraction, e, loss, o1.energy.normal_damping, residual);
   CHECK(std::fabs(residual) < tolerance * loss);
+}
+
+TEST_CASE("rolling resistance: a rolling grain's loss is the budget's rolling dissipation", "[bne][energy]") {
+  // A disk rolling on a resting floor with a rolling-resistance law decelerates and stops
+  // (tests/system/test_rolling.cpp checks the distance against 3 v0^2 / (4 mu_r g)); all of its
+  // kinetic energy goes into the rolling couple's dissipation (its couple's work less the EPSD
+  // spring's stored energy, which the elastic energy holds), a little into the contact's normal
+  // and tangential damping. The mechanical energy lost must equal the booked dissipation.
+  const std::string law = GENERATE("linear-rolling", "linear-epsd");
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
+  auto ov = testkit::backend_overrides(backend);
+  ov.push_back("material.law=\"" + law + "\"");
+  Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+energy_budget = true
+[particles]
+count = 1
+[box]
+width = 100.0
+height = 10.0
+[material]
+kn = 1000.0
+friction = 0.5
+rolling_friction = 0.2
+)",
+                             ov);
+  Particles<2> p;
+  const double r = 0.5, v0 = 0.5;
+  p.add(Vec<2>(5.0, r), Vec<2>(v0, 0.0), -v0 / r, r, c.particles.density, ParticleType::grain);
+  auto sim = testkit::simulation(c, std::move(p));
+  testkit::run(*sim, 200);  // the landing's transient (the disk starts at the floor's height)
+  const Observables o0 = sim->observe();
+  long s = 0;
+  while (s < 400000 && (s < 100 || std::abs(sim->particles().v[0].x()) > 1e-4)) {
+    sim->step();
+    ++s;
+  }
+  testkit::run(*sim, 2000);  // at rest
+  const Observables o1 = sim->observe();
+  const double loss = mechanical(o0) - mechanical(o1);
+  const double d = dissipated(o1) - dissipated(o0);
+  const double rolling = o1.energy.rolling - o0.energy.rolling;
+  std::printf("[energy budget] %s rolling to rest (%s): lost %.6g, dissipated %.6g (rolling %.6g), residual %.4g %%\n",
+              law.c_str(), backend.c_str(), loss, d, rolling, 100.0 * (loss - d) / loss);
+  CAPTURE(law, backend, loss, d, rolling);
+  REQUIRE(loss > 0.0);
+  CHECK(std::fabs(loss - d) < 0.01 * loss);
+  CHECK(rolling > 0.8 * loss);
 }
