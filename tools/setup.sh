@@ -1,12 +1,19 @@
 #!/bin/sh
 # Installs grainflow's Debian build and test dependencies, only those still missing (a second
-# run does nothing). --with-paraview also installs ParaView for the rendering test and the
-# viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
+# run does nothing). --with-lammps adds LAMMPS and Open MPI for the peer benchmarks
+# (tools/bench.py peer, tools/bench_3d.py); they may be combined. --with-paraview also installs
+# ParaView for the rendering test and the viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
 # unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
 set -eu
 pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev pybind11-dev python3-dev python3-numpy python3-pytest"
 with_pv=0
-[ "${1:-}" = "--with-paraview" ] && { with_pv=1; pkgs="$pkgs paraview xvfb ffmpeg"; }
+for arg in "$@"; do
+  case "$arg" in
+    --with-paraview) with_pv=1; pkgs="$pkgs paraview xvfb ffmpeg" ;;
+    --with-lammps) pkgs="$pkgs lammps openmpi-bin" ;;
+    *) echo "setup: unknown option '$arg' (expected --with-paraview or --with-lammps)" >&2; exit 2 ;;
+  esac
+done
 missing=""
 for p in $pkgs; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
