@@ -32,6 +32,8 @@ checkpoint_every = 1
 LINE = (r"^grainflow: step (?P<step>\d+): (?P<what>.*) \(likely cause: [^)]+\)(?P<detail>.*); "
         r"last state in (?P<file>\S+/failed/checkpoint-(?P<fstep>\d+)\.gfc)$")
 
+THREE_D = ["simulation.dimension=3", "box.depth=20.0", "gravity.vector=[0.0,-1.0,0.0]"]
+
 CASES = [
     # id, overrides, pattern of "what" + detail
     ("G1", ["simulation.dt=10", "gravity.vector=[0.0,-1e200]", "box.bottom=false", "box.left=false", "box.right=false"],
@@ -43,6 +45,14 @@ CASES = [
     # Positions overflow to infinity inside a step, before the guard looks: the neighbour search
     # must survive them (it used to fail with an internal error, exit 1).
     ("G4", ["simulation.dt=10", "gravity.vector=[0.0,-1e300]", "box.bottom=false", "box.left=false", "box.right=false"],
+     r"^particle \d+ has a non-finite state$"),
+    # The same guards in 3D (spheres in a box 20 deep).
+    ("G5", THREE_D + ["simulation.dt=5"], r"^particle \d+ escaped the box through wall \d at \([^)]*\)$"),
+    ("G6", THREE_D + ["simulation.max_overlap=0.001", "output.checkpoint_every=10", "simulation.dt_fraction=0.02"],
+     r"^an overlap exceeds simulation\.max_overlap = 0\.001 of a radius: (particles \d+ and \d+ overlap by |particle \d+ "
+     r"overlaps wall \d by )[0-9.e-]+$"),
+    ("G7", THREE_D + ["simulation.dt=10", "gravity.vector=[0.0,-1e300,0.0]", "box.bottom=false", "box.left=false",
+                      "box.right=false", "box.back=false", "box.front=false"],
      r"^particle \d+ has a non-finite state$"),
 ]
 
@@ -84,7 +94,7 @@ def one(a, c, cid, overrides, pattern):
     c.equal(rc, 3, cid + ": resume after the failure: exit code")
     m2 = re.match(LINE, err2.strip())
     c.check(m2 is not None and int(m2.group("step")) == step, cid + ": resume fails at the same step: %r" % err2)
-    if cid in ("G1", "G4"):
+    if cid in ("G1", "G4", "G7"):
         rc, _, err3 = gftest.run(a.grainflow, ["resume", os.path.join(out, "failed"), "--quiet"])
         c.equal(rc, 5, cid + ": resume of the non-finite failed state is refused")
         c.check("has a non-finite state" in err3, cid + ": message %r" % err3)

@@ -151,6 +151,32 @@ TEST_CASE("linear law in 3D: same normal force, tangential velocity with the spi
   CHECK(t.t[2] == 0.0);
 }
 
+TEST_CASE("3D: a rigidly rotating pair keeps its tangential spring (the frame turns, not just a projection)",
+          "[law][unit]") {
+  // A pair turning rigidly about z by 0.01 rad per step (no relative motion at the contact point:
+  // v_t = 0) for 100 steps: the spring, perpendicular to the normal and in the rotation plane,
+  // must turn with it, keeping its length: s_100 = R(1 rad) s_0 (the plain projection keeps
+  // cos(0.01)^100 = 0.995 of it and the test would fail by 5e-3). Sources: Luding, Granular
+  // Matter 10 (2008) sec. 2.2.1; the rescaled projection is LAMMPS pair granular's.
+  ContactParams p = params();
+  p.mu = 1e9;  // no Coulomb cap: the spring alone
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, 0.5);
+  Law::History<3> h{{0.01, 0.0, 0.0}}, next{};
+  const double step = 0.01;
+  for (int k = 1; k <= 100; ++k) {
+    ContactGeometry<3> g{};
+    g.n[0] = -std::sin(step * k);
+    g.n[1] = std::cos(step * k);
+    g.delta = 0.01;
+    (void)Law::evaluate(p, pc, g, h, next, 1e-3);
+    h = next;
+  }
+  CHECK(std::hypot(h.s[0], h.s[1], h.s[2]) == Approx(0.01).epsilon(1e-12));
+  CHECK(h.s[0] == Approx(0.01 * std::cos(1.0)).epsilon(1e-12));
+  CHECK(h.s[1] == Approx(0.01 * std::sin(1.0)).epsilon(1e-12));
+  CHECK(h.s[2] == 0.0);
+}
+
 TEST_CASE("law registry: every law has a name, parameters and a dispatch", "[law][unit]") {
   for (const LawInfo& l : laws) {
     CHECK(std::string(l.name).size() > 0);
