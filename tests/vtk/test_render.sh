@@ -16,11 +16,15 @@ pv=/opt/grainflow-pvpy/usr/lib/python3/dist-packages
 # CI sets GRAINFLOW_REQUIRE_RENDER=1: there a missing ParaView is a failure, not a skip.
 skip() { echo "SKIP: $1"; [ "${GRAINFLOW_REQUIRE_RENDER:-0}" = 1 ] && exit 1; exit 77; }
 command -v "$PVBATCH" >/dev/null 2>&1 || skip "$PVBATCH not installed"
-run=""
+# Without a display, the whole script runs under one `xvfb-run -a` (one X server for the probe,
+# the render and its retry: starting a server per command raced with the previous one's exit
+# under load, "bad X server connection. DISPLAY=:99", twice in a row in CI).
 if [ -z "${DISPLAY:-}" ]; then
   command -v xvfb-run >/dev/null 2>&1 || skip "no DISPLAY and no xvfb-run"
-  run="xvfb-run -a"
+  [ -n "${GRAINFLOW_IN_XVFB:-}" ] && skip "xvfb-run gave no DISPLAY"
+  GRAINFLOW_IN_XVFB=1 exec xvfb-run -a -s "-screen 0 1600x1200x24" sh "$0" "$@"
 fi
+run=""
 probe=$(mktemp /tmp/pvprobe.XXXXXX.py)
 echo "import paraview.simple" >"$probe"
 if ! $run "$PVBATCH" "$probe" >/dev/null 2>&1 && ! { sleep 2; $run "$PVBATCH" "$probe" >/dev/null 2>&1; }; then
