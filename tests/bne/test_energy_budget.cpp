@@ -267,3 +267,60 @@ rolling_friction = 0.2
   CHECK(std::fabs(loss - d) < 0.01 * loss);
   CHECK(rolling > 0.8 * loss);
 }
+
+TEST_CASE("3D: the energy budget of a shaken box of spheres closes to 1% of the wall work", "[bne][energy]") {
+  // 600 spheres in a 16 x 12 box (samples/brazil_nut_3d.toml's material), 500 settling steps,
+  // then 2 cycles of period 5: at every traced step after the first quarter cycle,
+  // W - (dE + D) against W, as the 2D test above.
+  Config c = testkit::config(R"(
+[simulation]
+dimension = 3
+integrator = "verlet"
+energy_budget = true
+max_overlap = 0.95
+[particles]
+count = 600
+polydispersity = 0.05
+density = 0.238732414637843
+layout = "random"
+seed = 2
+intruder_factor = 2.5
+[material]
+friction = 0.5
+[walls]
+friction = 0.5
+[box]
+width = 16.0
+depth = 12.0
+height = 40.0
+[shaking]
+gamma = 1.5
+period = 5.0
+start_steps = 500
+start_phase = 0.75
+[gravity]
+vector = [0.0, -1.0, 0.0]
+)");
+  Particles<3> p = make_particles_d<3>(c);
+  validate_particles(p, c);
+  SimulationT<3> sim(c, std::move(p));
+  for (int s = 0; s < 500; ++s) sim.step();
+  const Observables os = sim.observe();
+  const long per_cycle = std::lround(sim.derived().period / sim.derived().dt);
+  double worst = 0.0;
+  long checked = 0;
+  for (long s = 25; s <= 2 * per_cycle; s += 25) {
+    for (int k = 0; k < 25; ++k) sim.step();
+    const Observables o = sim.observe();
+    const double w = o.energy.wall_work - os.energy.wall_work;
+    const double residual = w - ((mechanical(o) - mechanical(os)) + (dissipated(o) - dissipated(os)));
+    if (static_cast<double>(s) / static_cast<double>(per_cycle) < 0.25) continue;
+    REQUIRE(w > 0.0);
+    ++checked;
+    worst = std::max(worst, std::fabs(residual / w));
+  }
+  std::printf("[energy budget, 3D] shaking 2 cycles: worst residual %.4g %% of the wall work (%ld traced steps)\n",
+              100.0 * worst, checked);
+  CHECK(checked > 10);
+  CHECK(worst < 0.01);
+}
