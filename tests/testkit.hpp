@@ -28,7 +28,16 @@ inline std::unique_ptr<Simulation> simulation(const Config& c, Particles<2> p) {
   return std::make_unique<Simulation>(c, std::move(p));
 }
 
-inline void run(Simulation& s, long steps) {
+// The same in D dimensions (simulation.dimension = 3: spheres).
+template <int D>
+std::unique_ptr<SimulationT<D>> simulation_d(const Config& c) {
+  Particles<D> p = make_particles_d<D>(c);
+  validate_particles(p, c);
+  return std::make_unique<SimulationT<D>>(c, std::move(p));
+}
+
+template <int D>
+void run(SimulationT<D>& s, long steps) {
   for (long i = 0; i < steps; ++i) s.step();
 }
 

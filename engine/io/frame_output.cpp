@@ -197,7 +197,9 @@ Frame make_frame(const SimulationT<D>& sim) {
   };
   // The outline in the x-y plane (2D); in 3D the cuboid's edges: the bottom and top faces'
   // with their wall, the vertical ones with the side wall at x = 0 or x = width.
-  for (double z : D == 3 ? std::vector<double>{0.0, dz} : std::vector<double>{0.0}) {
+  const double faces[2] = {0.0, dz};
+  for (int face = 0; face < (D == 3 ? 2 : 1); ++face) {
+    const double z = faces[face];
     if (box.enabled[wall_bottom]) seg(wall_bottom, 0, y0, z, w, y0, z);
     if (box.enabled[wall_top]) seg(wall_top, 0, y0 + h, z, w, y0 + h, z);
     if (box.enabled[wall_left]) seg(wall_left, 0, y0, z, 0, y0 + h, z);

@@ -131,8 +131,9 @@ bool SimulationT<D>::sample_strobe(StrobeRow& row) {
   // of the bed's centre of mass (placed at the settled bed's): a bed still in flight at the
   // strobe is lifted as a whole, which would otherwise put its grains into the bins above the
   // landed bed and count the lift and the fall back as transport (docs/bne/README.md).
-  if (std::isnan(strobe_.bed.cm_height)) strobe_.bed.cm_height = bed_cm_height();
-  const double lift = bed_cm_height() - strobe_.bed.cm_height;
+  const double cm = bed_cm_height();
+  if (std::isnan(strobe_.bed.cm_height)) strobe_.bed.cm_height = cm;
+  const double lift = cm - strobe_.bed.cm_height;
   Field& f = strobe_field_;
   const std::size_t n = p_.size();
   const bool have_prev = strobe_prev_.size() == n;

@@ -301,16 +301,15 @@ start_phase = 0.75
 [gravity]
 vector = [0.0, -1.0, 0.0]
 )");
-  Particles<3> p = make_particles_d<3>(c);
-  validate_particles(p, c);
-  SimulationT<3> sim(c, std::move(p));
-  for (int s = 0; s < 500; ++s) sim.step();
+  auto simp = testkit::simulation_d<3>(c);
+  SimulationT<3>& sim = *simp;
+  testkit::run(sim, 500);
   const Observables os = sim.observe();
   const long per_cycle = std::lround(sim.derived().period / sim.derived().dt);
   double worst = 0.0;
   long checked = 0;
   for (long s = 25; s <= 2 * per_cycle; s += 25) {
-    for (int k = 0; k < 25; ++k) sim.step();
+    testkit::run(sim, 25);
     const Observables o = sim.observe();
     const double w = o.energy.wall_work - os.energy.wall_work;
     const double residual = w - ((mechanical(o) - mechanical(os)) + (dissipated(o) - dissipated(os)));

@@ -31,14 +31,8 @@ const double unit_mass_density = 3.0 / (4.0 * M_PI);  // a sphere of radius 1 ha
 std::unique_ptr<SimulationT<3>> sphere_sim(const Config& c, Particles<3> p) {
   return std::make_unique<SimulationT<3>>(c, std::move(p));
 }
-std::unique_ptr<SimulationT<3>> sphere_sim(const Config& c) {
-  Particles<3> p = make_particles_d<3>(c);
-  validate_particles(p, c);
-  return sphere_sim(c, std::move(p));
-}
-void run(SimulationT<3>& s, long steps) {
-  for (long i = 0; i < steps; ++i) s.step();
-}
+std::unique_ptr<SimulationT<3>> sphere_sim(const Config& c) { return testkit::simulation_d<3>(c); }
+using testkit::run;
 
 struct Motion {
   double accel, slip;  // slip: |v + omega_z r| / v at the end (rolling to +x spins about -z)
