@@ -12,6 +12,7 @@
 // G* = E / (4 (2 - nu)(1 + nu))); R* = r_i r_j / (r_i + r_j), or r against a wall.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 #include "algorithms/laws/contact.hpp"
@@ -65,6 +66,21 @@ struct HertzMindlin {
 
   static double e_star(const Params& p) { return p.youngs_modulus / (2.0 * (1.0 - p.poisson * p.poisson)); }
   static double g_star(const Params& p) { return p.youngs_modulus / (4.0 * (2.0 - p.poisson) * (1.0 + p.poisson)); }
+  // Two materials a and b (refining the generic harmonic means of mix_params): the contact of
+  // two elastic bodies has 1/E* = (1 - nu_a^2)/E_a + (1 - nu_b^2)/E_b and
+  // 1/G* = 2 (2 - nu_a)(1 + nu_a)/E_a + 2 (2 - nu_b)(1 + nu_b)/E_b (Johnson, Contact Mechanics
+  // (1985), 4.2 and 7.2). The pair gets the one-material E and nu that give both: with
+  // rho = G*/E*, nu = (4 rho - 1)/(2 rho - 1) and E = 2 E* (1 - nu^2) (rho lies in (1/6, 1/4],
+  // so nu in [0, 0.5)). A [pairs.A.B] table shows and takes these two values.
+  static void mix(Params& out, const Params& a, const Params& b) {
+    const double es =
+        1.0 / ((1.0 - a.poisson * a.poisson) / a.youngs_modulus + (1.0 - b.poisson * b.poisson) / b.youngs_modulus);
+    const double gs = 1.0 / (2.0 * (2.0 - a.poisson) * (1.0 + a.poisson) / a.youngs_modulus +
+                             2.0 * (2.0 - b.poisson) * (1.0 + b.poisson) / b.youngs_modulus);
+    const double rho = gs / es;
+    out.poisson = std::max(0.0, (4.0 * rho - 1.0) / (2.0 * rho - 1.0));
+    out.youngs_modulus = 2.0 * es * (1.0 - out.poisson * out.poisson);
+  }
 
   // The damping constant c of the requested restitution (bisection on the decreasing e(c)).
   static void prepare(Params& p) {

@@ -3,6 +3,7 @@
 // a law: its file in algorithms/laws/, one enumerator, one row in `laws`, one case in with_law.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <string_view>
 
@@ -91,6 +92,16 @@ inline const LawInfo& law_info(LawKind k) {
   return laws[0];
 }
 
+// The mixing rule of a pair of two materials a and b (MercuryDPM's default mixed species,
+// BaseSpecies::average): each of the law's parameters is the harmonic mean 2 / (1/a + 1/b)
+// (0 when either is 0, the value itself when both are equal), except impact_speed, the larger;
+// a law with `static void mix(Params&, const Params& a, const Params& b)` then refines it
+// (Hertz-Mindlin: E* and G* of two elastic bodies).
+inline double harmonic_mean(double a, double b) {
+  if (a == b) return a;
+  return a == 0.0 || b == 0.0 ? 0.0 : 2.0 / (1.0 / a + 1.0 / b);
+}
+
 // Calls f(Law{}) with the law type of k: the one place where the run-time choice becomes a type.
 template <class F>
 decltype(auto) with_law(LawKind k, F&& f) {
@@ -105,6 +116,20 @@ decltype(auto) with_law(LawKind k, F&& f) {
     default:
       return f(LinearSpringDashpot{});
   }
+}
+
+inline ContactParams mix_params(LawKind k, const ContactParams& a, const ContactParams& b) {
+  ContactParams out = a;
+  const LawInfo& info = law_info(k);
+  for (std::size_t q = 0; q < info.param_count; ++q) {
+    double ContactParams::*f = info.params[q].field;
+    out.*f = f == &ContactParams::impact_speed ? std::max(a.*f, b.*f) : harmonic_mean(a.*f, b.*f);
+  }
+  with_law(k, [&](auto law) {
+    using Law = decltype(law);
+    if constexpr (requires { Law::mix(out, a, b); }) Law::mix(out, a, b);
+  });
+  return out;
 }
 
 }  // namespace grainflow

@@ -32,10 +32,11 @@ struct Particles {
   // Constant properties.
   std::vector<double> radius, mass, inv_mass, inertia, inv_inertia;
   std::vector<ParticleType> type;
+  std::vector<std::uint8_t> material;  // index into the run's materials (0: [material])
 
   std::size_t size() const { return x.size(); }
 
-  void add(const V& pos, const V& vel, S omega, double r, double density, ParticleType t) {
+  void add(const V& pos, const V& vel, S omega, double r, double density, ParticleType t, std::uint8_t mat = 0) {
     const V zv = V::Zero();
     const S zs = SpinTraits<D>::zero();
     x.push_back(pos);
@@ -45,15 +46,23 @@ struct Particles {
     w.push_back(omega);
     if constexpr (D == 3) orientation.push_back({1.0, 0.0, 0.0, 0.0});
     for (auto* a : {&q2, &q3, &q4, &q5, &tau}) a->push_back(zs);
+    radius.push_back(r);
+    for (auto* a : {&mass, &inv_mass, &inertia, &inv_inertia}) a->push_back(0.0);
+    set_density(size() - 1, density);
+    type.push_back(t);
+    material.push_back(mat);
+  }
+  // Mass and moment of inertia of particle i from its radius and a density (per area in 2D,
+  // per volume in 3D).
+  void set_density(std::size_t i, double density) {
+    const double r = radius[i];
     const double m = D == 2 ? density * pi * r * r : density * 4.0 / 3.0 * pi * r * r * r;
     // Disk: I = m r^2 / 2; sphere: 2/5 m r^2.
     const double inertia_factor = D == 2 ? 0.5 : 0.4;
-    radius.push_back(r);
-    mass.push_back(m);
-    inv_mass.push_back(1.0 / m);
-    inertia.push_back(inertia_factor * m * r * r);
-    inv_inertia.push_back(1.0 / (inertia_factor * m * r * r));
-    type.push_back(t);
+    mass[i] = m;
+    inv_mass[i] = 1.0 / m;
+    inertia[i] = inertia_factor * m * r * r;
+    inv_inertia[i] = 1.0 / (inertia_factor * m * r * r);
   }
 };
 

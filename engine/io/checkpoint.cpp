@@ -1,6 +1,7 @@
 // Checkpoint format (little-endian, native doubles):
-//   v5: magic "GFCKPT01" | u32 version = 5 | u64 payload bytes | 16-byte run id | u32 dimension
+//   v6: magic "GFCKPT01" | u32 version = 6 | u64 payload bytes | 16-byte run id | u32 dimension
 //       | payload | u64 FNV-1a of run id + dimension + payload
+//   v5: the same without the particles' material ids (still read: all material 0)
 //   v4: the same with the energy budget's four terms (no rolling term) in the dynamic state
 //       (still read)
 //   v3: the same without the bed's centre-of-mass height in the strobe state (still read)
@@ -195,13 +196,14 @@ void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::st
   if constexpr (D == 3) o.vec(p.orientation);  // v4
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) o.vec(*a);
   o.vec(p.type);
+  o.vec(p.material);  // v6
   const auto& l = sim.pairs();
   o.vec(l.row);
   o.vec(l.partner);
   // The law's histories, as records of history_stride doubles (for the linear law these bytes
   // are the format-1 spring arrays).
   o.records(l.history_old, l.history_stride);
-  o.records(sim.wall_history(), l.history_stride);
+  o.records(sim.wall_history(), sim.law().wall_history_stride());
   o.vec(sim.reference_positions());
   const auto& f = sim.convection();
   o.vec(f.vx);
@@ -333,18 +335,21 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   }
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) r.vec(*a, n);
   r.vec(p.type, n);
+  if (ver >= 6)
+    r.vec(p.material, n);
+  else
+    p.material.assign(n, 0);
   // Read everything before building the simulation, and check what would be unsafe to run on.
   std::vector<std::uint32_t> row, partner;
   r.vec(row, n + 1);
   r.vec(partner);
   // The history layout of the configured law (a checkpoint of another law fails here).
-  const std::size_t hs =
-      make_contact_model<D>(cfg.material.law, cfg.material.grain, wall_params_of(cfg.material), false)
-          ->history_stride();
+  const auto model = make_contact_model<D>(cfg.material, false);
+  const std::size_t hs = model->history_stride(), wall_hs = model->wall_history_stride();
   std::vector<double> springs, wall_springs;
   std::vector<Vec<D>> x_ref;
   r.records(springs, hs, partner.size());
-  r.records(wall_springs, hs, SimulationT<D>::walls * n);
+  r.records(wall_springs, wall_hs, SimulationT<D>::walls * n);
   r.vec(x_ref, n);
   std::vector<double> fvx, fvy, fcount;
   r.vec(fvx);
@@ -391,6 +396,10 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
                             " has a non-finite state (the last state of a failed run?)");
     if (!(p.radius[i] > 0) || static_cast<unsigned>(p.type[i]) > 1)
       throw CheckpointError(path + ": bad particle properties");
+    if (p.material[i] >= cfg.material.count())
+      throw CheckpointError(path + ": particle " + std::to_string(i) + " has material " +
+                            std::to_string(p.material[i]) + ", the configuration defines " +
+                            std::to_string(cfg.material.count()));
   }
   const std::size_t cells = static_cast<std::size_t>(cfg.observe.convection_nx > 0 && cfg.observe.convection_ny > 0
                                                          ? cfg.observe.convection_nx * cfg.observe.convection_ny

@@ -44,6 +44,9 @@ std::array<std::pair<const char*, LawKind>, laws.size()> law_choices() {
   for (std::size_t k = 0; k < laws.size(); ++k) out[k] = {laws[k].name, laws[k].kind};
   return out;
 }
+std::array<std::pair<const char*, MixingRule>, 2> mixing_choices() {
+  return {{{mixing_names[0], MixingRule::harmonic}, {mixing_names[1], MixingRule::none}}};
+}
 
 std::string show(const toml::node& n) {
   std::ostringstream os;
@@ -187,29 +190,31 @@ class Reader {
           if (key.rfind(s + ".", 0) == 0) origin = o;
         throw InputError(origin + ": unknown section [" + s + "]");
       }
-      for (auto& [key, val] : *t) {
-        const std::string full = s + "." + std::string(key.str());
-        if (auto* sub = val.as_table()) {  // a sub-section such as [walls.bottom]
-          bool known = false;
-          for (const auto& u : used_)
-            if (u.rfind(full + ".", 0) == 0) known = true;
-          if (!known) {
-            std::vector<std::string> sections;
-            for (const char* w : wall_section_names) sections.push_back(std::string("walls.") + w);
-            throw InputError(source_ + ": unknown section [" + full + "]" + did_you_mean(full, sections));
-          }
-          for (auto& [k2, v2] : *sub) {
-            const std::string full2 = full + "." + std::string(k2.str());
-            if (!used_.count(full2)) fail(full2, show(v2), "unknown key");
-          }
-          continue;
+      reject_unknown_in(s, *t);
+    }
+  }
+  // The keys of table t (the section named s) and its sub-sections ([walls.bottom],
+  // [pairs.grain.steel]): each one read, else an error naming it.
+  void reject_unknown_in(const std::string& s, const toml::table& t) const {
+    for (auto& [key, val] : t) {
+      const std::string full = s + "." + std::string(key.str());
+      if (auto* sub = val.as_table()) {
+        bool known = false;
+        for (const auto& u : used_)
+          if (u.rfind(full + ".", 0) == 0) known = true;
+        if (!known) {
+          std::vector<std::string> sections;
+          for (const char* w : wall_section_names) sections.push_back(std::string("walls.") + w);
+          throw InputError(source_ + ": unknown section [" + full + "]" + did_you_mean(full, sections));
         }
-        if (!used_.count(full)) {
-          std::vector<std::string> known;
-          for (const auto& u : used_)
-            if (u.rfind(s + ".", 0) == 0) known.push_back(u);
-          fail(full, show(val), "unknown key" + did_you_mean(full, known));
-        }
+        reject_unknown_in(full, *sub);
+        continue;
+      }
+      if (!used_.count(full)) {
+        std::vector<std::string> known;
+        for (const auto& u : used_)
+          if (u.rfind(s + ".", 0) == 0) known.push_back(u);
+        fail(full, show(val), "unknown key" + did_you_mean(full, known));
       }
     }
   }
@@ -377,6 +382,120 @@ std::string apply_override(toml::table& root, const std::string& item, const std
 
 }  // namespace
 
+// A wall's index by its section name (bottom, top, ...), or -1.
+int wall_index(const std::string& name) {
+  for (std::size_t w = 0; w < wall_section_names.size(); ++w)
+    if (name == wall_section_names[w]) return static_cast<int>(w);
+  return -1;
+}
+
+// Several materials: material.name, material.mixing, [materials.NAME] (the law's keys,
+// defaulting to [material]'s, and density), [pairs.A.B] (a pair of two materials: the law's
+// keys, defaulting to the mixing rule's), [pairs.A.walls] and [pairs.A.bottom] ... (material
+// A's grains against the walls, defaulting to [walls.bottom] / [walls]).
+template <class ReadLaw, class ReadLawAs>
+void read_materials(const toml::table& root, Reader& r, Config& c, ReadLaw& read_law, ReadLawAs& read_law_as) {
+  MaterialConfig& mc = c.material;
+  const bool three_d = c.simulation.dimension == 3;
+  auto check_name = [&](const std::string& key, const std::string& name, const std::string& shown) {
+    const bool ok = !name.empty() && std::all_of(name.begin(), name.end(), [](char ch) {
+      return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_';
+    });
+    if (!ok) r.fail(key, shown, "a material name is letters, digits and '_'");
+    if (name == "walls" || wall_index(name) >= 0)
+      r.fail(key, shown, "is a wall's name (walls, bottom, top, left, right, back, front): pick another");
+  };
+  mc.name = r.string("material", "name", mc.name);
+  check_name("material.name", mc.name, "\"" + mc.name + "\"");
+  mc.mixing = r.choice("material", "mixing", mc.mixing, mixing_choices());
+  auto known = [&]() {
+    std::vector<std::string> k;
+    for (int m = 0; m < mc.count(); ++m) k.push_back(mc.name_of(m));
+    return k;
+  };
+  if (const toml::node* ms = root.get("materials")) {
+    if (!ms->is_table()) r.fail("materials", show(*ms), "must be a table: [materials.NAME] sections");
+    for (const auto& [key, node] : *ms->as_table()) {
+      const std::string name(key.str()), sec = "materials." + name;
+      if (!node.is_table()) r.fail(sec, show(node), "must be a table [" + sec + "] (a material's parameters)");
+      check_name(sec, name, "[" + sec + "]");
+      if (mc.find(name) >= 0)
+        r.fail(sec, "[" + sec + "]", "names [material] too (material.name = \"" + mc.name + "\"): pick another name");
+      if (mc.count() >= max_materials)
+        r.fail(sec, "[" + sec + "]", "more than " + std::to_string(max_materials) + " materials");
+      if (const toml::node* l = node.as_table()->get("law"))
+        r.fail(sec + ".law", show(*l),
+               "every grain contact has the law material.law; a material sets the law's parameters only");
+      Material m;
+      m.name = name;
+      m.params = read_law(sec.c_str(), mc.grain);
+      m.density = r.number(sec, "density", 0.0);
+      if (r.find(sec, "density") && !(m.density > 0)) r.fail(sec + ".density", Check::fmt(m.density), "must be > 0");
+      mc.extra.push_back(m);
+    }
+  }
+  if (const toml::node* ps = root.get("pairs")) {
+    if (!ps->is_table()) r.fail("pairs", show(*ps), "must be a table: [pairs.A.B] sections");
+    for (const auto& [akey, anode] : *ps->as_table()) {
+      const std::string a(akey.str());
+      const int ia = mc.find(a);
+      if (ia < 0 || !anode.is_table())
+        r.fail("pairs." + a, "[pairs." + a + "]",
+               "no such material" + did_you_mean(a, known()) + " (a pair table is [pairs.A.B], A and B materials, " +
+                   "or B = walls or a wall's name)");
+      // [pairs.A.walls] first: a single wall's table defaults to it.
+      const toml::table& at = *anode.as_table();
+      const ContactParams* all_walls = nullptr;
+      if (const toml::node* wn = at.get("walls"); wn && wn->is_table()) {
+        mc.wall_pairs.push_back(
+            {{ia, -1}, read_law_as(law_info(mc.wall_law(-1)), ("pairs." + a + ".walls").c_str(), mc.wall)});
+        all_walls = &mc.wall_pairs.back().second;
+      }
+      const ContactParams all_copy = all_walls ? *all_walls : ContactParams{};
+      for (const auto& [bkey, bnode] : at) {
+        const std::string b(bkey.str()), sec = "pairs." + a + "." + b;
+        if (!bnode.is_table() || b == "walls") continue;  // plain keys: reported as unknown
+        if (const int w = wall_index(b); w >= 0) {
+          if (w >= 4 && !three_d)
+            r.fail(sec, "[" + sec + "]", "the back and front walls exist in 3D only (simulation.dimension = 3)");
+          const bool own_law = mc.wall_law(w) != mc.wall_law(-1);  // [pairs.A.walls] has the other law's keys
+          const ContactParams def = all_walls && !own_law ? all_copy : mc.wall_params(static_cast<std::size_t>(w));
+          mc.wall_pairs.push_back({{ia, w}, read_law_as(law_info(mc.wall_law(w)), sec.c_str(), def)});
+          continue;
+        }
+        const int ib = mc.find(b);
+        if (ib < 0)
+          r.fail(
+              sec, "[" + sec + "]", "no such material or wall" + did_you_mean(b, known()) + " (materials: " + [&] {
+                std::string k;
+                for (const auto& n : known()) k += (k.empty() ? "" : ", ") + n;
+                return k;
+              }() + ")");
+        if (ia == ib)
+          r.fail(sec, "[" + sec + "]",
+                 "a material with itself: its parameters are [materials." + a + "] (or [material])");
+        if (mc.pair_table(ia, ib))
+          r.fail(sec, "[" + sec + "]", "given twice ([pairs." + a + "." + b + "] and [pairs." + b + "." + a + "])");
+        mc.pairs.push_back(
+            {{std::min(ia, ib), std::max(ia, ib)}, read_law(sec.c_str(), mix_params(mc.law, mc.of(ia), mc.of(ib)))});
+      }
+    }
+  }
+  if (mc.mixing == MixingRule::none)
+    for (int a = 0; a < mc.count(); ++a)
+      for (int b = a + 1; b < mc.count(); ++b)
+        if (!mc.pair_table(a, b))
+          r.fail("material.mixing", "\"none\"",
+                 "materials '" + mc.name_of(a) + "' and '" + mc.name_of(b) + "' have no pair law: add [pairs." +
+                     mc.name_of(a) + "." + mc.name_of(b) + "] (or material.mixing = \"harmonic\")");
+  c.particles.material = r.string("particles", "material", c.particles.material);
+  c.particles.intruder_material = r.string("particles", "intruder_material", c.particles.intruder_material);
+  for (const auto& [key, value] : {std::pair<const char*, const std::string*>{"material", &c.particles.material},
+                                   {"intruder_material", &c.particles.intruder_material}})
+    if (!value->empty() && mc.find(*value) < 0)
+      r.fail(std::string("particles.") + key, "\"" + *value + "\"", "no such material" + did_you_mean(*value, known()));
+}
+
 Config parse_config(const std::string& text, const std::string& source, const std::vector<std::string>& overrides,
                     const std::vector<std::string>& origins) {
   toml::table root;
@@ -395,8 +514,8 @@ Config parse_config(const std::string& text, const std::string& source, const st
   }
 
   for (auto& [sec, node] : root) {
-    static const std::set<std::string> sections = {"simulation", "particles", "material", "walls",
-                                                   "box",        "shaking",   "gravity",  "neighbours",
+    static const std::set<std::string> sections = {"simulation", "particles", "material", "materials", "pairs",
+                                                   "walls",      "box",       "shaking",  "gravity",   "neighbours",
                                                    "parallel",   "output",    "observe"};
     if (!sections.count(std::string(sec.str()))) {
       std::string origin = source;
@@ -460,7 +579,7 @@ Config parse_config(const std::string& text, const std::string& source, const st
   c.material.law = r.choice("material", "law", c.material.law, law_choices());
   // The law's parameters from its registry row; [walls] defaults to the grain law.
   const LawInfo& law = law_info(c.material.law);
-  auto read_law = [&](const char* sec, ContactParams def) {
+  auto read_law_as = [&](const LawInfo& law, const char* sec, ContactParams def) {
     const std::string s(sec);
     ContactParams params = def;
     for (std::size_t k = 0; k < law.param_count; ++k) {
@@ -485,18 +604,26 @@ Config parse_config(const std::string& text, const std::string& source, const st
     }
     return params;
   };
+  auto read_law = [&](const char* sec, ContactParams def) { return read_law_as(law, sec, def); };
   c.material.grain = read_law("material", ContactParams{});
-  c.material.wall = read_law("walls", c.material.grain);
+  // The walls' law: [walls] law (every wall's, default material.law), [walls.bottom] law ...
+  if (r.find("walls", "law")) c.material.walls_law = r.choice("walls", "law", c.material.law, law_choices());
+  c.material.wall = read_law_as(law_info(c.material.wall_law(-1)), "walls", c.material.grain);
   // Each wall may have its own parameters ([walls.bottom] ...), defaulting to [walls].
   for (std::size_t w = 0; w < wall_section_names.size(); ++w) {
     const toml::node* walls = root.get("walls");
-    if (walls && walls->is_table() && walls->as_table()->get(wall_section_names[w]))
-      c.material.walls[w] = read_law((std::string("walls.") + wall_section_names[w]).c_str(), c.material.wall);
+    if (walls && walls->is_table() && walls->as_table()->get(wall_section_names[w])) {
+      const std::string sec = std::string("walls.") + wall_section_names[w];
+      if (r.find(sec, "law")) c.material.wall_law_own[w] = r.choice(sec, "law", c.material.law, law_choices());
+      c.material.walls[w] =
+          read_law_as(law_info(c.material.wall_law(static_cast<int>(w))), sec.c_str(), c.material.wall);
+    }
   }
   for (std::size_t w = 4; w < 6; ++w)  // back, front
     if (c.material.walls[w] && !three_d)
       r.fail(std::string("walls.") + wall_section_names[w], "[walls." + std::string(wall_section_names[w]) + "]",
              "the back and front walls exist in 3D only (simulation.dimension = 3)");
+  read_materials(root, r, c, read_law, read_law_as);
 
   auto& b = c.box;
   b.width = r.number("box", "width", b.width);
@@ -722,19 +849,41 @@ std::string config_to_toml(const Config& c) {
   t.integer("seed", static_cast<long>(p.seed));
   t.num("velocity_spread", p.velocity_spread);
   t.num("intruder_factor", p.intruder_factor);
+  if (!p.material.empty()) t.str("material", p.material);
+  if (!p.intruder_material.empty()) t.str("intruder_material", p.intruder_material);
   t.num("max_start_overlap", p.max_start_overlap);
 
-  const LawInfo& law = law_info(c.material.law);
-  auto write_law = [&](const char* sec, const ContactParams& params, bool with_name) {
+  auto write_law_as = [&](LawKind kind, const char* sec, const ContactParams& params, bool with_name) {
+    const LawInfo& law = law_info(kind);
     t.section(sec);
     if (with_name) t.str("law", law.name);
     for (std::size_t k = 0; k < law.param_count; ++k) t.num(law.params[k].key, params.*(law.params[k].field));
   };
-  write_law("material", c.material.grain, true);
-  write_law("walls", c.material.wall, false);
+  auto write_law = [&](const char* sec, const ContactParams& params, bool with_name) {
+    write_law_as(c.material.law, sec, params, with_name);
+  };
+  const MaterialConfig& mc = c.material;
+  const bool several = mc.count() > 1 || !mc.wall_pairs.empty();
+  write_law("material", mc.grain, true);
+  if (several || mc.name != MaterialConfig{}.name) t.str("name", mc.name);
+  if (several || mc.mixing != MixingRule::harmonic) t.str("mixing", mixing_names[static_cast<std::size_t>(mc.mixing)]);
+  write_law_as(mc.wall_law(-1), "walls", mc.wall, mc.walls_law.has_value());
   for (std::size_t w = 0; w < wall_section_names.size(); ++w)
-    if (c.material.walls[w])
-      write_law((std::string("walls.") + wall_section_names[w]).c_str(), *c.material.walls[w], false);
+    if (mc.walls[w])
+      write_law_as(mc.wall_law(static_cast<int>(w)), (std::string("walls.") + wall_section_names[w]).c_str(),
+                   *mc.walls[w], mc.wall_law_own[w].has_value());
+  for (const Material& m : mc.extra) {
+    write_law(("materials." + m.name).c_str(), m.params, false);
+    if (m.density > 0) t.num("density", m.density);
+  }
+  for (const auto& [ab, params] : mc.pairs)
+    write_law(("pairs." + mc.name_of(ab.first) + "." + mc.name_of(ab.second)).c_str(), params, false);
+  for (const auto& [aw, params] : mc.wall_pairs)
+    write_law_as(mc.wall_law(aw.second),
+                 ("pairs." + mc.name_of(aw.first) + "." +
+                  (aw.second < 0 ? std::string("walls") : wall_section_names[static_cast<std::size_t>(aw.second)]))
+                     .c_str(),
+                 params, false);
 
   t.section("box");
   t.num("width", c.box.width);

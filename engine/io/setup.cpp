@@ -77,13 +77,59 @@ Particles<2> pour_particles(const Config& cfg) {
   return p;
 }
 
+// A row of a particle file without a material column, until assign_materials gives it one.
+constexpr std::uint8_t unassigned_material = 0xff;
+
+// The grains' and the intruder's materials (particles.material, particles.intruder_material)
+// for the particles that have none yet, and each material's own density.
+template <int D>
+void assign_materials(Particles<D>& p, const Config& cfg) {
+  const MaterialConfig& mc = cfg.material;
+  const auto id_of = [&](const std::string& name, const char* key) -> std::uint8_t {
+    if (name.empty()) return 0;
+    const int m = mc.find(name);
+    if (m < 0) {
+      std::string known;
+      for (int k = 0; k < mc.count(); ++k) known += (k ? ", " : "") + mc.name_of(k);
+      throw InputError(cfg.source + ": key 'particles." + key + "' = \"" + name + "\": no such material (" + known +
+                       "; material.name names [material], [materials.NAME] adds one)");
+    }
+    return static_cast<std::uint8_t>(m);
+  };
+  const std::uint8_t grain = id_of(cfg.particles.material, "material");
+  const std::uint8_t intruder =
+      cfg.particles.intruder_material.empty() ? grain : id_of(cfg.particles.intruder_material, "intruder_material");
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    std::uint8_t& m = p.material[i];
+    if (m == unassigned_material) m = p.type[i] == ParticleType::intruder ? intruder : grain;
+    if (m > 0) {
+      const double rho = mc.extra[static_cast<std::size_t>(m - 1)].density;
+      if (rho > 0) p.set_density(i, rho);
+    }
+  }
+}
+
+template <int D>
+Particles<D> generate_particles(const Config& cfg);
+
 }  // namespace
 
 template <int D>
 Particles<D> make_particles_d(const Config& cfg) {
+  Particles<D> p = cfg.particles.file.empty()
+                       ? generate_particles<D>(cfg)
+                       : read_particle_csv_d<D>(cfg.particles.file, cfg.particles.density, &cfg.material);
+  if (cfg.particles.file.empty()) std::fill(p.material.begin(), p.material.end(), unassigned_material);
+  assign_materials(p, cfg);
+  return p;
+}
+
+namespace {
+
+template <int D>
+Particles<D> generate_particles(const Config& cfg) {
   using V = Vec<D>;
   const auto& pc = cfg.particles;
-  if (!pc.file.empty()) return read_particle_csv_d<D>(pc.file, pc.density);
   if (pc.layout == "poured") {
     if constexpr (D == 2)
       return pour_particles(cfg);
@@ -167,8 +213,10 @@ Particles<D> make_particles_d(const Config& cfg) {
   return p;
 }
 
+}  // namespace
+
 template <int D>
-Particles<D> read_particle_csv_d(const std::string& path, double density) {
+Particles<D> read_particle_csv_d(const std::string& path, double density, const MaterialConfig* materials) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path + ": cannot open particle file (key 'particles.file'): is a directory");
@@ -177,11 +225,12 @@ Particles<D> read_particle_csv_d(const std::string& path, double density) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
-  return read_particle_csv_text_d<D>(text.str(), path, density);
+  return read_particle_csv_text_d<D>(text.str(), path, density, materials);
 }
 
 template <int D>
-Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::string& path, double density) {
+Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::string& path, double density,
+                                      const MaterialConfig* materials) {
   // What spreadsheets and editors write: a UTF-8 byte order mark, CRLF line ends, '#' comment
   // lines (before the header too), blank lines.
   const std::string_view bom = "\xEF\xBB\xBF";
@@ -259,12 +308,32 @@ Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::str
     if (!(r > 0))
       throw InputError(path + ":" + std::to_string(lineno) + ": column 'radius' has bad value '" +
                        cells[static_cast<std::size_t>(col.at("radius"))] + "' (must be > 0)");
+    // The material column names a material of the configuration; without it the rows get
+    // particles.material (assign_materials).
+    std::uint8_t mat = materials ? unassigned_material : 0;
+    if (const auto it = col.find("material"); it != col.end()) {
+      std::string name = cells[static_cast<std::size_t>(it->second)];
+      name.erase(std::remove_if(name.begin(), name.end(),
+                                [](char ch) { return std::isspace(static_cast<unsigned char>(ch)); }),
+                 name.end());
+      const int m = materials ? materials->find(name) : (name == "grain" ? 0 : -1);
+      if (m < 0) {
+        std::string known = materials ? "" : "grain";
+        for (int k = 0; materials && k < materials->count(); ++k) known += (k ? ", " : "") + materials->name_of(k);
+        throw InputError(path + ":" + std::to_string(lineno) + ": column 'material' has bad value '" + name +
+                         "' (the configuration's materials: " + known + ")");
+      }
+      mat = static_cast<std::uint8_t>(m);
+    }
+    const double rho = mat > 0 && mat != unassigned_material && materials->extra[mat - 1u].density > 0
+                           ? materials->extra[mat - 1u].density
+                           : density;
     if constexpr (D == 2)
-      p.add(Vec<2>(get("x", 0), get("y", 0)), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, density,
-            ParticleType::grain);
+      p.add(Vec<2>(get("x", 0), get("y", 0)), Vec<2>(get("vx", 0), get("vy", 0)), get("omega", 0), r, rho,
+            ParticleType::grain, mat);
     else
       p.add(Vec<3>(get("x", 0), get("y", 0), get("z", 0)), Vec<3>(get("vx", 0), get("vy", 0), get("vz", 0)),
-            Eigen::Vector3d(get("wx", 0), get("wy", 0), get("wz", 0)), r, density, ParticleType::grain);
+            Eigen::Vector3d(get("wx", 0), get("wy", 0), get("wz", 0)), r, rho, ParticleType::grain, mat);
   }
   if (p.size() == 0) throw InputError(path + ": no particles (only a header)");
   // The largest grain, if it is much larger than the rest, is the intruder.
@@ -332,10 +401,12 @@ void validate_particles(const Particles<D>& p, const Config& cfg) {
 
 template Particles<2> make_particles_d<2>(const Config&);
 template Particles<3> make_particles_d<3>(const Config&);
-template Particles<2> read_particle_csv_d<2>(const std::string&, double);
-template Particles<3> read_particle_csv_d<3>(const std::string&, double);
-template Particles<2> read_particle_csv_text_d<2>(const std::string&, const std::string&, double);
-template Particles<3> read_particle_csv_text_d<3>(const std::string&, const std::string&, double);
+template Particles<2> read_particle_csv_d<2>(const std::string&, double, const MaterialConfig*);
+template Particles<3> read_particle_csv_d<3>(const std::string&, double, const MaterialConfig*);
+template Particles<2> read_particle_csv_text_d<2>(const std::string&, const std::string&, double,
+                                                  const MaterialConfig*);
+template Particles<3> read_particle_csv_text_d<3>(const std::string&, const std::string&, double,
+                                                  const MaterialConfig*);
 template void validate_particles(const Particles<2>&, const Config&);
 template void validate_particles(const Particles<3>&, const Config&);
 

@@ -15,14 +15,17 @@ Particles<D> make_particles_d(const Config& cfg);
 inline Particles<2> make_particles(const Config& cfg) { return make_particles_d<2>(cfg); }
 // CSV with header columns x,y,radius and optional vx,vy,omega (any order); in 3D x,y,z,radius
 // and optional vx,vy,vz,wx,wy,wz. A column of the other dimension is an error.
+// A `material` column (names of cfg's materials) needs materials; its rows then take their
+// material's density when it has one.
 template <int D>
-Particles<D> read_particle_csv_d(const std::string& path, double density);
+Particles<D> read_particle_csv_d(const std::string& path, double density, const MaterialConfig* materials = nullptr);
 inline Particles<2> read_particle_csv(const std::string& path, double density) {
   return read_particle_csv_d<2>(path, density);
 }
 // The same from the file's text; name stands for the file in messages (name:line: ...).
 template <int D>
-Particles<D> read_particle_csv_text_d(const std::string& text, const std::string& name, double density);
+Particles<D> read_particle_csv_text_d(const std::string& text, const std::string& name, double density,
+                                      const MaterialConfig* materials = nullptr);
 inline Particles<2> read_particle_csv_text(const std::string& text, const std::string& name, double density) {
   return read_particle_csv_text_d<2>(text, name, density);
 }

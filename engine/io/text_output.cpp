@@ -133,11 +133,15 @@ void TraceWriter::write(const Observables& o) {
   append_row(buf, len);
 }
 
-// 2D: id,x,y,vx,vy,omega,radius; 3D: id,x,y,z,vx,vy,vz,wx,wy,wz,radius (full precision).
+// 2D: id,x,y,vx,vy,omega,radius; 3D: id,x,y,z,vx,vy,vz,wx,wy,wz,radius (full precision); with
+// several materials a last column, material (its name), so that particles.file reads it back.
 template <int D>
 void write_final_state(const std::string& path, const SimulationT<D>& sim) {
   const auto& p = sim.particles();
-  std::string text = D == 2 ? "id,x,y,vx,vy,omega,radius\n" : "id,x,y,z,vx,vy,vz,wx,wy,wz,radius\n";
+  const MaterialConfig& mc = sim.config().material;
+  const bool materials = mc.count() > 1;
+  std::string text = D == 2 ? "id,x,y,vx,vy,omega,radius" : "id,x,y,z,vx,vy,vz,wx,wy,wz,radius";
+  text += materials ? ",material\n" : "\n";
   text.reserve(p.size() * (D == 2 ? 130 : 200) + 32);
   char buf[512];
   for (std::size_t i = 0; i < p.size(); ++i) {
@@ -150,7 +154,12 @@ void write_final_state(const std::string& path, const SimulationT<D>& sim) {
                         p.x[i][0], p.x[i][1], p.x[i][2], p.v[i][0], p.v[i][1], p.v[i][2], p.w[i][0], p.w[i][1],
                         p.w[i][2], p.radius[i]);
     }
-    text.append(buf, static_cast<std::size_t>(n));
+    if (materials) {
+      text.append(buf, static_cast<std::size_t>(n) - 1);  // before its '\n'
+      text += "," + mc.name_of(p.material[i]) + "\n";
+    } else {
+      text.append(buf, static_cast<std::size_t>(n));
+    }
   }
   write_file_atomically(path, text);
 }
@@ -172,6 +181,14 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   j["config"] = c.source;
   j["dimension"] = D;
   j["particles"] = sim.particles().size();
+  j["law"] = law_info(c.material.law).name;
+  {  // each material's grain count (one material: {"grain": n})
+    json m = json::object();
+    std::vector<std::size_t> count(static_cast<std::size_t>(c.material.count()), 0);
+    for (std::uint8_t k : sim.particles().material) ++count[k];
+    for (int k = 0; k < c.material.count(); ++k) m[c.material.name_of(k)] = count[static_cast<std::size_t>(k)];
+    j["materials"] = m;
+  }
   j["steps"] = sim.step_count();
   j["steps_this_run"] = timing.steps_run;
   j["dt"] = d.dt;

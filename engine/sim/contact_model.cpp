@@ -1,42 +1,62 @@
 // ContactModel<D> for every registered law: the law's loops compiled per instruction set.
 #include "engine/sim/contact_model.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cstring>
+#include <vector>
 
 #include "engine/sim/kernels_impl.hpp"
 
 namespace grainflow {
 namespace {
 
-template <class Law, int D>
-bool slot_forces_base(const SlotForceArgs<D>& a, const typename Law::Params& p, std::size_t b, std::size_t e) {
-  return kernels::slot_forces_body<Law, D>(a, p, b, e);
+template <class Law, int D, bool Multi>
+bool slot_forces_base(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
+  return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
 }
-template <class Law, int D>
-void pair_twice_base(const PairTwiceArgs<D>& a, const typename Law::Params& p, std::size_t b, std::size_t e) {
-  kernels::pair_twice_body<Law, D>(a, p, b, e);
+template <class Law, int D, bool Multi>
+void pair_twice_base(const PairTwiceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
+  kernels::pair_twice_body<Law, D, Multi>(a, p, b, e);
 }
-template <class Law, int D>
+template <class Law, int D, bool Multi>
 int wall_forces_base(const WallForceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
-  return kernels::wall_forces_body<Law, D>(a, p, b, e);
+  return kernels::wall_forces_body<Law, D, Multi>(a, p, b, e);
 }
 #if GRAINFLOW_AVX2_KERNELS
-template <class Law, int D>
-GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params& p, std::size_t b,
+template <class Law, int D, bool Multi>
+GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                             std::size_t e) {
-  return kernels::slot_forces_body<Law, D>(a, p, b, e);
+  return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
 }
-template <class Law, int D>
-GRAINFLOW_TARGET_AVX2 void pair_twice_avx2(const PairTwiceArgs<D>& a, const typename Law::Params& p, std::size_t b,
+template <class Law, int D, bool Multi>
+GRAINFLOW_TARGET_AVX2 void pair_twice_avx2(const PairTwiceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                            std::size_t e) {
-  kernels::pair_twice_body<Law, D>(a, p, b, e);
+  kernels::pair_twice_body<Law, D, Multi>(a, p, b, e);
 }
-template <class Law, int D>
+template <class Law, int D, bool Multi>
 GRAINFLOW_TARGET_AVX2 int wall_forces_avx2(const WallForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                            std::size_t e) {
-  return kernels::wall_forces_body<Law, D>(a, p, b, e);
+  return kernels::wall_forces_body<Law, D, Multi>(a, p, b, e);
 }
 #endif
+template <int D, bool Multi>
+int wall_forces_mixed_base(const WallForceArgs<D>& a, const ContactParams* p, std::size_t b, std::size_t e) {
+  return kernels::wall_forces_mixed_body<D, Multi>(a, p, b, e);
+}
+#if GRAINFLOW_AVX2_KERNELS
+template <int D, bool Multi>
+GRAINFLOW_TARGET_AVX2 int wall_forces_mixed_avx2(const WallForceArgs<D>& a, const ContactParams* p, std::size_t b,
+                                                 std::size_t e) {
+  return kernels::wall_forces_mixed_body<D, Multi>(a, p, b, e);
+}
+#endif
+
+// Sizes of a law's records, in doubles.
+template <class Law, int D>
+constexpr std::size_t history_doubles = sizeof(typename Law::template History<D>) / sizeof(double);
+template <class Law>
+constexpr std::size_t constant_doubles = sizeof(typename Law::PairConstants) / sizeof(double);
 
 template <class Law, int D>
 class ContactModelFor final : public ContactModel<D> {
@@ -47,81 +67,137 @@ class ContactModelFor final : public ContactModel<D> {
                 "a law's History and PairConstants are plain doubles");
 
  public:
-  ContactModelFor(const Params& grain, const std::array<Params, 6>& walls, bool avx2) : grain_(grain), walls_(walls) {
-    Law::prepare(grain_);
-    for (auto& w : walls_) Law::prepare(w);
-    k_ = {slot_forces_base<Law, D>, pair_twice_base<Law, D>, wall_forces_base<Law, D>};
+  explicit ContactModelFor(const MaterialConfig& m, bool avx2) : nm_(static_cast<std::size_t>(m.count())) {
+    pairs_.resize(nm_ * nm_);
+    for (std::size_t a = 0; a < nm_; ++a)
+      for (std::size_t b = 0; b < nm_; ++b) pairs_[nm_ * a + b] = m.pair(static_cast<int>(a), static_cast<int>(b));
+    walls_.resize(6 * nm_);
+    for (std::size_t w = 0; w < 6; ++w)
+      for (std::size_t a = 0; a < nm_; ++a)
+        walls_[nm_ * w + a] = a == 0 ? m.wall_params(w) : m.wall_params(w, static_cast<int>(a));
+    for (auto& p : pairs_) Law::prepare(p);
+    // Each wall's law: the grains' unless [walls] or [walls.<wall>] names another; then the
+    // wall loop dispatches per wall and the slots take the largest of those laws' records.
+    wall_cs_ = constant_doubles<Law>;
+    wall_hs_ = history_doubles<Law, D>;
+    for (std::size_t w = 0; w < 6; ++w) {
+      wall_law_[w] = m.wall_law(static_cast<int>(w));
+      mixed_walls_ |= wall_law_[w] != m.law;
+    }
+    for (std::size_t w = 0; w < 6; ++w)
+      with_law(wall_law_[w], [&](auto l) {
+        using L = decltype(l);
+        for (std::size_t a = 0; a < nm_; ++a) L::prepare(walls_[nm_ * w + a]);
+        wall_rolls_ |= law_rolls<L>;
+        if (mixed_walls_) {
+          wall_cs_ = std::max(wall_cs_, constant_doubles<L>);
+          wall_hs_ = std::max(wall_hs_, history_doubles<L, D>);
+        }
+      });
+    k_ = {{slot_forces_base<Law, D, false>, slot_forces_base<Law, D, true>},
+          {pair_twice_base<Law, D, false>, pair_twice_base<Law, D, true>},
+          {wall_forces_base<Law, D, false>, wall_forces_base<Law, D, true>},
+          {wall_forces_mixed_base<D, false>, wall_forces_mixed_base<D, true>}};
 #if GRAINFLOW_AVX2_KERNELS
-    if (avx2) k_ = {slot_forces_avx2<Law, D>, pair_twice_avx2<Law, D>, wall_forces_avx2<Law, D>};
+    if (avx2)
+      k_ = {{slot_forces_avx2<Law, D, false>, slot_forces_avx2<Law, D, true>},
+            {pair_twice_avx2<Law, D, false>, pair_twice_avx2<Law, D, true>},
+            {wall_forces_avx2<Law, D, false>, wall_forces_avx2<Law, D, true>},
+            {wall_forces_mixed_avx2<D, false>, wall_forces_mixed_avx2<D, true>}};
 #endif
     (void)avx2;
   }
   const char* name() const override { return Law::name; }
   bool rolls() const override { return law_rolls<Law>; }
+  bool wall_rolls() const override { return wall_rolls_; }
+  std::size_t wall_history_stride() const override { return wall_hs_; }
+  std::size_t wall_constant_stride() const override { return wall_cs_; }
+  const char* wall_law_name(int w) const override { return law_info(wall_law_[static_cast<std::size_t>(w)]).name; }
+  int materials() const override { return static_cast<int>(nm_); }
   std::size_t history_stride() const override { return sizeof(History) / sizeof(double); }
   std::size_t constant_stride() const override { return sizeof(Constants) / sizeof(double); }
-  const Params& params(int who) const { return who < 0 ? grain_ : walls_[static_cast<std::size_t>(who)]; }
-  double contact_time(int who, double m_eff, double r_eff) const override {
-    return Law::contact_time(params(who), m_eff, r_eff);
+  // Grain pairs: materials a and b; a wall: its id and the grain's material a.
+  const Params& params(int who, int a, int b) const {
+    const auto ua = static_cast<std::size_t>(a);
+    return who < 0 ? pairs_[nm_ * ua + static_cast<std::size_t>(b)] : walls_[nm_ * static_cast<std::size_t>(who) + ua];
   }
-  void pair_constants(int who, double m_eff, double r_eff, double* out) const override {
-    const Constants c = Law::pair_constants(params(who), m_eff, r_eff);
-    std::memcpy(out, &c, sizeof c);
+  // A wall's questions go to its own law (the grains' law unless [walls.<wall>] names another).
+  template <class F>
+  decltype(auto) law_of(int who, F&& f) const {
+    if (who < 0) return f(Law{});
+    return with_law(wall_law_[static_cast<std::size_t>(who)], f);
+  }
+  double contact_time(int who, int a, int b, double m_eff, double r_eff) const override {
+    return law_of(who, [&](auto l) { return decltype(l)::contact_time(params(who, a, b), m_eff, r_eff); });
+  }
+  void pair_constants(int who, int a, double m_eff, double r_eff, double* out) const override {
+    law_of(who, [&](auto l) {
+      const auto c = decltype(l)::pair_constants(params(who, a, a), m_eff, r_eff);
+      std::memcpy(out, &c, sizeof c);
+    });
   }
   void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
-                           const double* radius, std::size_t b, std::size_t e, double* out) const override {
+                           const double* radius, const std::uint8_t* material, std::size_t b, std::size_t e,
+                           double* out) const override {
     constexpr std::size_t cs = sizeof(Constants) / sizeof(double);
     for (std::size_t i = b; i < e; ++i)
       for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
         const double mi = mass[i], mj = mass[partner[k]];
         const double ri = radius[i], rj = radius[partner[k]];
-        kernels::store_doubles(out + cs * k, Law::pair_constants(grain_, mi * mj / (mi + mj), ri * rj / (ri + rj)));
+        const Params& p = nm_ == 1 ? pairs_[0] : pairs_[nm_ * material[i] + material[partner[k]]];
+        kernels::store_doubles(out + cs * k, Law::pair_constants(p, mi * mj / (mi + mj), ri * rj / (ri + rj)));
       }
   }
-  double stored_energy(int who, const double* constants, double delta, const double* history) const override {
-    History h;
-    std::memcpy(&h, history, sizeof h);
-    Constants c;
-    std::memcpy(&c, constants, sizeof c);
-    return Law::stored_energy(params(who), c, delta, h);
+  double stored_energy(int who, int a, int b, const double* constants, double delta,
+                       const double* history) const override {
+    return law_of(who, [&](auto l) {
+      using L = decltype(l);
+      typename L::template History<D> h;
+      std::memcpy(&h, history, sizeof h);
+      typename L::PairConstants c;
+      std::memcpy(&c, constants, sizeof c);
+      return L::stored_energy(params(who, a, b), c, delta, h);
+    });
   }
-  bool can_slide(int who) const override { return Law::can_slide(params(who)); }
+  bool can_slide(int who, int a, int b) const override {
+    return law_of(who, [&](auto l) { return decltype(l)::can_slide(params(who, a, b)); });
+  }
   bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {
-    return k_.slot_forces(a, grain_, b, e);
+    return k_.slot_forces[nm_ > 1](a, pairs_.data(), b, e);
   }
   void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const override {
-    k_.pair_twice(a, grain_, b, e);
+    k_.pair_twice[nm_ > 1](a, pairs_.data(), b, e);
   }
   int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const override {
-    return k_.wall_forces(a, walls_.data(), b, e);
+    if (!mixed_walls_) return k_.wall_forces[nm_ > 1](a, walls_.data(), b, e);
+    WallForceArgs<D> m = a;
+    for (std::size_t w = 0; w < 2 * D; ++w) m.law_of_wall[w] = static_cast<std::uint8_t>(wall_law_[w]);
+    m.constant_stride = wall_cs_;
+    m.history_stride = wall_hs_;
+    return k_.wall_forces_mixed[nm_ > 1](m, walls_.data(), b, e);
   }
 
  private:
-  Params grain_;
-  std::array<Params, 6> walls_;
+  std::size_t nm_;
+  std::vector<Params> pairs_;  // by (material a, material b)
+  std::vector<Params> walls_;  // by (wall id, material)
+  std::array<LawKind, 6> wall_law_{};
+  bool mixed_walls_ = false, wall_rolls_ = false;
+  std::size_t wall_cs_ = 0, wall_hs_ = 0;
   ContactKernels<Law, D> k_;
 };
 
 }  // namespace
 
-std::array<ContactParams, 6> wall_params_of(const MaterialConfig& m) {
-  std::array<ContactParams, 6> w;
-  for (std::size_t k = 0; k < w.size(); ++k) w[k] = m.wall_params(k);
-  return w;
-}
-
 template <int D>
-std::unique_ptr<ContactModel<D>> make_contact_model(LawKind law, const ContactParams& grain,
-                                                    const std::array<ContactParams, 6>& walls, bool avx2) {
-  return with_law(law, [&](auto l) -> std::unique_ptr<ContactModel<D>> {
+std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, bool avx2) {
+  return with_law(m.law, [&](auto l) -> std::unique_ptr<ContactModel<D>> {
     using Law = decltype(l);
-    return std::make_unique<ContactModelFor<Law, D>>(grain, walls, avx2);
+    return std::make_unique<ContactModelFor<Law, D>>(m, avx2);
   });
 }
 
-template std::unique_ptr<ContactModel<2>> make_contact_model<2>(LawKind, const ContactParams&,
-                                                                const std::array<ContactParams, 6>&, bool);
-template std::unique_ptr<ContactModel<3>> make_contact_model<3>(LawKind, const ContactParams&,
-                                                                const std::array<ContactParams, 6>&, bool);
+template std::unique_ptr<ContactModel<2>> make_contact_model<2>(const MaterialConfig&, bool);
+template std::unique_ptr<ContactModel<3>> make_contact_model<3>(const MaterialConfig&, bool);
 
 }  // namespace grainflow

@@ -22,29 +22,36 @@ class ContactModel {
   virtual const char* name() const = 0;
   virtual std::size_t history_stride() const = 0;   // doubles per contact
   virtual std::size_t constant_stride() const = 0;  // doubles per pair (or grain-wall)
-  // wall: the grain-wall parameters instead of the grain-grain ones.
+  virtual int materials() const = 0;                // grain materials (their table is materials^2)
+  // who: grain_pair (a and b: the two grains' materials), or a wall id (a: the grain's
+  // material; each (wall, material) has its own parameters).
   // m_eff and r_eff: the pair's effective mass and radius (R* = r_i r_j / (r_i + r_j); for a
   // wall the grain's mass and radius).
-  // who: grain_pair, or a wall id (each wall has its own parameters).
   static constexpr int grain_pair = -1;
-  virtual double contact_time(int who, double m_eff, double r_eff) const = 0;
-  virtual void pair_constants(int who, double m_eff, double r_eff, double* out) const = 0;
+  virtual double contact_time(int who, int a, int b, double m_eff, double r_eff) const = 0;
+  // A wall contact's constants (who: wall id, a: the grain's material).
+  virtual void pair_constants(int who, int a, double m_eff, double r_eff, double* out) const = 0;
   // The grain-grain constants of the slots of rows [b, e) of a half list (at each rebuild).
   virtual void pair_constants_rows(const std::uint32_t* row, const std::uint32_t* partner, const double* mass,
-                                   const double* radius, std::size_t b, std::size_t e, double* out) const = 0;
-  virtual double stored_energy(int who, const double* constants, double delta, const double* history) const = 0;
-  virtual bool can_slide(int who) const = 0;
+                                   const double* radius, const std::uint8_t* material, std::size_t b, std::size_t e,
+                                   double* out) const = 0;
+  virtual double stored_energy(int who, int a, int b, const double* constants, double delta,
+                               const double* history) const = 0;
+  virtual bool can_slide(int who, int a, int b) const = 0;
   virtual bool rolls() const = 0;  // the law has a rolling couple (its own energy-budget term)
+  // The walls: each may have its own law ([walls.bottom] law = ...); their records per
+  // (grain, wall id) slot are these strides (the grain law's when every wall shares it).
+  virtual bool wall_rolls() const = 0;
+  virtual std::size_t wall_history_stride() const = 0;
+  virtual std::size_t wall_constant_stride() const = 0;
+  virtual const char* wall_law_name(int w) const = 0;
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
 };
 
+// The law of m.law with the parameter tables of m's materials, pairs and walls.
 template <int D>
-std::unique_ptr<ContactModel<D>> make_contact_model(LawKind law, const ContactParams& grain,
-                                                    const std::array<ContactParams, 6>& walls, bool avx2);
-
-// The wall parameters of a configuration, by wall id.
-std::array<ContactParams, 6> wall_params_of(const MaterialConfig& m);
+std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, bool avx2);
 
 }  // namespace grainflow

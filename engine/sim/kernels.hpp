@@ -17,6 +17,8 @@
 
 namespace grainflow {
 
+struct ContactParams;  // algorithms/laws/linear_spring.hpp: every law's parameters
+
 // What a force loop keeps of a candidate slot besides its force: the new history, the contact
 // state and, when the energy budget is on (bud_dn non-null), the terms of the budget.
 template <int D>
@@ -53,6 +55,8 @@ struct SlotForceArgs {
   SlotOutputs<D> out;
   double dt = 0.0;
   double max_overlap = 0.0;
+  const std::uint8_t* material = nullptr;  // per particle (several materials only)
+  int materials = 1;                       // the law's table is materials x materials
 };
 
 // The paper's pair-twice mode: rows [b, e) of the full adjacency, each contact evaluated by
@@ -73,6 +77,8 @@ struct PairTwiceArgs {
   double* pt;
   SlotOutputs<D> out;
   double dt = 0.0;
+  const std::uint8_t* material = nullptr;
+  int materials = 1;
 };
 
 // Wall forces of the candidates [b, e) (ids[c], or c itself when ids is null).
@@ -105,7 +111,12 @@ struct WallForceArgs {
   std::uint8_t* sliding = nullptr;  // per particle: bit w = sliding on wall w
   double dt = 0.0;
   double max_overlap = 0.0;
-  std::uint64_t* escaped;  // (particle << 8 | wall) of an escaped grain, kept at the lowest
+  std::uint64_t* escaped;                  // (particle << 8 | wall) of an escaped grain, kept at the lowest
+  const std::uint8_t* material = nullptr;  // per particle (several materials only)
+  int materials = 1;                       // the wall table is (wall id, material)
+  // Walls of different laws only: each wall id's LawKind and the strides of the slots.
+  std::uint8_t law_of_wall[2 * D]{};
+  std::size_t constant_stride = 0, history_stride = 0;
 };
 // wall_forces returns these bits.
 enum WallGuard : int { wall_guard_overlap = 2, wall_guard_escape = 4 };
@@ -168,12 +179,14 @@ struct StateKernels {
   void (*predict)(const PredictArgs&, std::size_t b, std::size_t e, double* box);
 };
 
+// The law's parameters are a table: grain pairs by (material i, material j), walls by (wall id,
+// material); with one material, one entry per pair kind and wall. Index [1]: several materials.
 template <class Law, int D>
 struct ContactKernels {
-  bool (*slot_forces)(const SlotForceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
-  void (*pair_twice)(const PairTwiceArgs<D>&, const typename Law::Params&, std::size_t b, std::size_t e);
-  // walls: the parameters of each wall id.
-  int (*wall_forces)(const WallForceArgs<D>&, const typename Law::Params* walls, std::size_t b, std::size_t e);
+  bool (*slot_forces[2])(const SlotForceArgs<D>&, const typename Law::Params* pairs, std::size_t b, std::size_t e);
+  void (*pair_twice[2])(const PairTwiceArgs<D>&, const typename Law::Params* pairs, std::size_t b, std::size_t e);
+  int (*wall_forces[2])(const WallForceArgs<D>&, const typename Law::Params* walls, std::size_t b, std::size_t e);
+  int (*wall_forces_mixed[2])(const WallForceArgs<D>&, const ContactParams* walls, std::size_t b, std::size_t e);
 };
 
 // "auto" (AVX2 when the CPU has it), "avx2" or "sse2": true for AVX2. Throws

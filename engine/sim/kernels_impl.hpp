@@ -9,6 +9,7 @@
 
 #include "algorithms/integrators/integrators.hpp"
 #include "algorithms/laws/contact.hpp"
+#include "algorithms/laws/registry.hpp"
 #include "engine/sim/kernels.hpp"
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(GRAINFLOW_NO_AVX2_KERNELS)
@@ -173,8 +174,8 @@ GRAINFLOW_INLINE double distance(const double d[D]) {
 
 // Slots mode: each row's own contacts are summed at once (L); each slot keeps what its higher
 // id gathers in correct (U). The contact test is fused in (same test as the detect stage).
-template <class Law, int D>
-GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename Law::Params& law_in, std::size_t b,
+template <class Law, int D, bool Multi>
+GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename Law::Params* table, std::size_t b,
                                        std::size_t e) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
@@ -192,7 +193,9 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
   const SlotOutputs<D> out = a.out;
-  const typename Law::Params law = law_in;
+  const typename Law::Params law0 = table[0];
+  const std::uint8_t* __restrict mat = a.material;
+  const std::size_t nm = static_cast<std::size_t>(a.materials);
   const double h = a.dt, overlap_limit = a.max_overlap;
   bool bad = false;
   for (std::size_t i = b; i < e; ++i) {
@@ -200,8 +203,10 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
     for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
     const double ri = r[i];
     double fl[D] = {}, tl[R<D>] = {};
+    const typename Law::Params* row_table = Multi ? table + nm * mat[i] : table;
     for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
       const std::uint32_t j = partner[k];
+      const typename Law::Params& law = Multi ? row_table[mat[j]] : law0;
       double d[D];
       for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
       const double dist = distance<D>(d);
@@ -237,8 +242,8 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
 
 // The paper's way: each particle's loop computes its own action and reaction, so every contact
 // is evaluated twice and no two tasks write the same particle. The lower id owns the history.
-template <class Law, int D>
-GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename Law::Params& law, std::size_t b,
+template <class Law, int D, bool Multi>
+GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename Law::Params* table, std::size_t b,
                                       std::size_t e) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
@@ -247,6 +252,8 @@ GRAINFLOW_INLINE void pair_twice_body(const PairTwiceArgs<D>& a, const typename 
     for (std::uint32_t s = a.adj_row[i]; s < a.adj_row[i + 1]; ++s) {
       const std::uint32_t j = a.adj_partner[s], k = a.adj_slot[s];
       const bool lower = i < j;
+      const typename Law::Params& law =
+          Multi ? table[static_cast<std::size_t>(a.materials) * a.material[i] + a.material[j]] : table[0];
       const History<Law, D> old = load_history<Law, D>(a.h_old + hs * k);
       if (!a.active[k]) {
         if (lower) book_open<Law, D>(a.out, law, a.constants + cs * k, k, old);
@@ -282,91 +289,138 @@ inline void atomic_min_escape(std::uint64_t* a, std::uint32_t particle, int wall
   }
 }
 
-// Wall contacts: the same law with side j a wall (radius 0, no spin, the wall's velocity).
+// What one grain's wall contacts add up to (in wall order).
+template <int D>
+struct WallSums {
+  double f[D] = {}, tau[R<D>] = {};
+  double power = 0.0;
+  std::uint8_t touching = 0, slides = 0;
+  int flags = 0;
+};
+
+// One grain-wall contact (enabled wall m, grain i) of law Law: the same law with side j a wall
+// (radius 0, no spin, the wall's velocity). cs and hs: the strides of the wall constants and
+// histories per (grain, wall id) slot.
 template <class Law, int D>
+GRAINFLOW_INLINE void wall_contact(const WallForceArgs<D>& a, const typename Law::Params& law, int m, std::size_t i,
+                                   std::size_t cs, std::size_t hs, WallSums<D>& sum) {
+  constexpr std::size_t own_hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr int W = 2 * D;
+  const int wid = a.wall_id[m];
+  const std::size_t slot = W * i + static_cast<std::size_t>(wid);
+  const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * slot);
+  double* hist = a.history + hs * slot;
+  const History<Law, D> old = load_history<Law, D>(hist);
+  const double r = a.r[i];
+  double dist = (a.x[D * i] - a.point[m][0]) * a.normal[m][0];
+  for (int k = 1; k < D; ++k) dist += (a.x[D * i + k] - a.point[m][k]) * a.normal[m][k];
+  const double delta = r - dist;
+  if (!(delta > 0.0)) {
+    if (a.bud_dn) {
+      a.bud_dn[slot] = 0.0;
+      for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = 0.0;
+      a.bud_ds[slot] = -Law::tangential_energy(law, old);
+      if constexpr (law_rolls<Law>)
+        if (a.bud_dr) a.bud_dr[slot] = law_rolling_energy<Law, D>(law, pc, old);
+    }
+    for (std::size_t k = 0; k < own_hs; ++k) hist[k] = 0.0;
+    return;
+  }
+  if (delta > a.max_overlap * r) {
+    sum.flags |= dist < 0 ? wall_guard_escape : wall_guard_overlap;
+    if (dist < 0) atomic_min_escape(a.escaped, static_cast<std::uint32_t>(i), wid);
+  }
+  ContactGeometry<D> g;
+  for (int k = 0; k < D; ++k) g.n[k] = a.normal[m][k];
+  g.delta = delta;
+  for (int k = 0; k < D; ++k) g.dv[k] = a.v[D * i + k] - a.velocity[m][k];
+  if constexpr (D == 2) {
+    g.spin.s = a.w[i] * dist;  // the lever arm: centre to the contact point on the wall
+  } else {
+    for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * dist;
+  }
+  if constexpr (law_rolls<Law>)
+    for (int k = 0; k < R<D>; ++k) g.w_rel[k] = a.w[R<D> * i + k];  // the wall does not turn
+  History<Law, D> next;
+  const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
+  if (a.bud_dn) {
+    a.bud_delta[slot] = delta;
+    a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, pc, delta);
+    for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
+    a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
+    if constexpr (law_rolls<Law>)
+      if (a.bud_dr) a.bud_dr[slot] = rolling_dissipation<Law, D>(law, pc, cf, g.w_rel, a.dt, old, next);
+    if (cf.sliding) sum.slides |= static_cast<std::uint8_t>(1u << wid);
+  }
+  store_history<Law, D>(hist, next);
+  for (int k = 0; k < D; ++k) sum.f[k] += cf.f[k];
+  if (a.contact_force)
+    for (int k = 0; k < D; ++k) a.contact_force[D * slot + k] = cf.f[k];
+  const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
+  if constexpr (D == 2) {
+    sum.tau[0] += -(dist * t.t);
+  } else {
+    for (int k = 0; k < 3; ++k) sum.tau[k] += -(dist * t.t[k]);
+  }
+  if constexpr (law_rolls<Law>)
+    for (int k = 0; k < R<D>; ++k) sum.tau[k] += cf.tr[k];
+  double pw = cf.f[0] * a.velocity[m][0];
+  for (int k = 1; k < D; ++k) pw += cf.f[k] * a.velocity[m][k];
+  sum.power += pw;
+  sum.touching |= static_cast<std::uint8_t>(1u << wid);
+}
+
+template <int D>
+GRAINFLOW_INLINE void store_wall_sums(const WallForceArgs<D>& a, std::size_t i, const WallSums<D>& s) {
+  for (int k = 0; k < D; ++k) a.f_wall[D * i + k] = s.f[k];
+  for (int k = 0; k < R<D>; ++k) a.tau_wall[R<D> * i + k] = s.tau[k];
+  a.power[i] = s.power;
+  a.active[i] = s.touching;
+  if (a.bud_dn) a.sliding[i] = s.slides;
+}
+
+// The grains [b, e) of the wall candidates, each against every enabled wall in order:
+// contact(m, i, params, sum) evaluates enabled wall m. Each wall has its own parameters, and
+// with several materials each (wall, material) its own.
+template <int D, bool Multi, class Params, class Contact>
+GRAINFLOW_INLINE int wall_loop(const WallForceArgs<D>& a, const Params* laws, std::size_t b, std::size_t e,
+                               Contact&& contact) {
+  int flags = 0;
+  for (std::size_t c = b; c < e; ++c) {
+    const std::size_t i = a.ids ? a.ids[c] : c;
+    WallSums<D> sum;
+    for (int m = 0; m < a.walls; ++m) {
+      const auto wid = static_cast<std::size_t>(a.wall_id[m]);
+      const Params& law = Multi ? laws[wid * static_cast<std::size_t>(a.materials) + a.material[i]] : laws[wid];
+      contact(m, i, law, sum);
+    }
+    store_wall_sums<D>(a, i, sum);
+    flags |= sum.flags;
+  }
+  return flags;
+}
+
+// Wall contacts of one law for every wall.
+template <class Law, int D, bool Multi>
 GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename Law::Params* laws, std::size_t b,
                                       std::size_t e) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
-  constexpr int W = 2 * D;
-  int flags = 0;
-  for (std::size_t c = b; c < e; ++c) {
-    const std::size_t i = a.ids ? a.ids[c] : c;
-    double f[D] = {}, tau[R<D>] = {};
-    double power = 0.0;
-    std::uint8_t touching = 0, slides = 0;
-    const double r = a.r[i];
-    for (int m = 0; m < a.walls; ++m) {
-      const int wid = a.wall_id[m];
-      const std::size_t slot = W * i + static_cast<std::size_t>(wid);
-      const typename Law::Params& law = laws[wid];  // each wall its own parameters
-      const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * slot);
-      double* hist = a.history + hs * slot;
-      const History<Law, D> old = load_history<Law, D>(hist);
-      double dist = (a.x[D * i] - a.point[m][0]) * a.normal[m][0];
-      for (int k = 1; k < D; ++k) dist += (a.x[D * i + k] - a.point[m][k]) * a.normal[m][k];
-      const double delta = r - dist;
-      if (!(delta > 0.0)) {
-        if (a.bud_dn) {
-          a.bud_dn[slot] = 0.0;
-          for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = 0.0;
-          a.bud_ds[slot] = -Law::tangential_energy(law, old);
-          if constexpr (law_rolls<Law>)
-            if (a.bud_dr) a.bud_dr[slot] = law_rolling_energy<Law, D>(law, pc, old);
-        }
-        for (std::size_t k = 0; k < hs; ++k) hist[k] = 0.0;
-        continue;
-      }
-      if (delta > a.max_overlap * r) {
-        flags |= dist < 0 ? wall_guard_escape : wall_guard_overlap;
-        if (dist < 0) atomic_min_escape(a.escaped, static_cast<std::uint32_t>(i), wid);
-      }
-      ContactGeometry<D> g;
-      for (int k = 0; k < D; ++k) g.n[k] = a.normal[m][k];
-      g.delta = delta;
-      for (int k = 0; k < D; ++k) g.dv[k] = a.v[D * i + k] - a.velocity[m][k];
-      if constexpr (D == 2) {
-        g.spin.s = a.w[i] * dist;  // the lever arm: centre to the contact point on the wall
-      } else {
-        for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * dist;
-      }
-      if constexpr (law_rolls<Law>)
-        for (int k = 0; k < R<D>; ++k) g.w_rel[k] = a.w[R<D> * i + k];  // the wall does not turn
-      History<Law, D> next;
-      const ContactForce<D> cf = Law::evaluate(law, pc, g, old, next, a.dt);
-      if (a.bud_dn) {
-        a.bud_delta[slot] = delta;
-        a.bud_dn[slot] = cf.fn - Law::elastic_normal_force(law, pc, delta);
-        for (int k = 0; k < D; ++k) a.bud_ft[D * slot + k] = cf.ft[k];
-        a.bud_ds[slot] = Law::tangential_energy_change(law, next, old);
-        if constexpr (law_rolls<Law>)
-          if (a.bud_dr) a.bud_dr[slot] = rolling_dissipation<Law, D>(law, pc, cf, g.w_rel, a.dt, old, next);
-        if (cf.sliding) slides |= static_cast<std::uint8_t>(1u << wid);
-      }
-      store_history<Law, D>(hist, next);
-      for (int k = 0; k < D; ++k) f[k] += cf.f[k];
-      if (a.contact_force)
-        for (int k = 0; k < D; ++k) a.contact_force[D * slot + k] = cf.f[k];
-      const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
-      if constexpr (D == 2) {
-        tau[0] += -(dist * t.t);
-      } else {
-        for (int k = 0; k < 3; ++k) tau[k] += -(dist * t.t[k]);
-      }
-      if constexpr (law_rolls<Law>)
-        for (int k = 0; k < R<D>; ++k) tau[k] += cf.tr[k];
-      double pw = cf.f[0] * a.velocity[m][0];
-      for (int k = 1; k < D; ++k) pw += cf.f[k] * a.velocity[m][k];
-      power += pw;
-      touching |= static_cast<std::uint8_t>(1u << wid);
-    }
-    for (int k = 0; k < D; ++k) a.f_wall[D * i + k] = f[k];
-    for (int k = 0; k < R<D>; ++k) a.tau_wall[R<D> * i + k] = tau[k];
-    a.power[i] = power;
-    a.active[i] = touching;
-    if (a.bud_dn) a.sliding[i] = slides;
-  }
-  return flags;
+  return wall_loop<D, Multi>(a, laws, b, e,
+                             [&](int m, std::size_t i, const typename Law::Params& law, WallSums<D>& sum) {
+                               wall_contact<Law, D>(a, law, m, i, cs, hs, sum);
+                             });
+}
+
+// Walls of different laws ([walls.bottom] law = ...): each contact dispatched to its wall's law
+// (a.law_of_wall), the constants and histories at the largest strides of those laws.
+template <int D, bool Multi>
+GRAINFLOW_INLINE int wall_forces_mixed_body(const WallForceArgs<D>& a, const ContactParams* laws, std::size_t b,
+                                            std::size_t e) {
+  return wall_loop<D, Multi>(a, laws, b, e, [&](int m, std::size_t i, const ContactParams& law, WallSums<D>& sum) {
+    with_law(static_cast<LawKind>(a.law_of_wall[a.wall_id[m]]),
+             [&](auto l) { wall_contact<decltype(l), D>(a, law, m, i, a.constant_stride, a.history_stride, sum); });
+  });
 }
 
 // U (the gather of the slots in which i is the higher id, ascending lower id; open slots add

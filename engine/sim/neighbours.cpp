@@ -38,7 +38,8 @@ template <int D>
 void SimulationT<D>::set_pair_constants(PairListT<D>& l) {
   const ContactModel<D>& law = *law_;
   exec_->for_blocks(p_.size(), grain_, site_merge, [&](std::size_t b, std::size_t e) {
-    law.pair_constants_rows(l.row.data(), l.partner.data(), p_.mass.data(), p_.radius.data(), b, e, l.constants.data());
+    law.pair_constants_rows(l.row.data(), l.partner.data(), p_.mass.data(), p_.radius.data(), p_.material.data(), b, e,
+                            l.constants.data());
   });
 }
 

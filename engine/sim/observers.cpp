@@ -225,18 +225,17 @@ Observables SimulationT<D>::observe() const {
   }
   const auto& l = *list_;
   const ContactModel<D>& law = *law_;
-  const bool can_slide = law.can_slide(ContactModel<D>::grain_pair);  // frictionless contacts never count as sliding
+  constexpr int pair = ContactModel<D>::grain_pair;
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       if (!l.active[k]) continue;
       ++o.contacts;
-      if (can_slide) o.sliding += l.sliding[k];
       const std::uint32_t j = l.partner[k];
+      const int mi = p_.material[i], mj = p_.material[j];
+      if (law.can_slide(pair, mi, mj)) o.sliding += l.sliding[k];  // frictionless contacts never count as sliding
       const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
-      o.elastic +=
-          law.stored_energy(ContactModel<D>::grain_pair, l.constants.data() + l.constant_stride * k, ov, l.history(k));
+      o.elastic += law.stored_energy(pair, mi, mj, l.constants.data() + l.constant_stride * k, ov, l.history(k));
     }
-  const std::size_t hs = law.history_stride();
   for (std::size_t i = 0; i < n; ++i)
     for (int w = 0; w < walls; ++w) {
       if (!(wall_active_[i] >> w & 1)) continue;
@@ -244,9 +243,10 @@ Observables SimulationT<D>::observe() const {
       const auto& wall = walls_[static_cast<std::size_t>(w)];
       const double ov = p_.radius[i] - (p_.x[i] - wall.point).dot(wall.normal);
       if (ov > 0)
-        o.elastic +=
-            law.stored_energy(w, wall_constants_.data() + l.constant_stride * (walls * i + static_cast<std::size_t>(w)),
-                              ov, wall_history_.data() + hs * (walls * i + static_cast<std::size_t>(w)));
+        o.elastic += law.stored_energy(
+            w, p_.material[i], 0,
+            wall_constants_.data() + law.wall_constant_stride() * (walls * i + static_cast<std::size_t>(w)), ov,
+            wall_history_.data() + law.wall_history_stride() * (walls * i + static_cast<std::size_t>(w)));
     }
   // The walls' forces and torques, summed in id order (reproducible).
   for (std::size_t i = 0; i < n; ++i)

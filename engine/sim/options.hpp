@@ -48,9 +48,11 @@ struct ParticlesConfig {
   std::string layout = "lattice";  // lattice | random (jittered lattice) | poured (deposition)
   double gap = 0.05;               // lattice spacing = 2 r_max (1 + gap)
   std::uint64_t seed = 1;
-  double velocity_spread = 0.0;  // initial velocity components uniform in +- this
-  std::string file;              // CSV x,y,radius[,vx,vy,omega]; replaces the generator
-  double intruder_factor = 0.0;  // intruder radius / largest grain radius; 0 = none
+  double velocity_spread = 0.0;   // initial velocity components uniform in +- this
+  std::string file;               // CSV x,y,radius[,vx,vy,omega]; replaces the generator
+  double intruder_factor = 0.0;   // intruder radius / largest grain radius; 0 = none
+  std::string material;           // the grains' material (a name; empty: material 0)
+  std::string intruder_material;  // the intruder's (empty: the grains')
   // Start-up check: overlap / smaller radius allowed. Settled beds overlap: the sample's settled
   // bed presses its bottom row 0.19 r into the floor (measured), so its final_state.csv must load.
   double max_start_overlap = 0.25;
@@ -61,13 +63,73 @@ inline constexpr std::array<const char*, 3> layout_names{"lattice", "random", "p
 // By WallId; back (z = 0) and front (z = box.depth) exist in 3D only.
 inline constexpr std::array<const char*, 6> wall_section_names{"bottom", "top", "left", "right", "back", "front"};
 
+// How a pair of two different materials gets its parameters without a [pairs.A.B] table:
+// harmonic (mix_params in algorithms/laws/registry.hpp), or none (every such pair must have one).
+enum class MixingRule { harmonic, none };
+inline constexpr std::array<const char*, 2> mixing_names{"harmonic", "none"};
+
+// A grain material beyond the first ([materials.NAME]): the law's parameters, defaulting to
+// [material]'s, and its density (0: particles.density).
+struct Material {
+  std::string name;
+  ContactParams params;
+  double density = 0.0;
+};
+inline constexpr int max_materials = 16;
+
 struct MaterialConfig {
-  LawKind law = LawKind::linear;  // the contact law of every contact (material.law)
-  ContactParams grain;
-  ContactParams wall;                                   // [walls]: every wall's default (mu = 0: frictionless)
-  std::array<std::optional<ContactParams>, 6> walls{};  // a wall's own ([walls.bottom] ...), by WallId
-  // The parameters of wall w's contacts.
+  LawKind law = LawKind::linear;                         // the contact law of every contact (material.law)
+  ContactParams grain;                                   // material 0: [material]
+  std::string name = "grain";                            // material 0's name (material.name)
+  ContactParams wall;                                    // [walls]: every wall's default (mu = 0: frictionless)
+  std::array<std::optional<ContactParams>, 6> walls{};   // a wall's own ([walls.bottom] ...), by WallId
+  std::optional<LawKind> walls_law;                      // [walls] law: every wall's (default: material.law)
+  std::array<std::optional<LawKind>, 6> wall_law_own{};  // [walls.bottom] law ...
+  std::vector<Material> extra;                           // materials 1, 2, ... ([materials.NAME])
+  MixingRule mixing = MixingRule::harmonic;
+  // [pairs.A.B] by (a, b), a <= b material ids; [pairs.A.walls] and [pairs.A.bottom] ... by
+  // (a, wall id): the contact of a material's grains with a wall.
+  std::vector<std::pair<std::pair<int, int>, ContactParams>> pairs, wall_pairs;
+
+  int count() const { return 1 + static_cast<int>(extra.size()); }
+  const ContactParams& of(int m) const { return m == 0 ? grain : extra[static_cast<std::size_t>(m - 1)].params; }
+  const std::string& name_of(int m) const { return m == 0 ? name : extra[static_cast<std::size_t>(m - 1)].name; }
+  int find(const std::string& n) const {
+    for (int m = 0; m < count(); ++m)
+      if (name_of(m) == n) return m;
+    return -1;
+  }
+  // The explicit table of a pair, or null.
+  const ContactParams* pair_table(int a, int b) const {
+    if (a > b) std::swap(a, b);
+    for (const auto& [key, p] : pairs)
+      if (key == std::pair{a, b}) return &p;
+    return nullptr;
+  }
+  // The parameters of a contact between materials a and b: the explicit table, the material
+  // itself when a = b, or the mixing rule (MixingRule::none: validated away by the config).
+  ContactParams pair(int a, int b) const {
+    if (const ContactParams* t = pair_table(a, b)) return *t;
+    if (a == b) return of(a);
+    return mix_params(law, of(a), of(b));
+  }
+  // The law of wall w's contacts (w = -1: [walls]'s).
+  LawKind wall_law(int w) const {
+    if (w >= 0 && wall_law_own[static_cast<std::size_t>(w)]) return *wall_law_own[static_cast<std::size_t>(w)];
+    return walls_law ? *walls_law : law;
+  }
+  // The parameters of wall w's contacts with material 0's grains.
   const ContactParams& wall_params(std::size_t w) const { return walls[w] ? *walls[w] : wall; }
+  // ... and with material m's: [pairs.M.<wall>], else [pairs.M.walls] (wall id -1), else the wall's.
+  const ContactParams& wall_params(std::size_t w, int m) const {
+    const ContactParams* all = nullptr;
+    for (const auto& [key, p] : wall_pairs) {
+      if (key.first != m) continue;
+      if (key.second == static_cast<int>(w)) return p;
+      if (key.second < 0 && wall_law(static_cast<int>(w)) == wall_law(-1)) all = &p;  // same law's keys
+    }
+    return all ? *all : wall_params(w);
+  }
 };
 
 struct BoxConfig {

@@ -68,7 +68,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     throw InputError(cfg_.source + ": " + e.what());
   }
   state_kernels_ = &state_kernels<D>(avx2);
-  law_ = make_contact_model<D>(cfg_.material.law, cfg_.material.grain, wall_params_of(cfg_.material), avx2);
+  law_ = make_contact_model<D>(cfg_.material, avx2);
 
   // Time step from the contact time of the lightest pair, asked of the law.
   double m_min = 1e300, r_min = 1e300, r_sum = 0.0;
@@ -80,11 +80,36 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   }
   const double r_mean = n ? r_sum / static_cast<double>(n) : 1.0;
   d_.mean_diameter = 2.0 * r_mean;
-  d_.collision_time = law_->contact_time(ContactModel<D>::grain_pair, 0.5 * m_min, 0.5 * r_min);
-  // The stiffest wall (all of them: a wall's parameters count even when it is off, as before).
-  d_.collision_time_wall = law_->contact_time(0, m_min, r_min);
-  for (int w = 1; w < walls; ++w)
-    d_.collision_time_wall = std::min(d_.collision_time_wall, law_->contact_time(w, m_min, r_min));
+  constexpr int pair = ContactModel<D>::grain_pair;
+  const int nm = law_->materials();
+  if (nm == 1) {
+    d_.collision_time = law_->contact_time(pair, 0, 0, 0.5 * m_min, 0.5 * r_min);
+    // The stiffest wall (all of them: a wall's parameters count even when it is off, as before).
+    d_.collision_time_wall = law_->contact_time(0, 0, 0, m_min, r_min);
+    for (int w = 1; w < walls; ++w)
+      d_.collision_time_wall = std::min(d_.collision_time_wall, law_->contact_time(w, 0, 0, m_min, r_min));
+  } else {
+    // Several materials: each pair of materials present, at their lightest and smallest grains.
+    std::vector<double> mm(static_cast<std::size_t>(nm), 1e300), rr(static_cast<std::size_t>(nm), 1e300);
+    for (std::size_t i = 0; i < n; ++i) {
+      mm[p_.material[i]] = std::min(mm[p_.material[i]], p_.mass[i]);
+      rr[p_.material[i]] = std::min(rr[p_.material[i]], p_.radius[i]);
+    }
+    d_.collision_time = d_.collision_time_wall = 1e300;
+    for (int a = 0; a < nm; ++a) {
+      const auto ua = static_cast<std::size_t>(a);
+      if (mm[ua] == 1e300) continue;  // no grain of this material
+      for (int b = a; b < nm; ++b) {
+        const auto ub = static_cast<std::size_t>(b);
+        if (mm[ub] == 1e300) continue;
+        d_.collision_time = std::min(
+            d_.collision_time,
+            law_->contact_time(pair, a, b, mm[ua] * mm[ub] / (mm[ua] + mm[ub]), rr[ua] * rr[ub] / (rr[ua] + rr[ub])));
+      }
+      for (int w = 0; w < walls; ++w)
+        d_.collision_time_wall = std::min(d_.collision_time_wall, law_->contact_time(w, a, 0, mm[ua], rr[ua]));
+    }
+  }
   const double tc_min = std::min(d_.collision_time, d_.collision_time_wall);
   // The stiffest contact sets the step: the lightest pair, or the lightest grain on a stiffer wall.
   d_.dt = cfg_.simulation.dt > 0 ? cfg_.simulation.dt : cfg_.simulation.dt_fraction * tc_min;
@@ -142,9 +167,10 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   d_.skin = cfg_.neighbours.skin >= 0 ? cfg_.neighbours.skin : cfg_.neighbours.skin_fraction * r_mean;
 
   const std::size_t hs = law_->history_stride(), cs = law_->constant_stride();
+  const std::size_t wall_hs = law_->wall_history_stride(), wall_cs = law_->wall_constant_stride();
   x_ref_ = p_.x;
-  wall_history_.assign(hs * walls * n, 0.0);
-  wall_constants_.resize(cs * walls * n);
+  wall_history_.assign(wall_hs * walls * n, 0.0);
+  wall_constants_.assign(wall_cs * walls * n, 0.0);
   f_wall_.assign(n, V::Zero());
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
@@ -155,13 +181,13 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     wall_bud_ds_.assign(walls * n, 0.0);
     wall_bud_delta_.assign(walls * n, 0.0);
     wall_bud_ft_.assign(walls * n, V::Zero());
-    if (law_->rolls()) wall_bud_dr_.assign(walls * n, 0.0);
+    if (law_->wall_rolls()) wall_bud_dr_.assign(walls * n, 0.0);
     wall_sliding_.assign(n, 0);
   }
   for (std::size_t i = 0; i < n; ++i)
     for (int w = 0; w < walls; ++w)
-      law_->pair_constants(w, p_.mass[i], p_.radius[i],
-                           wall_constants_.data() + cs * (walls * i + static_cast<std::size_t>(w)));
+      law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i],
+                           wall_constants_.data() + wall_cs * (walls * i + static_cast<std::size_t>(w)));
   // All pairs keeps no reference positions, so it has no displacement bound for the list.
   wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
   if (!wall_list_all_) wall_list_.reserve(n);
@@ -343,6 +369,8 @@ void SimulationT<D>::stage_forces() {
     a.pt = flat(p_.tau);
     a.out = slot_outputs(l);
     a.dt = d_.dt;
+    a.material = p_.material.data();
+    a.materials = law_->materials();
     const ContactModel<D>& law = *law_;
     exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) { law.pair_twice(a, b, e); });
     return;
@@ -364,6 +392,8 @@ void SimulationT<D>::stage_forces() {
   a.out = slot_outputs(l);
   a.dt = d_.dt;
   a.max_overlap = cfg_.simulation.max_overlap;
+  a.material = p_.material.data();
+  a.materials = law_->materials();
   const ContactModel<D>& law = *law_;
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     if (law.slot_forces(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
@@ -422,6 +452,19 @@ std::string SimulationT<D>::describe() const {
   if (cfg_.material.law != LawKind::linear) os << ", law=" << law_->name();  // (the paper's keeps its line)
   if (cfg_.material.law == LawKind::hertz)
     os << " (t_c = Hertz contact time at impact_speed = " << cfg_.material.grain.impact_speed << ")";
+  const MaterialConfig& mc = cfg_.material;
+  for (int w = 0; w < walls; ++w)  // a wall with a law of its own
+    if (box_.enabled[static_cast<std::size_t>(w)] && mc.wall_law(w) != mc.law)
+      os << ", " << wall_section_names[static_cast<std::size_t>(w)] << " wall law=" << law_->wall_law_name(w);
+  if (mc.count() > 1) {  // each material with its grain count, and the rule for pairs without a table
+    std::vector<std::size_t> count(static_cast<std::size_t>(mc.count()), 0);
+    for (std::uint8_t m : p_.material) ++count[m];
+    os << ", materials=";
+    for (int m = 0; m < mc.count(); ++m)
+      os << (m ? "," : "") << mc.name_of(m) << "(" << count[static_cast<std::size_t>(m)] << ")";
+    os << " (pairs: " << mc.pairs.size() << " tables, else "
+       << (mc.mixing == MixingRule::harmonic ? "harmonic mean" : "none") << ")";
+  }
   return os.str();
 }
 

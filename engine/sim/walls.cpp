@@ -55,6 +55,8 @@ void SimulationT<D>::stage_wall_forces() {
   a.dt = d_.dt;
   a.max_overlap = cfg_.simulation.max_overlap;
   a.escaped = &guard_escaped_;
+  a.material = p_.material.data();
+  a.materials = law_->materials();
   a.contact_force = wall_force_.empty() ? nullptr : wall_force_.data();
   const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
   const ContactModel<D>& law = *law_;

@@ -68,9 +68,24 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
   const std::string friction = GENERATE("0.5", "0");
   // The sample's law, and with rolling resistance (EPSD, mu_r = 0.1: the pair and wall couples'
   // rolling dissipation must be in the budget too).
-  const std::string law = GENERATE("linear", "linear-epsd");
-  std::vector<std::string> ov = {"walls.friction=" + friction, "material.law=\"" + law + "\""};
-  if (law != "linear") ov.push_back("material.rolling_friction=0.1");
+  // "walls+materials": linear grain pairs, a Hertz floor and EPSD side walls (each wall its own
+  // law: the mixed-law wall loop), and a steel intruder (several materials).
+  const std::string law = GENERATE("linear", "linear-epsd", "walls+materials");
+  std::vector<std::string> ov = {"walls.friction=" + friction};
+  if (law == "walls+materials") {
+    for (const char* side : {"left", "right"})
+      for (const std::string& kv : {std::string("law=\"linear-epsd\""), std::string("rolling_friction=0.1")})
+        ov.push_back(std::string("walls.") + side + "." + kv);
+    for (const char* kv : {"law=\"hertz\"", "youngs_modulus=8000.0", "restitution=0.5", "impact_speed=2.0"})
+      ov.push_back(std::string("walls.bottom.") + kv);
+    ov.push_back("walls.bottom.friction=" + friction);
+    for (const char* kv :
+         {"materials.steel.kn=2000.0", "materials.steel.density=0.6", "particles.intruder_material=\"steel\""})
+      ov.push_back(kv);
+  } else {
+    ov.push_back("material.law=\"" + law + "\"");
+    if (law != "linear") ov.push_back("material.rolling_friction=0.1");
+  }
   const Config c = testkit::config(shaken_bed, ov);
   auto sim = testkit::simulation(c);
   const long every = c.simulation.trace_every;

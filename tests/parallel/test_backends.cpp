@@ -69,6 +69,36 @@ TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread 
   }
 }
 
+TEST_CASE("a run of two materials has one state hash on every backend, force mode and instruction set",
+          "[parallel][hash][materials]") {
+  // The sample with a steel intruder (its own stiffness, friction and density; glass-steel
+  // pairs by the mixing rule, its own floor friction) and a Hertz left wall: the
+  // several-materials kernels and the wall loop of several laws.
+  const std::vector<std::string> base = {
+      "simulation.integrator=\"verlet\"", "simulation.max_overlap=0.95", "materials.steel.kn=3000.0",
+      "materials.steel.friction=0.3",     "materials.steel.density=0.9", "particles.intruder_material=\"steel\"",
+      "pairs.steel.bottom.friction=0.1",  "walls.left.law=\"hertz\"",    "walls.left.youngs_modulus=30000.0"};
+  auto with = [&](std::vector<std::string> v) {
+    v.insert(v.end(), base.begin(), base.end());
+    return v;
+  };
+  const long steps = 2000;
+  const std::uint64_t ref = run_sample(with({}), steps);
+  const std::uint64_t one = run_sample({"simulation.integrator=\"verlet\"", "simulation.max_overlap=0.95"}, steps);
+  CHECK(ref != one);  // the second material does act
+  std::map<std::string, std::uint64_t> got;
+  got["tbb x2"] = run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2"}), steps);
+  got["openmp x2"] = run_sample(with({"parallel.backend=\"openmp\"", "parallel.threads=2"}), steps);
+  got["tbb x2 pair-twice"] =
+      run_sample(with({"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.force_mode=\"pair-twice\""}), steps);
+  got["serial sse2"] = run_sample(with({"parallel.simd=\"sse2\""}), steps);
+  got["serial verlet-list"] = run_sample(with({"simulation.detector=\"verlet-list\""}), steps);
+  for (auto& [name, h] : got) {
+    CAPTURE(name, io::hex64(ref), io::hex64(h));
+    CHECK(h == ref);
+  }
+}
+
 TEST_CASE("100 repeated 2-thread runs of a dense system give one hash", "[parallel][stress]") {
   const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends({"tbb", "openmp"})));
   const Config c = testkit::config(R"(

@@ -208,6 +208,20 @@ def cases():
              r"x,y,z,radius\)$", toml=b3, csv=CSV_OK))
     add(Case("B96", 2, r"^grainflow: \S+/bad\.toml: key 'simulation\.dimension' = 4: must be in 2\.\.3$",
              toml=BASE.replace("steps = 20", "dimension = 4\nsteps = 20")))
+    # --- several materials (issue 16) ----------------------------------------------------------
+    mats = BASE + "[materials.steel]\nkn = 2000.0\n"
+    add(Case("B97", 2, r"^grainflow: \S+/bad\.toml: key 'particles\.intruder_material' = \"stel\": no such material "
+             r"\(did you mean steel\?\)$", toml=mats.replace("[particles]", '[particles]\nintruder_material = "stel"')))
+    add(Case("B98", 2, r"^grainflow: \S+/bad\.toml: key 'material\.mixing' = \"none\": materials 'grain' and 'steel' "
+             r"have no pair law: add \[pairs\.grain\.steel\] \(or material\.mixing = \"harmonic\"\)$",
+             toml=mats + '[material]\nmixing = "none"\n'))
+    add(Case("B99", 2, r"^grainflow: \S+/bad\.toml: key 'pairs\.grain\.stone' = \[pairs\.grain\.stone\]: no such "
+             r"material or wall \(materials: grain, steel\)$", toml=mats + "[pairs.grain.stone]\nkn = 1.0\n"))
+    add(Case("B100", 2, r"^grainflow: \S+/beds\.csv:3: column 'material' has bad value 'iron' \(the configuration's "
+             r"materials: grain, steel\)$", toml=mats, csv="x,y,radius,material\n3,3,1,grain\n6,3,1,iron\n"))
+    add(Case("B101", 2, r"^grainflow: \S+/bad\.toml: key 'materials\.iron\.law' = \"hertz\": every grain contact has "
+             r"the law material\.law; a material sets the law's parameters only$",
+             toml=mats + '[materials.iron]\nlaw = "hertz"\n'))
     return c
 
 

@@ -98,6 +98,7 @@ std::string first_difference(Simulation& a, Simulation& b) {
   for (auto& [name, ab] : scal)
     if (!same_bits(*ab.first, *ab.second)) return name;
   if (!same_bits(p.type, q.type)) return "type";
+  if (!same_bits(p.material, q.material)) return "material";
   if (!same_bits(a.pairs().row, b.pairs().row)) return "pairs.row";
   if (!same_bits(a.pairs().partner, b.pairs().partner)) return "pairs.partner";
   if (!same_bits(a.pairs().history_old, b.pairs().history_old)) return "pairs.history_old";
@@ -129,8 +130,17 @@ void write_bytes(const std::string& path, const std::string& bytes) {
 TEST_CASE("a restored checkpoint continues exactly like the uninterrupted run", "[checkpoint]") {
   const std::string integrator = GENERATE("gear", "verlet");
   const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
-  CAPTURE(integrator, backend);
-  const auto ov = with(testkit::backend_overrides(backend), {"simulation.integrator=\"" + integrator + "\""});
+  // 1: a steel intruder (the material ids are state); 2: and walls of other laws (the wall
+  // histories at the largest of their laws' strides).
+  const int variant = GENERATE(0, 1, 2);
+  CAPTURE(integrator, backend, variant);
+  auto ov = with(testkit::backend_overrides(backend), {"simulation.integrator=\"" + integrator + "\""});
+  if (variant >= 1)
+    ov =
+        with(ov, {"materials.steel.kn=2500.0", "materials.steel.density=1.0", "particles.intruder_material=\"steel\""});
+  if (variant == 2)
+    ov = with(ov, {"walls.bottom.law=\"hertz\"", "walls.bottom.youngs_modulus=20000.0",
+                   "walls.left.law=\"linear-epsd\"", "walls.left.rolling_friction=0.2"});
   const Config cfg = testkit::config(bed_toml, ov);
   const long n1 = 500, n2 = 300;
 
