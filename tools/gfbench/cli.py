@@ -9,6 +9,7 @@ from .brazil import cmd_brazil
 from .common import (BED_GRAINS, DETECTORS, MEMORY_GRAINS, PEER_GRAINS, PROFILE_GRAINS, PROFILE_STEPS, SCALING_GRAINS,
                      SCALING_STEPS, VARIANTS, Context, cpus_for, die, join_ints, machine_info)
 from .engine import step_note
+from .hertz import cmd_peer_hertz
 from .memory import cmd_memory
 from .peer import cmd_peer
 from .profile import cmd_profile
@@ -21,6 +22,7 @@ HELP = """grainflow benchmarks (issue 6): the paper's profile tables (Tables 1-3
   tools/bench.py profile --grains 1000,10000,100000 --steps 1000 --out DIR
   tools/bench.py scaling --grains 100,1000,10000 --threads 1,2 --steps 200 --out DIR
   tools/bench.py peer --grains 10000 --steps 1000 --threads 1 --peer lammps --out DIR
+  tools/bench.py peer --law hertz --grains 10000,100000 --threads 1,2 --out DIR   # Hertz-Mindlin
   tools/bench.py memory --grains 1000000 --steps 100 --out DIR
   tools/bench.py brazil --steps 13000 --out DIR
   tools/bench.py all --out DIR            # everything above at sizes that finish here
@@ -61,6 +63,11 @@ def main(argv=None):
     p.add_argument("--peer", choices=["lammps", "none"], default="lammps")
     p.add_argument("--peer-backend", default="tbb", choices=["tbb", "openmp"])
     p.add_argument("--peer-partitioner", default="auto")
+    p.add_argument("--law", choices=["linear", "hertz"], default="linear",
+                   help="peer: linear (grainflow's default law vs gran/hooke/history: peer.md) or hertz (Hertz-Mindlin vs "
+                        "gran/hertz/history and pair granular, with the linear law on the same bed: peer_hertz.md; "
+                        "threads default 1,2)")
+    p.add_argument("--no-validate", action="store_true", help="peer --law hertz: skip the traced validation runs")
     p.add_argument("--all-pairs-max", type=int, default=10000, help="profile: largest N for all-pairs")
     p.add_argument("--verlet-list-max", type=int, default=100000, help="profile: largest N for verlet-list (O(N^2) build)")
     p.add_argument("--scaling-all-pairs-max", type=int, default=1000)
@@ -100,6 +107,11 @@ def main(argv=None):
         a.threads = a.threads or "1..%d" % len(cpus_for(1024))
         a.steps = a.steps or SCALING_STEPS
         cmd_scaling(ctx)
+    elif a.command == "peer" and a.law == "hertz":
+        a.grains = a.grains or join_ints(PEER_GRAINS)
+        a.threads = a.threads or "1,2"
+        a.steps = a.steps or PROFILE_STEPS
+        cmd_peer_hertz(ctx)
     elif a.command == "peer":
         a.grains = a.grains or join_ints(PEER_GRAINS)
         a.threads = a.threads or "1"

@@ -60,8 +60,11 @@ class Job:
         try:
             with open(os.path.join(out, "trace.csv")) as f:
                 # (the first line, "# grainflow run_id ...", is a comment)
-                tr = [float(row["contacts"]) for row in csv.DictReader(l for l in f if not l.startswith("#"))]
+                rows = list(csv.DictReader(l for l in f if not l.startswith("#")))
+            tr = [float(row["contacts"]) for row in rows]
             r["mean_contacts"] = sum(tr[1:]) / len(tr[1:]) if len(tr) > 1 else (tr[0] if tr else 0.0)
+            # (step, grain-grain contacts, kinetic energy with the rotational part) of every traced step
+            r["trace"] = [(int(row["step"]), float(row["contacts"]), float(row["kinetic_energy"])) for row in rows]
         except (OSError, KeyError, ValueError):
             r["mean_contacts"] = 0.0
         return finish_run(self, ctx, r, out, keep)

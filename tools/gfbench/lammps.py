@@ -49,7 +49,7 @@ def lammps_info():
     if not lmp:
         return None, None
     out = sh([lmp, "-h"])
-    m = re.search(r"LAMMPS - (.*?)\n", out + "\n")
+    m = re.search(r"(?:LAMMPS|Simulator) - (.*?)\n", out + "\n")  # `lmp -h`: "... Simulator - 29 Sep 2021 - Update 2"
     ver = m.group(1).strip() if m else "?"
     if "GRANULAR" not in out:
         die("this LAMMPS has no GRANULAR package (`lmp -h`)")
@@ -67,14 +67,9 @@ def mean_mass(eng):
     return eng.density * math.pi * eng.radius ** 2 * (1 + POLY ** 2 / 3)
 
 
-def write_lammps_input(ctx, bed, steps, dt, ranks):
-    """The data file of the bed (cached) and the -var variables of tools/lammps/in.bed; dt is
-    grainflow's (its summary.json), the rest the bed's config."""
-    eng = ctx.eng
-    d = os.path.join(ctx.cache, "lammps")
-    os.makedirs(d, exist_ok=True)
+def write_lammps_data(eng, bed, data):
+    """The LAMMPS data file of a bed (made once: cached at `data`); returns the bed's grains."""
     n = bed["grains"]
-    data = os.path.join(d, "bed-n%d.data" % n)
     grains = read_state(bed["csv"])
     if not os.path.exists(data):
         tmp = data + ".tmp"
@@ -89,6 +84,18 @@ def write_lammps_input(ctx, bed, steps, dt, ranks):
             for i, (x, y, r) in enumerate(grains):
                 f.write("%d 1 %.17g %.17g %.17g %.17g 0\n" % (i + 1, 2.0 * r, eng.density, x, y))
         os.replace(tmp, data)
+    return grains
+
+
+def write_lammps_input(ctx, bed, steps, dt, ranks):
+    """The data file of the bed (cached) and the -var variables of tools/lammps/in.bed; dt is
+    grainflow's (its summary.json), the rest the bed's config."""
+    eng = ctx.eng
+    d = os.path.join(ctx.cache, "lammps")
+    os.makedirs(d, exist_ok=True)
+    n = bed["grains"]
+    data = os.path.join(d, "bed-n%d.data" % n)
+    grains = write_lammps_data(eng, bed, data)
     r2 = sum(r * r for _, _, r in grains) / len(grains)
     m_mean = eng.density * math.pi * r2
     g_pair = lammps_gamma_n(eng, 0.5 * m_mean)
@@ -101,9 +108,9 @@ def write_lammps_input(ctx, bed, steps, dt, ranks):
 
 
 class LammpsJob:
-    def __init__(self, n, ranks, steps, inp, variables):
+    def __init__(self, n, ranks, steps, inp, variables, tag="lammps"):
         self.n, self.ranks, self.steps, self.inp, self.variables = n, ranks, steps, inp, variables
-        self.name = "lammps-n%d-np%d" % (n, ranks)
+        self.name = "%s-n%d-np%d" % (tag, n, ranks)
         self.results = []
 
     def run(self, ctx, steps=None, keep=True):
@@ -148,6 +155,10 @@ class LammpsJob:
         contacts = re.findall(r"^\s*%d\s+([0-9.eE+-]+)\s+([0-9.eE+-]+)" % steps, text, re.M)
         r["contacts"] = float(contacts[-1][0]) / 2.0 if contacts else -1
         r["kinetic"] = float(contacts[-1][1]) if contacts else -1
+        # Every thermo row of `step c_csum c_ke [rotational energy]` (the Hertz twins print the
+        # third column): (step, contacts, translational + rotational kinetic energy).
+        r["thermo"] = [(int(m3.group(1)), float(m3.group(2)) / 2.0, float(m3.group(3)) + float(m3.group(4) or 0.0))
+                       for m3 in re.finditer(r"^\s*(\d+)\s+([0-9.eE+-]+)\s+([0-9.eE+-]+)(?:[ \t]+([0-9.eE+-]+))?[ \t]*$", text, re.M)]
         return finish_run(self, ctx, r, out, keep)
 
     def summary(self):
