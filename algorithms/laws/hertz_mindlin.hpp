@@ -1,7 +1,8 @@
 // Hertz-Mindlin: the elastic normal force of two spheres (Hertz 1882), F_n = (4/3) E* sqrt(R*)
 // delta^(3/2), a Mindlin tangential spring of stiffness k_t = 8 G* sqrt(R* delta) (Mindlin 1949,
-// no-slip), viscous damping that scales like the contact stiffness (Tsuji, Tanaka & Ishida,
-// Powder Technol. 71 (1992)): C sqrt(K m*) delta^(1/4) in the normal, so that the restitution
+// no-slip; loaded incrementally, its force rescaled with k_t when the contact shrinks), viscous
+// damping that scales like the contact stiffness (Tsuji, Tanaka & Ishida, Powder Technol. 71
+// (1992)): C sqrt(K m*) delta^(1/4) in the normal, so that the restitution
 // does not depend on the impact speed, and the Coulomb cap. The normal force is clamped to
 // repulsion. The damping coefficient is not Tsuji's closed form but the value that gives the
 // requested restitution e exactly for this clamped model: the normal problem in units of
@@ -146,7 +147,17 @@ struct HertzMindlin {
     const double fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
     o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
     const double kt = pc.kt_coef * sd, gt = pc.ct * qd;
-    tangential_spring<D>(g, vn, old.s, kt, gt, p.mu, dt, o, next.s);
+    // The stiffness grows and shrinks with the contact radius. Loading (kt above the step
+    // before's) keeps the spring's force: its elongation shrinks by kt_old / kt; unloading keeps
+    // the elongation, so the force falls with kt. The stored E_t = F_t^2 / (2 kt) then never
+    // grows without tangential work (the contact is passive; LAMMPS's mindlin_rescale/force).
+    // Scaling the elongation on neither (the plain Mindlin spring) creates energy when the
+    // normal load oscillates at twice the tangential motion's frequency in a suitable phase
+    // (tests/physics/laws/test_hertz_mindlin.cpp: the driven cycle).
+    const double scale = kt > old.kt && old.kt > 0.0 ? old.kt / kt : 1.0;
+    double s_old[D];
+    for (int c = 0; c < D; ++c) s_old[c] = old.s[c] * scale;
+    tangential_spring<D>(g, vn, s_old, kt, gt, p.mu, dt, o, next.s);
     next.kt = kt;
     return o;
   }

@@ -220,7 +220,8 @@ TEST_CASE("materials: the configuration names each bad material input", "[materi
         "key 'particles.intruder_material' = \"stel\": no such material (did you mean steel?)");
   fails(base, {"material.mixing=\"none\""},
         "key 'material.mixing' = \"none\": materials 'grain' and 'steel' have no pair law: add [pairs.grain.steel]");
-  fails(base + "[pairs.grain.stone]\nkn = 1.0\n", {}, "key 'pairs.grain.stone' = [pairs.grain.stone]: no such material");
+  fails(base + "[pairs.grain.stone]\nkn = 1.0\n", {},
+        "key 'pairs.grain.stone' = [pairs.grain.stone]: no such material");
   fails(base + "[pairs.steel.steel]\nkn = 1.0\n", {}, "a material with itself");
   fails(base + "[pairs.grain.steel]\nkn = 1.0\n[pairs.steel.grain]\nkn = 2.0\n", {}, "given twice");
   fails(base + "[materials.bottom]\nkn = 1.0\n", {}, "is a wall's name");
@@ -290,8 +291,7 @@ friction = 0.1
   CHECK(m.youngs_modulus / (4 * (2 - m.poisson) * (1 + m.poisson)) == Approx(gs).epsilon(1e-12));
 }
 
-TEST_CASE("materials: the intruder's material and density; a particle file's material column",
-          "[materials][config]") {
+TEST_CASE("materials: the intruder's material and density; a particle file's material column", "[materials][config]") {
   const Config c = testkit::config(R"(
 [particles]
 count = 20
@@ -308,7 +308,7 @@ density = 3.0
     CHECK(p.mass[i] == Approx(rho * 3.141592653589793 * p.radius[i] * p.radius[i]).epsilon(1e-14));
   }
   const Particles<2> f = read_particle_csv_text_d<2>("x,y,radius,material\n1,1,1,grain\n4,1,1,steel\n", "m.csv",
-                                                c.particles.density, &c.material);
+                                                     c.particles.density, &c.material);
   CHECK(f.material[0] == 0);
   CHECK(f.material[1] == 1);
   try {

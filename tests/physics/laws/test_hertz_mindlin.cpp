@@ -73,3 +73,49 @@ TEST_CASE("Hertz: the contact time 2.868 (m*^2 / (R* E*^2 v))^(1/5)", "[law][uni
   const double es = 1e4 / (2.0 * 0.91);
   CHECK(Law::contact_time(p, 0.5, 0.5) == Approx(2.868 * std::pow(0.25 / (0.5 * es * es * 2.0), 0.2)).epsilon(1e-12));
 }
+
+TEST_CASE("Mindlin: a contact driven round a closed cycle never returns more work than it took", "[law][unit]") {
+  // Passivity (the second law for an elastic contact): the overlap oscillates at twice the
+  // frequency of a tangential displacement, u = b sin(theta + phi), delta = d0 (1 + a sin 2 theta),
+  // with no damping (e = 1) and no slip (mu large). A spring whose stiffness follows
+  // k_t = 8 G* sqrt(R* delta) at a fixed elongation returns int k_t(delta) u du per cycle, which
+  // is negative for some phases (parametric pumping: energy from nothing); the law keeps the force
+  // on loading and the elongation on unloading, so the work it takes over a cycle is >= 0 at
+  // every phase.
+  ContactParams p = params(1.0);
+  p.mu = 1e6;
+  const double r_eff = 0.5, d0 = 1e-3, a = 0.5, b = 1e-4;
+  const Law::PairConstants pc = Law::pair_constants(p, 0.5, r_eff);
+  const int steps = 20000;  // per cycle (theta from 0 to 2 pi)
+  const double pi2 = 2.0 * 3.141592653589793, dt = 1.0 / steps;
+  double worst_law = 1e300, worst_plain = 1e300;
+  for (int k = 0; k < 16; ++k) {
+    const double phi = pi2 * k / 16.0;
+    Law::History<2> h{{0.0, 0.0}, 0.0};
+    double w_law = 0.0, w_plain = 0.0, e_start = 0.0;
+    for (int cycle = 0; cycle < 3; ++cycle) {
+      if (cycle == 1) w_law = w_plain = 0.0, e_start = Law::tangential_energy(p, h);
+      for (int n = 0; n < steps; ++n) {
+        const double t0 = pi2 * n / steps, t1 = pi2 * (n + 1) / steps, tm = 0.5 * (t0 + t1);
+        const double du = b * (std::sin(t1 + phi) - std::sin(t0 + phi));
+        ContactGeometry<2> g{};
+        g.n[0] = 1.0;
+        g.delta = d0 * (1.0 + a * std::sin(2.0 * tm));
+        g.dv[1] = du / dt;  // side i moves along the tangent by du in this step
+        Law::History<2> next{};
+        const ContactForce<2> c = Law::evaluate(p, pc, g, h, next, dt);
+        w_law += -c.ft[1] * du;  // the work the driver does on the contact
+        const double kt = pc.kt_coef * std::sqrt(g.delta);
+        w_plain += kt * b * std::sin(tm + phi) * du;  // k_t(delta) u du of the plain spring
+        h = next;
+      }
+    }
+    const double scale = 0.5 * pc.kt_coef * std::sqrt(d0) * b * b;  // the spring's energy scale
+    CAPTURE(phi, w_law / scale, w_plain / scale, (Law::tangential_energy(p, h) - e_start) / scale);
+    CHECK(w_law >= -1e-9 * scale);  // over two closed cycles
+    worst_law = std::min(worst_law, w_law / scale);
+    worst_plain = std::min(worst_plain, w_plain / scale);
+  }
+  INFO("worst work per 2 cycles: law " << worst_law << ", plain spring " << worst_plain);
+  CHECK(worst_plain < -0.01);  // the test's premise: without the rescale it would fail
+}
