@@ -135,9 +135,51 @@ __attribute__((always_inline)) inline TorqueFactor<D> torque_factor(const double
   return o;
 }
 
-// The Cundall-Strack tangential spring with viscous damping and the Coulomb cap, shared by the
-// laws: the old elongation s_old turned into the current tangent plane (3D: keeping its length)
-// and grown by v_t dt,
+// The tangential history x_old (an elongation or a spring force) turned into the current
+// tangent plane: the projection, in 3D rescaled to the old length, so that the spring turns
+// with the contact frame (a rigidly rotating pair keeps its spring; LAMMPS pair granular,
+// LIGGGHTS do the same). 2D keeps the plain projection: it loses (omega dt)^2 / 2 of the spring
+// per step of a rotating pair, and changing it would change every 2D bit.
+template <int D>
+__attribute__((always_inline)) inline void turn_into_tangent_plane(const double x_old[D], const double n[D],
+                                                                   double x[D]) {
+  double xn = x_old[0] * n[0];
+  for (int c = 1; c < D; ++c) xn += x_old[c] * n[c];
+  for (int c = 0; c < D; ++c) x[c] = x_old[c] - xn * n[c];
+  if constexpr (D == 3) {
+    const double old2 = x_old[0] * x_old[0] + x_old[1] * x_old[1] + x_old[2] * x_old[2];
+    const double new2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+    if (new2 > 0.0 && old2 > new2) {
+      const double k = std::sqrt(old2 / new2);
+      for (int c = 0; c < 3; ++c) x[c] *= k;
+    }
+  }
+}
+
+// The Coulomb cap |F_t| <= cap: true (sliding) with ft scaled onto the cap.
+template <int D>
+__attribute__((always_inline)) inline bool coulomb_cap(double ft[D], double cap) {
+  double ft2 = ft[0] * ft[0];
+  for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
+  const bool sliding = ft2 > cap * cap;
+  if (sliding) {
+    const double scale = cap / std::sqrt(ft2);
+    for (int c = 0; c < D; ++c) ft[c] *= scale;
+  }
+  return sliding;
+}
+
+template <int D>
+__attribute__((always_inline)) inline void finish_tangential(const ContactGeometry<D>& g, const double ft[D],
+                                                             ContactForce<D>& o) {
+  for (int c = 0; c < D; ++c) {
+    o.ft[c] = ft[c];
+    o.f[c] = o.fn * g.n[c] + ft[c];
+  }
+}
+
+// The Cundall-Strack tangential spring with viscous damping and the Coulomb cap (the linear
+// laws): the old elongation s_old turned into the current tangent plane and grown by v_t dt,
 // F_t = -kt s - gt v_t, capped at mu F_n with the spring rescaled to carry the capped force.
 // Fills o.ft, o.f (= fn n + F_t; o.fn is read) and o.sliding, and the new elongation s_next.
 template <int D>
@@ -146,39 +188,37 @@ __attribute__((always_inline)) inline void tangential_spring(const ContactGeomet
                                                              double dt, ContactForce<D>& o, double s_next[D]) {
   double vt[D];
   tangential_velocity(g, vn, vt);
-  double sn = s_old[0] * g.n[0];  // turn the history into the tangent plane
-  for (int c = 1; c < D; ++c) sn += s_old[c] * g.n[c];
   double s[D], ft[D];
-  for (int c = 0; c < D; ++c) s[c] = s_old[c] - sn * g.n[c];
-  if constexpr (D == 3) {
-    // 3D: the projection rescaled to the old length, so that the spring turns with the contact
-    // frame (a rigidly rotating pair keeps its spring; LAMMPS pair granular, LIGGGHTS do the
-    // same). 2D keeps the plain projection: it loses (omega dt)^2 / 2 of the spring per step of a
-    // rotating pair, and changing it would change every 2D bit.
-    const double old2 = s_old[0] * s_old[0] + s_old[1] * s_old[1] + s_old[2] * s_old[2];
-    const double new2 = s[0] * s[0] + s[1] * s[1] + s[2] * s[2];
-    if (new2 > 0.0 && old2 > new2) {
-      const double k = std::sqrt(old2 / new2);
-      for (int c = 0; c < 3; ++c) s[c] *= k;
-    }
-  }
+  turn_into_tangent_plane<D>(s_old, g.n, s);
   for (int c = 0; c < D; ++c) s[c] += vt[c] * dt;
   for (int c = 0; c < D; ++c) ft[c] = -kt * s[c] - gt * vt[c];
-  const double cap = mu * o.fn;
-  double ft2 = ft[0] * ft[0];
-  for (int c = 1; c < D; ++c) ft2 += ft[c] * ft[c];
-  o.sliding = ft2 > cap * cap;
-  if (o.sliding) {
-    const double scale = cap / std::sqrt(ft2);
-    for (int c = 0; c < D; ++c) ft[c] *= scale;
-    // Rescale the spring so that it carries the capped force (Cundall-Strack on slip).
+  o.sliding = coulomb_cap<D>(ft, mu * o.fn);
+  if (o.sliding)  // rescale the spring so that it carries the capped force (Cundall-Strack on slip)
     for (int c = 0; c < D; ++c) s[c] = kt > 0.0 ? (-ft[c] - gt * vt[c]) / kt : 0.0;
-  }
-  for (int c = 0; c < D; ++c) {
-    s_next[c] = s[c];
-    o.ft[c] = ft[c];
-    o.f[c] = o.fn * g.n[c] + ft[c];
-  }
+  for (int c = 0; c < D; ++c) s_next[c] = s[c];
+  finish_tangential<D>(g, ft, o);
+}
+
+// The same spring kept as its elastic force e = kt s (a stiffness that changes with the
+// contact, Mindlin's): e_old turned into the tangent plane, times keep (<= 1: the share of the
+// old force the contact keeps), plus kt v_t dt; F_t = -e - gt v_t, capped at mu F_n with e
+// set to carry the capped force. No division.
+template <int D>
+__attribute__((always_inline)) inline void tangential_spring_force(const ContactGeometry<D>& g, double vn,
+                                                                   const double e_old[D], double keep, double kt,
+                                                                   double gt, double mu, double dt, ContactForce<D>& o,
+                                                                   double e_next[D]) {
+  double vt[D];
+  tangential_velocity(g, vn, vt);
+  double e[D], ft[D];
+  turn_into_tangent_plane<D>(e_old, g.n, e);
+  for (int c = 0; c < D; ++c) e[c] = e[c] * keep + kt * vt[c] * dt;
+  for (int c = 0; c < D; ++c) ft[c] = -e[c] - gt * vt[c];
+  o.sliding = coulomb_cap<D>(ft, mu * o.fn);
+  if (o.sliding)
+    for (int c = 0; c < D; ++c) e[c] = -ft[c] - gt * vt[c];
+  for (int c = 0; c < D; ++c) e_next[c] = e[c];
+  finish_tangential<D>(g, ft, o);
 }
 
 }  // namespace grainflow

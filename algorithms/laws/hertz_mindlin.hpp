@@ -55,8 +55,8 @@ struct HertzMindlin {
   using Params = ContactParams;
   template <int D>
   struct History {
-    double s[D];  // tangential elongation
-    double kt;    // the tangential stiffness it was loaded with (its stored energy)
+    double e[D];    // the tangential spring's elastic force (kt times its elongation)
+    double inv_kt;  // 1 / the stiffness it was loaded with (its stored energy e^2 / (2 kt))
   };
   struct PairConstants {
     double kn_coef;  // K = (4/3) E* sqrt(R*): F_n,el = K delta^(3/2)
@@ -122,9 +122,9 @@ struct HertzMindlin {
   }
   template <int D>
   static double tangential_energy(const Params&, const History<D>& h) {
-    double s2 = h.s[0] * h.s[0];
-    for (int k = 1; k < D; ++k) s2 += h.s[k] * h.s[k];
-    return 0.5 * h.kt * s2;
+    double e2 = h.e[0] * h.e[0];
+    for (int k = 1; k < D; ++k) e2 += h.e[k] * h.e[k];
+    return 0.5 * h.inv_kt * e2;
   }
   template <int D>
   static double tangential_energy_change(const Params& p, const History<D>& next, const History<D>& old) {
@@ -147,18 +147,17 @@ struct HertzMindlin {
     const double fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
     o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
     const double kt = pc.kt_coef * sd, gt = pc.ct * qd;
-    // The stiffness grows and shrinks with the contact radius. Loading (kt above the step
-    // before's) keeps the spring's force: its elongation shrinks by kt_old / kt; unloading keeps
-    // the elongation, so the force falls with kt. The stored E_t = F_t^2 / (2 kt) then never
-    // grows without tangential work (the contact is passive; LAMMPS's mindlin_rescale/force).
-    // Scaling the elongation on neither (the plain Mindlin spring) creates energy when the
-    // normal load oscillates at twice the tangential motion's frequency in a suitable phase
-    // (tests/physics/laws/test_hertz_mindlin.cpp: the driven cycle).
-    const double scale = kt > old.kt && old.kt > 0.0 ? old.kt / kt : 1.0;
-    double s_old[D];
-    for (int c = 0; c < D; ++c) s_old[c] = old.s[c] * scale;
-    tangential_spring<D>(g, vn, s_old, kt, gt, p.mu, dt, o, next.s);
-    next.kt = kt;
+    // The stiffness grows and shrinks with the contact radius. The spring is kept as its force:
+    // loading (kt above the step before's) keeps the force, unloading scales it with kt
+    // (keep = kt / kt_old). The stored E_t = e^2 / (2 kt) then never grows without tangential
+    // work (the contact is passive; LAMMPS's mindlin_rescale/force). A spring that kept its
+    // elongation whatever kt did (F = kt(delta) s) creates energy when the normal load
+    // oscillates at twice the tangential frequency in a suitable phase
+    // (tests/physics/laws/test_hertz_mindlin.cpp: the driven cycle). The one division, 1 / kt
+    // for the next step, is off the force's path.
+    const double keep = std::min(1.0, kt * old.inv_kt);
+    tangential_spring_force<D>(g, vn, old.e, keep, kt, gt, p.mu, dt, o, next.e);
+    next.inv_kt = 1.0 / kt;
     return o;
   }
 };

@@ -1,6 +1,8 @@
 // Checkpoint format (little-endian, native doubles):
-//   v6: magic "GFCKPT01" | u32 version = 6 | u64 payload bytes | 16-byte run id | u32 dimension
+//   v7: magic "GFCKPT01" | u32 version = 7 | u64 payload bytes | 16-byte run id | u32 dimension
 //       | payload | u64 FNV-1a of run id + dimension + payload
+//   v6: the same with the Hertz-Mindlin history as (elongation, kt) instead of (force, 1/kt)
+//       (still read: converted)
 //   v5: the same without the particles' material ids (still read: all material 0)
 //   v4: the same with the energy budget's four terms (no rolling term) in the dynamic state
 //       (still read)
@@ -350,6 +352,20 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   std::vector<Vec<D>> x_ref;
   r.records(springs, hs, partner.size());
   r.records(wall_springs, wall_hs, SimulationT<D>::walls * n);
+  if (ver < 7) {
+    // Hertz-Mindlin kept its spring as (elongation s, kt) before v7, now as (force kt s, 1/kt).
+    auto convert = [](double* rec) {
+      const double kt = rec[D];
+      for (int c = 0; c < D; ++c) rec[c] *= kt;
+      rec[D] = kt > 0.0 ? 1.0 / kt : 0.0;
+    };
+    if (cfg.material.law == LawKind::hertz)
+      for (std::size_t k = 0; k < partner.size(); ++k) convert(springs.data() + hs * k);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int w = 0; w < SimulationT<D>::walls; ++w)
+        if (cfg.material.wall_law(w) == LawKind::hertz)
+          convert(wall_springs.data() + wall_hs * (SimulationT<D>::walls * i + static_cast<std::size_t>(w)));
+  }
   r.vec(x_ref, n);
   std::vector<double> fvx, fvy, fcount;
   r.vec(fvx);

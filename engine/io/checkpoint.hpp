@@ -15,7 +15,7 @@ namespace grainflow::io {
 inline constexpr char checkpoint_magic[8] = {'G', 'F', 'C', 'K', 'P', 'T', '0', '1'};
 // Version 2 adds the run id (16 hex digits) and the dimension to the header; version 1 files (2D,
 // no run id) still read.
-inline constexpr unsigned checkpoint_version = 6;
+inline constexpr unsigned checkpoint_version = 7;
 inline constexpr std::size_t run_id_length = 16;
 
 // Writes DIR/checkpoint-<step>.gfc and keeps the newest two checkpoints of this run (run_id);

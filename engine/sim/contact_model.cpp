@@ -69,12 +69,14 @@ class ContactModelFor final : public ContactModel<D> {
  public:
   explicit ContactModelFor(const MaterialConfig& m, bool avx2) : nm_(static_cast<std::size_t>(m.count())) {
     pairs_.resize(nm_ * nm_);
+    // Symmetric by construction: a pair is evaluated from either side (pair-twice mode) with
+    // the same bits.
     for (std::size_t a = 0; a < nm_; ++a)
-      for (std::size_t b = 0; b < nm_; ++b) pairs_[nm_ * a + b] = m.pair(static_cast<int>(a), static_cast<int>(b));
+      for (std::size_t b = a; b < nm_; ++b)
+        pairs_[nm_ * a + b] = pairs_[nm_ * b + a] = m.pair(static_cast<int>(a), static_cast<int>(b));
     walls_.resize(6 * nm_);
     for (std::size_t w = 0; w < 6; ++w)
-      for (std::size_t a = 0; a < nm_; ++a)
-        walls_[nm_ * w + a] = a == 0 ? m.wall_params(w) : m.wall_params(w, static_cast<int>(a));
+      for (std::size_t a = 0; a < nm_; ++a) walls_[nm_ * w + a] = m.wall_params(w, static_cast<int>(a));
     for (auto& p : pairs_) Law::prepare(p);
     // Each wall's law: the grains' unless [walls] or [walls.<wall>] names another; then the
     // wall loop dispatches per wall and the slots take the largest of those laws' records.

@@ -50,9 +50,9 @@ TEST_CASE("Mindlin: the tangential stiffness 8 G* sqrt(R* delta)", "[law][unit]"
   Law::History<2> old{{0.0, 0.0}, 0.0}, next{};
   const ContactForce<2> c = Law::evaluate(p, pc, g, old, next, 1e-4);
   const double kt = 8.0 * gs * std::sqrt(r_eff * delta);
-  CHECK(next.s[1] == Approx(1e-6).epsilon(1e-12));
+  CHECK(next.e[1] == Approx(kt * 1e-6).epsilon(1e-12));  // the spring's force kt s
   CHECK(c.ft[1] == Approx(-kt * 1e-6).epsilon(1e-12));
-  CHECK(next.kt == Approx(kt).epsilon(1e-12));
+  CHECK(1.0 / next.inv_kt == Approx(kt).epsilon(1e-12));
   CHECK_FALSE(c.sliding);
 }
 
