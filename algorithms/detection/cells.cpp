@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include <oneapi/tbb/concurrent_vector.h>
+#include <oneapi/tbb/enumerable_thread_specific.h>
 
 #include "algorithms/detection/detection.hpp"
 
@@ -24,6 +25,11 @@ int clamp_index(double c, int n) { return clamp_cell(std::floor(c), n); }
 template <int D>
 struct CellGrid<D>::ConcurrentCells {
   std::vector<tbb::concurrent_vector<std::uint32_t>> cells;
+};
+
+template <int D>
+struct CellGrid<D>::RowBuffers {
+  tbb::enumerable_thread_specific<std::vector<std::uint32_t>> local;
 };
 
 template <int D>
@@ -183,21 +189,31 @@ void CellGrid<D>::build_pairs(const Particles<D>& p, double skin, CellInsertion 
       if (j > i && within_reach<D>(xi - p.x[j], ri + p.radius[j] + skin)) emit(j);
   };
 
+  // One visit per particle (the stencil scan is the cost): its sorted row goes to the calling
+  // thread's buffer, then the rows are copied into place. The list is the same whoever scanned
+  // which rows, so the results do not depend on the scheduling.
+  if (!rows_) rows_ = std::make_shared<RowBuffers>();
+  for (auto& buf : rows_->local) buf.clear();  // keeps the capacity: no allocation once warm
+  row_src_.resize(n);
+  row_at_.resize(n);
   out.row.assign(n + 1, 0);
   exec.for_blocks(n, grain, site_count_pairs, [&](std::size_t b, std::size_t e) {
+    std::vector<std::uint32_t>& buf = rows_->local.local();
     for (std::size_t i = b; i < e; ++i) {
-      std::uint32_t count = 0;
-      visit(i, [&](std::uint32_t) { ++count; });
-      out.row[i + 1] = count;
+      const std::size_t at = buf.size();
+      visit(i, [&](std::uint32_t j) { buf.push_back(j); });
+      std::sort(buf.begin() + static_cast<std::ptrdiff_t>(at), buf.end());
+      row_src_[i] = &buf;
+      row_at_[i] = static_cast<std::uint32_t>(at);
+      out.row[i + 1] = static_cast<std::uint32_t>(buf.size() - at);
     }
   });
   for (std::size_t i = 0; i < n; ++i) out.row[i + 1] += out.row[i];
   out.partner.resize(out.row[n]);
   exec.for_blocks(n, grain, site_fill_pairs, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      std::uint32_t at = out.row[i];
-      visit(i, [&](std::uint32_t j) { out.partner[at++] = j; });
-      std::sort(out.partner.begin() + out.row[i], out.partner.begin() + out.row[i + 1]);
+      const std::uint32_t* src = row_src_[i]->data() + row_at_[i];
+      std::copy(src, src + (out.row[i + 1] - out.row[i]), out.partner.begin() + out.row[i]);
     }
   });
 }

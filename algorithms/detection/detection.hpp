@@ -85,6 +85,12 @@ class CellGrid {
   std::vector<std::uint32_t> scratch_;
   struct ConcurrentCells;  // one tbb::concurrent_vector per cell, kept across rebuilds
   std::shared_ptr<ConcurrentCells> concurrent_;
+  // One pass over the stencil: each thread appends its rows' candidates to its own buffer (kept
+  // across rebuilds), each particle remembers where its row is, and a copy builds the list.
+  struct RowBuffers;
+  std::shared_ptr<RowBuffers> rows_;
+  std::vector<const std::vector<std::uint32_t>*> row_src_;  // per particle: the buffer of its row
+  std::vector<std::uint32_t> row_at_;                       // per particle: its row's offset there
 };
 
 }  // namespace grainflow

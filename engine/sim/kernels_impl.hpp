@@ -209,9 +209,15 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       const typename Law::Params& law = Multi ? row_table[mat[j]] : law0;
       double d[D];
       for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
-      const double dist = distance<D>(d);
       const double reach = ri + r[j];
-      const bool touching = dist < reach;
+      double d2 = d[0] * d[0];  // the sum distance() takes the root of
+      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
+      // A candidate clearly out of reach is open without the square root: d2 above reach^2
+      // (1 + 2^-50), rounded, is above the exact reach^2, so sqrt(d2) >= reach as well (the
+      // same answer as the test below, bit for bit).
+      const bool far = d2 > reach * reach * (1.0 + 0x1p-50);
+      const double dist = far ? reach : std::sqrt(d2);
+      const bool touching = !far && dist < reach;
       active[k] = touching;
       const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
       if (!touching) {
