@@ -16,6 +16,9 @@ neighbour rebuilds and the cost per rebuild (neighbours stage / rebuilds), and t
 each multi-thread run over the same binary's serial run (ratio of medians). All runs of a
 binary must end with one state_hash (checked: the backends are bit-identical).
 
+The same workload against its LAMMPS twin (tools/lammps/in.shaken, validated and timed from the
+same settled bed) is `tools/bench.py shaken` (tools/gfbench/shaken.py).
+
 Standard library only. Absolute times drift by tens of percent on a shared machine: compare
 within one table.
 """

@@ -14,6 +14,7 @@ from .memory import cmd_memory
 from .peer import cmd_peer
 from .profile import cmd_profile
 from .scaling import cmd_scaling
+from .shaken import cmd_shaken
 from .targets import cmd_all
 
 HELP = """grainflow benchmarks (issue 6): the paper's profile tables (Tables 1-3), its scaling figures
@@ -25,6 +26,7 @@ HELP = """grainflow benchmarks (issue 6): the paper's profile tables (Tables 1-3
   tools/bench.py peer --law hertz --grains 10000,100000 --threads 1,2 --out DIR   # Hertz-Mindlin
   tools/bench.py memory --grains 1000000 --steps 100 --out DIR
   tools/bench.py brazil --steps 13000 --out DIR
+  tools/bench.py shaken --steps 5000 --threads 1,2 --repeats 5 --out DIR   # the shaken sample vs its LAMMPS twin
   tools/bench.py all --out DIR            # everything above at sizes that finish here
   tools/bench.py bed --grains 100000      # only make (and cache) the settled bed
 
@@ -51,7 +53,7 @@ Only the standard library is used here; the plots are drawn by tools/bench_plot.
 def main(argv=None):
     p = argparse.ArgumentParser(prog="bench.py", description=HELP.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter, epilog=HELP.split("\n\n", 1)[1])
-    p.add_argument("command", choices=["profile", "scaling", "peer", "memory", "brazil", "all", "bed"])
+    p.add_argument("command", choices=["profile", "scaling", "peer", "memory", "brazil", "shaken", "all", "bed"])
     p.add_argument("--out", help="output directory (CSV, Markdown, PNG)")
     p.add_argument("--grains", help="comma list of grain counts (all: the profile's)")
     p.add_argument("--steps", type=int, help="steps per timed run (profile/peer 1000, scaling 200, memory 100)")
@@ -68,6 +70,8 @@ def main(argv=None):
                         "gran/hertz/history and pair granular, with the linear law on the same bed: peer_hertz.md; "
                         "threads default 1,2)")
     p.add_argument("--no-validate", action="store_true", help="peer --law hertz: skip the traced validation runs")
+    p.add_argument("--no-timing", action="store_true", help="shaken: only the traced validation runs")
+    p.add_argument("--diagnose", action="store_true", help="shaken: also validate with parts of the friction off")
     p.add_argument("--all-pairs-max", type=int, default=10000, help="profile: largest N for all-pairs")
     p.add_argument("--verlet-list-max", type=int, default=100000, help="profile: largest N for verlet-list (O(N^2) build)")
     p.add_argument("--scaling-all-pairs-max", type=int, default=1000)
@@ -124,6 +128,8 @@ def main(argv=None):
     elif a.command == "brazil":
         a.brazil_steps = a.steps or a.brazil_steps
         cmd_brazil(ctx)
+    elif a.command == "shaken":
+        cmd_shaken(ctx)
     elif a.command == "bed":
         a.grains = a.grains or join_ints(BED_GRAINS)
         cmd_bed(ctx)

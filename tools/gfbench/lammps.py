@@ -25,8 +25,10 @@ def model_differences(eng):
         "a pair's damping ratio is zeta sqrt(m_eff / m_eff,mean) (within about +-%g %% for radii %g +- %g %%)" % (
             critical, 100 * POLY, eng.radius, 100 * POLY),
         "repulsion clamp: grainflow clamps the normal force at 0 for grain-grain and wall contacts; LAMMPS does so for "
-        "grain-grain (pair_style keyword limit_damping) but its fix wall/gran (this version) lets a wall contact pull "
-        "at the end of a collision",
+        "grain-grain (pair_style keyword limit_damping), but tools/lammps/in.bed gives its fix wall/gran no "
+        "limit_damping, so a wall contact pulls at the end of a collision (this version honours the keyword on "
+        "fix wall/gran hooke/history: a critically damped disk dropped on the floor leaves with it and sticks without "
+        "it; tools/lammps/in.shaken uses it)",
         "Coulomb cap: grainflow mu * max(f_n, 0); LAMMPS mu * |f_n| (the same with the clamp)",
         "tangential history: both Cundall-Strack springs, F_t = -k_t s with k_t in force/distance (LAMMPS's Kt for "
         "gran/hooke/history is not a ratio to Kn and not 2/7 Kn unless NULL), projected onto the tangent plane each step "
