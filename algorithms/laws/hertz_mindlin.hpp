@@ -89,6 +89,13 @@ struct HertzMindlin {
       p.hertz_damping = 0.0;
       return;
     }
+    // The solve takes about 0.25 s; a run asks it for every (wall, material) and material pair,
+    // mostly with one restitution: the last answer is kept (the same bits as solving again).
+    thread_local double last_e = -1.0, last_c = 0.0;
+    if (p.restitution == last_e) {
+      p.hertz_damping = last_c;
+      return;
+    }
     double lo = 0.0, hi = 1.0;
     while (hertz_restitution(hi) > p.restitution && hi < 1e3) hi *= 2.0;
     for (int k = 0; k < 60; ++k) {
@@ -96,6 +103,8 @@ struct HertzMindlin {
       (hertz_restitution(mid) > p.restitution ? lo : hi) = mid;
     }
     p.hertz_damping = 0.5 * (lo + hi);
+    last_e = p.restitution;
+    last_c = p.hertz_damping;
   }
 
   static PairConstants pair_constants(const Params& p, double m_eff, double r_eff) {
