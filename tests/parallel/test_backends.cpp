@@ -217,3 +217,34 @@ TEST_CASE("rebuilding on displacement relative to the common drift changes no re
   CHECK(w_drift == w_abs);
   CHECK(r_drift < r_abs);
 }
+
+TEST_CASE("3D: two materials and walls of other laws have one state hash on every backend",
+          "[parallel][hash][materials][spheres]") {
+  // The 3D sample's box (10^4 spheres) with a steel intruder, a Hertz floor and an EPSD front
+  // wall, 1500 steps (the spheres have landed: about 20000 contacts, 6800 sliding): the
+  // several-materials and mixed-wall kernels for D = 3.
+  const std::vector<std::string> base = {"output.vtk=false",
+                                         "materials.steel.kn=3000.0",
+                                         "materials.steel.density=0.5",
+                                         "particles.intruder_material=\"steel\"",
+                                         "walls.bottom.law=\"hertz\"",
+                                         "walls.bottom.youngs_modulus=20000.0",
+                                         "walls.front.law=\"linear-epsd\"",
+                                         "walls.front.rolling_friction=0.1"};
+  auto hash = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> ov = base;
+    ov.insert(ov.end(), extra.begin(), extra.end());
+    const Config c = load_config(GRAINFLOW_SOURCE_DIR "/samples/brazil_nut_3d.toml", ov);
+    auto sim = testkit::simulation_d<3>(c);
+    testkit::run(*sim, 1500);
+    REQUIRE(sim->check_guards().empty());
+    REQUIRE(sim->observe().contacts > 10000);
+    return sim->state_hash();
+  };
+  const std::uint64_t ref = hash({});
+  for (const auto& b : testkit::backends({"tbb", "openmp"})) {
+    const std::uint64_t h = hash(testkit::backend_overrides(b));
+    CAPTURE(b, io::hex64(ref), io::hex64(h));
+    CHECK(h == ref);
+  }
+}
