@@ -465,12 +465,8 @@ void read_materials(const toml::table& root, Reader& r, Config& c, ReadLaw& read
         }
         const int ib = mc.find(b);
         if (ib < 0)
-          r.fail(
-              sec, "[" + sec + "]", "no such material or wall" + did_you_mean(b, known()) + " (materials: " + [&] {
-                std::string k;
-                for (const auto& n : known()) k += (k.empty() ? "" : ", ") + n;
-                return k;
-              }() + ")");
+          r.fail(sec, "[" + sec + "]",
+                 "no such material or wall" + did_you_mean(b, known()) + " (materials: " + mc.names() + ")");
         if (ia == ib)
           r.fail(sec, "[" + sec + "]",
                  "a material with itself: its parameters are [materials." + a + "] (or [material])");

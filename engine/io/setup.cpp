@@ -89,10 +89,8 @@ void assign_materials(Particles<D>& p, const Config& cfg) {
     if (name.empty()) return 0;
     const int m = mc.find(name);
     if (m < 0) {
-      std::string known;
-      for (int k = 0; k < mc.count(); ++k) known += (k ? ", " : "") + mc.name_of(k);
-      throw InputError(cfg.source + ": key 'particles." + key + "' = \"" + name + "\": no such material (" + known +
-                       "; material.name names [material], [materials.NAME] adds one)");
+      throw InputError(cfg.source + ": key 'particles." + key + "' = \"" + name + "\": no such material (" +
+                       mc.names() + "; material.name names [material], [materials.NAME] adds one)");
     }
     return static_cast<std::uint8_t>(m);
   };
@@ -318,10 +316,8 @@ Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::str
                  name.end());
       const int m = materials ? materials->find(name) : (name == "grain" ? 0 : -1);
       if (m < 0) {
-        std::string known = materials ? "" : "grain";
-        for (int k = 0; materials && k < materials->count(); ++k) known += (k ? ", " : "") + materials->name_of(k);
         throw InputError(path + ":" + std::to_string(lineno) + ": column 'material' has bad value '" + name +
-                         "' (the configuration's materials: " + known + ")");
+                         "' (the configuration's materials: " + (materials ? materials->names() : "grain") + ")");
       }
       mat = static_cast<std::uint8_t>(m);
     }

@@ -184,8 +184,7 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   j["law"] = law_info(c.material.law).name;
   {  // each material's grain count (one material: {"grain": n})
     json m = json::object();
-    std::vector<std::size_t> count(static_cast<std::size_t>(c.material.count()), 0);
-    for (std::uint8_t k : sim.particles().material) ++count[k];
+    const std::vector<std::size_t> count = c.material.grain_counts(sim.particles().material);
     for (int k = 0; k < c.material.count(); ++k) m[c.material.name_of(k)] = count[static_cast<std::size_t>(k)];
     j["materials"] = m;
   }

@@ -99,6 +99,18 @@ struct MaterialConfig {
       if (name_of(m) == n) return m;
     return -1;
   }
+  // "grain, steel": the names for a message.
+  std::string names() const {
+    std::string out;
+    for (int m = 0; m < count(); ++m) out += (m ? ", " : "") + name_of(m);
+    return out;
+  }
+  // The number of grains of each material, by id.
+  std::vector<std::size_t> grain_counts(const std::vector<std::uint8_t>& material) const {
+    std::vector<std::size_t> n(static_cast<std::size_t>(count()), 0);
+    for (std::uint8_t m : material) ++n[m];
+    return n;
+  }
   // The explicit table of a pair, or null.
   const ContactParams* pair_table(int a, int b) const {
     if (a > b) std::swap(a, b);

@@ -457,8 +457,7 @@ std::string SimulationT<D>::describe() const {
     if (box_.enabled[static_cast<std::size_t>(w)] && mc.wall_law(w) != mc.law)
       os << ", " << wall_section_names[static_cast<std::size_t>(w)] << " wall law=" << law_->wall_law_name(w);
   if (mc.count() > 1) {  // each material with its grain count, and the rule for pairs without a table
-    std::vector<std::size_t> count(static_cast<std::size_t>(mc.count()), 0);
-    for (std::uint8_t m : p_.material) ++count[m];
+    const std::vector<std::size_t> count = mc.grain_counts(p_.material);
     os << ", materials=";
     for (int m = 0; m < mc.count(); ++m)
       os << (m ? "," : "") << mc.name_of(m) << "(" << count[static_cast<std::size_t>(m)] << ")";

@@ -51,7 +51,8 @@ std::vector<std::string> modes(const std::string& backend, const std::string& fo
   return ov;
 }
 
-const char* hertz_toml = R"(
+// Two disks in free space (no walls, no gravity), Verlet at t_c / 500.
+const std::string free_pair = R"(
 [simulation]
 integrator = "verlet"
 dt_fraction = 0.002
@@ -63,6 +64,9 @@ left = false
 right = false
 [gravity]
 vector = [0.0, 0.0]
+)";
+
+const std::string hertz_toml = free_pair + R"(
 [material]
 law = "hertz"
 name = "glass"
@@ -77,18 +81,7 @@ restitution = 0.5
 density = 2.5
 )";
 
-const char* linear_toml = R"(
-[simulation]
-integrator = "verlet"
-dt_fraction = 0.002
-[particles]
-count = 2
-[box]
-bottom = false
-left = false
-right = false
-[gravity]
-vector = [0.0, 0.0]
+const std::string linear_toml = free_pair + R"(
 [material]
 kn = 1000.0
 damping = 0.0
