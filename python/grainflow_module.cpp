@@ -216,7 +216,9 @@ class GfSimulation {
     {
       py::gil_scoped_release release;
       for (long s = 0; s < steps; ++s) {
-        sim_->step();
+        // Fused with the next predict unless Python or an output reads the state after it.
+        const long next = sim_->step_count() + 1;
+        sim_->step(s + 1 < steps && !(session_ && session_->reads_state_after(next)));
         if (session_) {
           code = session_->after_step();  // guards, trace, frames, checkpoints, as the CLI
           if (code != exit_ok) {

@@ -38,7 +38,7 @@ std::unique_ptr<SimulationT<D>> simulation_d(const Config& c) {
 
 template <int D>
 void run(SimulationT<D>& s, long steps) {
-  for (long i = 0; i < steps; ++i) s.step();
+  for (long i = 0; i < steps; ++i) s.step(i + 1 < steps);  // fused, as a run: nothing reads between
 }
 
 // The backends the tests generate over: GRAINFLOW_TEST_BACKENDS (comma-separated) or all

@@ -343,6 +343,7 @@ struct SessionImpl final : RunSession::Impl {
 
   void open(std::string& stage);
   int after_step() override;
+  bool reads_state_after(long s) const override;
   int finish(int exit_code) override;
   void submit_frame() {
     frame_out->submit(io::make_frame(sim));
@@ -437,6 +438,18 @@ void SessionImpl<D>::open(std::string& stage) {
   first_step = sim.step_count();
 }
 
+// Whether after_step(s) will read the state: the run's end, a trace row, a sampler, a frame or a
+// checkpoint due (asked of copies of the clocks, which after_step then asks in the same way), or
+// a stop signal (its checkpoint). When not, step s may run fused with the next predict.
+template <int D>
+bool SessionImpl<D>::reads_state_after(long s) const {
+  if (g_stop_signal || s == target || s % sim.config().simulation.trace_every == 0) return true;
+  const double t = static_cast<double>(s) * sim.derived().dt;  // as Simulation::step sets it
+  if (sim.samples_at(s, t)) return true;
+  if (frame_out && FrameClock(frames).due(s, t)) return true;
+  return checkpoints.enabled() && CheckpointClock(checkpoints).due(s, t);
+}
+
 template <int D>
 int SessionImpl<D>::after_step() {
   SessionImpl& m = *this;
@@ -454,7 +467,8 @@ int SessionImpl<D>::after_step() {
   if (s % cfg.simulation.trace_every == 0 || s == m.target) m.trace->write(sim.observe());
   if (m.frame_out && m.frames.due(s, sim.time())) m.submit_frame();
   if (m.checkpoints.enabled() && m.checkpoints.due(s, sim.time())) m.checkpoint();
-  if (g_stop_signal) {
+  // (After a fused step the stop waits one step, which runs unfused: reads_state_after.)
+  if (g_stop_signal && !sim.ahead()) {
     m.failure = std::string("stopped by signal ") + signal_name(g_stop_signal) + " at step " + std::to_string(s);
     return exit_interrupted;
   }
@@ -506,6 +520,10 @@ int SessionImpl<D>::finish(int exit_code) {
   } else if (exit_code == exit_runtime) {
     // The failing state, for inspection, kept apart so that resume starts from the last good one.
     const std::string failed_dir = dir + "/failed";
+    if (sim.ahead())
+      failure +=
+          "; the step ran fused with the next one's predictor, so the state written is that prediction "
+          "(parallel.fuse = false keeps the corrected state)";
     try {
       std::error_code ec;
       fs::create_directories(failed_dir, ec);
@@ -555,6 +573,7 @@ RunSession::~RunSession() = default;
 const std::string& RunSession::run_id() const { return impl_->run_id; }
 const std::string& RunSession::failure() const { return impl_->failure; }
 int RunSession::after_step() { return impl_->after_step(); }
+bool RunSession::reads_state_after(long step) const { return impl_->reads_state_after(step); }
 int RunSession::finish(int exit_code) { return impl_->finish(exit_code); }
 
 namespace {
@@ -579,7 +598,7 @@ int run_checked(const RunRequest& req, std::string& stage) {
   stage = "stepping";
   int exit_code = exit_ok;
   while (sim.step_count() < target) {
-    sim.step();
+    sim.step(!session.reads_state_after(sim.step_count() + 1));
     exit_code = session.after_step();
     if (exit_code != exit_ok) break;
   }

@@ -54,6 +54,9 @@ class RunSession {
   RunSession(const RunSession&) = delete;
   RunSession& operator=(const RunSession&) = delete;
   int after_step();
+  // Whether after_step() after step `step` reads the simulation's state (an output is due, the
+  // run ends, a stop signal is pending); when not, that step may run fused: sim.step(true).
+  bool reads_state_after(long step) const;
   int finish(int exit_code);
   const std::string& run_id() const;
   const std::string& failure() const;
@@ -62,6 +65,7 @@ class RunSession {
   struct Impl {
     virtual ~Impl() = default;
     virtual int after_step() = 0;
+    virtual bool reads_state_after(long step) const = 0;
     virtual int finish(int exit_code) = 0;
     std::string run_id, failure;
   };

@@ -178,7 +178,8 @@ bool resume_may_change(const std::string& key) {
       "simulation.steps",     "simulation.trace_every", "simulation.quiet",        "output.every",
       "output.interval",      "output.strobe_phase",    "output.checkpoint_every", "output.checkpoint_interval",
       "parallel.backend",     "parallel.threads",       "parallel.schedule",       "parallel.chunk",
-      "parallel.partitioner", "parallel.grain",         "parallel.simd",           "parallel.force_mode"};
+      "parallel.partitioner", "parallel.grain",         "parallel.simd",           "parallel.force_mode",
+      "parallel.fuse"};
   for (const char* k : keys)
     if (key == k) return true;
   return false;
@@ -186,6 +187,7 @@ bool resume_may_change(const std::string& key) {
 
 template <int D>
 void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::string& run_id) {
+  sim.require_current("a checkpoint");
   Out o;
   const auto& p = sim.particles();
   o.str(sim.config().toml_text);

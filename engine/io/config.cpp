@@ -691,6 +691,7 @@ Config parse_config(const std::string& text, const std::string& source, const st
   par.grain = r.integer_in("parallel", "grain", par.grain, 1, std::numeric_limits<std::uint32_t>::max());
   par.force_mode = r.choice("parallel", "force_mode", par.force_mode, force_mode_names);
   par.simd = r.choice("parallel", "simd", par.simd, string_choices(simd_names));
+  par.fuse = r.boolean("parallel", "fuse", par.fuse);
 
   auto& o = c.output;
   o.vtk = r.boolean("output", "vtk", o.vtk);
@@ -934,6 +935,7 @@ std::string config_to_toml(const Config& c) {
   t.integer("grain", par.grain);
   t.str("force_mode", to_string(par.force_mode));
   t.str("simd", par.simd);
+  t.boolean("fuse", par.fuse);
 
   const auto& o = c.output;
   t.section("output");

@@ -82,6 +82,7 @@ void write_strobe_field(const std::string& dir, const SimulationT<D>& sim) {
 
 template <int D>
 Frame make_frame(const SimulationT<D>& sim) {
+  sim.require_current("a VTK frame");
   Frame fr;
   fr.step = sim.step_count();
   fr.time = sim.time();

@@ -137,6 +137,7 @@ void TraceWriter::write(const Observables& o) {
 // several materials a last column, material (its name), so that particles.file reads it back.
 template <int D>
 void write_final_state(const std::string& path, const SimulationT<D>& sim) {
+  sim.require_current("final_state.csv");
   const auto& p = sim.particles();
   const MaterialConfig& mc = sim.config().material;
   const bool materials = mc.count() > 1;
@@ -210,6 +211,7 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
   j["contact_law"] = sim.law().name();
   j["skin"] = d.skin;
   j["neighbour_rebuilds"] = sim.rebuilds();
+  j["fused_steps"] = sim.fused_steps();  // steps whose corrector pass ran the next predictor (this run)
   j["contacts"] = o.contacts;
   j["wall_contacts"] = o.wall_contacts;
   j["kinetic_energy"] = o.kinetic;

@@ -37,8 +37,9 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict bdn = l.bud_dn.data();
   const double* __restrict bds = l.bud_ds.data();
   const double* __restrict bdl = l.bud_delta.data();
-  const double* __restrict v = flat(p_.v);
-  const double* __restrict w = flat(p_.w);
+  // After a fused step the corrector's pass kept the corrected velocities before predicting on.
+  const double* __restrict v = ahead_ ? flat(v_seen_) : flat(p_.v);
+  const double* __restrict w = ahead_ ? flat(w_seen_) : flat(p_.w);
   const double* __restrict r = p_.radius.data();
   // v_rel without its normal part removed: dv + the rotation term, as the law forms it.
   auto rel_velocity = [&](const double* n, const double* dv, const double* spin, double* out) {
@@ -71,6 +72,14 @@ void SimulationT<D>::accumulate_budget() {
         const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
         for (std::size_t i = ch * budget_chunk; i < i1; ++i)
           for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+            // An open slot's terms are exact zeros but for the spring energy it released
+            // (bud_dn = bud_ft = 0 there): its power terms add +-0, which leaves the sums'
+            // bits alone (they start at +0 and never become -0), so they are skipped.
+            if (!active[k]) {
+              ct += -bds[k];
+              if (bdr) cr += bdr[k];
+              continue;
+            }
             const std::uint32_t j = partner[k];
             const double* n = bn + D * k;
             double spin[RD], dv[D], vr[D];
@@ -81,7 +90,7 @@ void SimulationT<D>::accumulate_budget() {
             rel_velocity(n, dv, spin, vr);
             cn += bdn[k] * (-dot(vr, n)) * dt;
             const double t = -dot(bft + D * k, vr) * dt - bds[k];
-            (active[k] && sliding[k] ? cs : ct) += t;
+            (sliding[k] ? cs : ct) += t;
             if (bdr) cr += bdr[k];
           }
         partial[4 * ch] = cn;
@@ -208,6 +217,7 @@ std::size_t SimulationT<D>::count_contacts() const {
 
 template <int D>
 Observables SimulationT<D>::observe() const {
+  require_current("the trace (observe)");
   Observables o;
   o.step = st_.step;
   o.time = st_.time;
@@ -293,6 +303,7 @@ Observables SimulationT<D>::observe() const {
 // FNV-1a over the bit patterns of x, v, angle and spin, in id order.
 template <int D>
 std::uint64_t SimulationT<D>::state_hash() const {
+  require_current("state_hash");
   Fnv1a h;
   for (std::size_t i = 0; i < p_.size(); ++i) {
     for (int c = 0; c < D; ++c) h.f64(p_.x[i][c]);
@@ -310,17 +321,29 @@ std::uint64_t SimulationT<D>::state_hash() const {
 }
 
 template <int D>
-void SimulationT<D>::sample_convection() {
-  if (field_.nx == 0 || st_.time < box_.shaking.start_time) return;
-  if (st_.step % cfg_.observe.convection_every != 0) return;
+bool SimulationT<D>::convection_due(long step, double time) const {
+  if (field_.nx == 0 || time < box_.shaking.start_time) return false;
+  if (step % cfg_.observe.convection_every != 0) return false;
   const double target = cfg_.observe.convection_phase;
   if (target >= 0) {
-    const double ph = box_.shaking.phase(st_.time);
+    const double ph = box_.shaking.phase(time);
     const double dph = d_.omega * d_.dt * static_cast<double>(cfg_.observe.convection_every) / (2 * pi);
     double diff = ph - target;
     diff -= std::floor(diff);
-    if (diff >= dph) return;  // only the first sample at or after the target phase
+    if (diff >= dph) return false;  // only the first sample at or after the target phase
   }
+  return true;
+}
+
+template <int D>
+bool SimulationT<D>::samples_at(long step, double time) const {
+  return convection_due(step, time) || strobe_due(time) || bed_due(time);
+}
+
+template <int D>
+void SimulationT<D>::sample_convection() {
+  if (!convection_due(st_.step, st_.time)) return;
+  require_current("the convection sampler");
   const double floor = box_.floor_y(st_.time), vbox = box_.shaking.velocity(st_.time);
   for (std::size_t i = 0; i < p_.size(); ++i) {
     if (p_.type[i] != ParticleType::grain) continue;
@@ -335,13 +358,15 @@ void SimulationT<D>::sample_convection() {
   }
 }
 
-#define GRAINFLOW_INSTANTIATE(D)                               \
-  template void SimulationT<D>::accumulate_budget();           \
-  template std::string SimulationT<D>::check_guards();         \
-  template std::size_t SimulationT<D>::count_contacts() const; \
-  template Observables SimulationT<D>::observe() const;        \
-  template std::uint64_t SimulationT<D>::state_hash() const;   \
-  template void SimulationT<D>::sample_convection();
+#define GRAINFLOW_INSTANTIATE(D)                                    \
+  template void SimulationT<D>::accumulate_budget();                \
+  template std::string SimulationT<D>::check_guards();              \
+  template std::size_t SimulationT<D>::count_contacts() const;      \
+  template Observables SimulationT<D>::observe() const;             \
+  template std::uint64_t SimulationT<D>::state_hash() const;        \
+  template void SimulationT<D>::sample_convection();                \
+  template bool SimulationT<D>::convection_due(long, double) const; \
+  template bool SimulationT<D>::samples_at(long, double) const;
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)
 #undef GRAINFLOW_INSTANTIATE

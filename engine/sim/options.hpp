@@ -179,6 +179,9 @@ struct ParallelConfig {
   long grain = 256;                         // particles (or slots) per block
   ForceMode force_mode = ForceMode::slots;  // measured ~25 % faster than pair-twice (README)
   std::string simd = "auto";                // hot-loop kernels: auto | avx2 | sse2 (bit-identical)
+  // Run correct(n) and predict(n + 1) as one pass over the grains when no output reads the
+  // state between them (Simulation::step; bit-identical either way).
+  bool fuse = true;
 
   ExecutorOptions executor() const { return {backend, threads, schedule, chunk, partitioner}; }
 };

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 
 #include "engine/core/errors.hpp"
 #include "engine/core/math.hpp"
@@ -244,7 +245,8 @@ template <int D>
 SimulationT<D>::~SimulationT() = default;
 
 template <int D>
-void SimulationT<D>::step() {
+void SimulationT<D>::step(bool fuse_next) {
+  fuse_ = fuse_next && cfg_.parallel.fuse;
   runner_->run_step();
   if (cfg_.simulation.energy_budget) accumulate_budget();
   std::swap(list_->history_old, list_->history_new);
@@ -286,37 +288,65 @@ void SimulationT<D>::run_stage(Stage s) {
 }
 
 // The predictor, and the neighbour check's largest displacement since the last rebuild, taken
-// while the positions are in cache (stage_neighbours reads it).
+// while the positions are in cache (stage_neighbours reads it). After a fused step (step(true))
+// the corrector's pass has done both.
 template <int D>
 void SimulationT<D>::stage_predict() {
+  if (ahead_) {
+    ahead_ = false;
+    return;
+  }
+  const PredictArgs a = predict_args();
+  reset_displacement_box();
+  exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) { predict_block(a, b, e); });
+}
+
+template <int D>
+PredictArgs SimulationT<D>::predict_args() {
   PredictArgs a{};
   a.s = state_arrays(p_);
   a.x_ref = cfg_.simulation.detector != DetectorKind::all_pairs ? flat(x_ref_) : nullptr;
   a.dt = d_.dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  return a;
+}
+
+template <int D>
+void SimulationT<D>::reset_displacement_box() {
   constexpr double none = -std::numeric_limits<double>::infinity();
   for (auto& d : disp_box_) d.store(none, std::memory_order_relaxed);
   disp_bad_.store(false, std::memory_order_relaxed);
-  const auto kernel = state_kernels_->predict;
-  exec_->for_blocks(p_.size(), grain_, site_predict, [&](std::size_t b, std::size_t e) {
-    const double inf = std::numeric_limits<double>::infinity();
-    double box[displacement_box_size<D>];
-    for (int c = 0; c < D; ++c) {
-      box[2 * c] = inf;
-      box[2 * c + 1] = -inf;
-    }
-    box[2 * D] = 0.0;
-    kernel(a, b, e, box);
-    if (!a.x_ref) return;
-    bool finite = true;
-    for (int c = 0; c < 2 * D; ++c) finite = finite && std::isfinite(box[c]);
-    if (!finite) disp_bad_.store(true, std::memory_order_relaxed);
-    for (int c = 0; c < D; ++c) {
-      atomic_max(disp_box_[static_cast<std::size_t>(2 * c)], -box[2 * c]);
-      atomic_max(disp_box_[static_cast<std::size_t>(2 * c + 1)], box[2 * c + 1]);
-    }
-    atomic_max(disp_box_[2 * D], box[2 * D]);
-  });
+}
+
+// Predicts [b, e) and folds the block's displacement box into disp_box_ (maxima: the same
+// result in any block order).
+template <int D>
+void SimulationT<D>::predict_block(const PredictArgs& a, std::size_t b, std::size_t e) {
+  const double inf = std::numeric_limits<double>::infinity();
+  double box[displacement_box_size<D>];
+  for (int c = 0; c < D; ++c) {
+    box[2 * c] = inf;
+    box[2 * c + 1] = -inf;
+  }
+  box[2 * D] = 0.0;
+  state_kernels_->predict(a, b, e, box);
+  if (!a.x_ref) return;
+  bool finite = true;
+  for (int c = 0; c < 2 * D; ++c) finite = finite && std::isfinite(box[c]);
+  if (!finite) disp_bad_.store(true, std::memory_order_relaxed);
+  for (int c = 0; c < D; ++c) {
+    atomic_max(disp_box_[static_cast<std::size_t>(2 * c)], -box[2 * c]);
+    atomic_max(disp_box_[static_cast<std::size_t>(2 * c + 1)], box[2 * c + 1]);
+  }
+  atomic_max(disp_box_[2 * D], box[2 * D]);
+}
+
+template <int D>
+void SimulationT<D>::require_current(const char* who) const {
+  // (A step that went non-finite is reported from its predicted state: see stage_correct.)
+  if (ahead_ && !(guard_flag_.load(std::memory_order_relaxed) & guard_nan))
+    throw std::logic_error(std::string(who) +
+                           " read the state after a fused step (Simulation::step(true) before an observed step)");
 }
 
 template <int D>
@@ -421,14 +451,43 @@ void SimulationT<D>::stage_correct() {
   a.dt = d_.dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
   const auto kernel = state_kernels_->correct;
+  // step(true): the next step's predict on the same block, unless a force stage of this step
+  // tripped a guard (then the run stops here, with this step's corrected state for failed/). A
+  // non-finite corrected state (guard_nan, found in this pass) still gets predicted: its
+  // failed/ state is then the prediction of the step after, non-finite as well, and the
+  // failure message says so (RunSession::finish).
+  const bool fuse = fuse_ && guard_flag_.load(std::memory_order_relaxed) == 0;
+  const bool budget = fuse && cfg_.simulation.energy_budget;
+  PredictArgs pa{};
+  if (fuse) {
+    pa = predict_args();
+    reset_displacement_box();
+    if (budget && v_seen_.size() != p_.size()) {  // once per run (the grain count is fixed)
+      v_seen_.resize(p_.size());
+      w_seen_.resize(p_.size());
+    }
+  }
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
     if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
     if constexpr (D == 3) advance_orientation(p_, b, e, d_.dt);
+    if (!fuse) return;
+    if (budget) {  // accumulate_budget reads the corrected velocities
+      std::copy(p_.v.begin() + static_cast<long>(b), p_.v.begin() + static_cast<long>(e),
+                v_seen_.begin() + static_cast<long>(b));
+      std::copy(p_.w.begin() + static_cast<long>(b), p_.w.begin() + static_cast<long>(e),
+                w_seen_.begin() + static_cast<long>(b));
+    }
+    predict_block(pa, b, e);
   });
+  if (fuse) {
+    ahead_ = true;
+    ++fused_steps_;
+  }
 }
 
 template <int D>
 void SimulationT<D>::after_restore() {
+  ahead_ = false;
   set_pair_constants(*list_);
   build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
   wall_list_stale_ = true;

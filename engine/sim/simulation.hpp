@@ -135,8 +135,22 @@ class SimulationT {
   SimulationT(const SimulationT&) = delete;
   SimulationT& operator=(const SimulationT&) = delete;
 
-  void step();
+  // One timestep. fuse_next: nothing reads the state before the next step() (no output is due
+  // after this step), so the corrector's pass also runs the next step's predictor on its block
+  // while the grain is in cache, and the next step skips its predict stage. The results are
+  // the same bits (each grain's predict reads only its own corrected state); between the two
+  // calls the state is the predicted one (ahead() is true), which the observers refuse to read.
+  // Not fused when parallel.fuse = false, or when a guard fired in the step's force stages
+  // (so a failing step keeps its corrected state).
+  void step(bool fuse_next = false);
   void run_stage(Stage s);
+  bool ahead() const { return ahead_; }
+  long fused_steps() const { return fused_steps_; }  // steps whose correct ran the next predict
+  // Whether the simulation's own samplers (convection grid, strobe, settled-bed measure) read
+  // the state after this step at this time: a step that no output reads may be fused.
+  bool samples_at(long step, double time) const;
+  // Every reader of the state calls this: reading it after a fused step is a bug (logic_error).
+  void require_current(const char* who) const;
 
   const Config& config() const { return cfg_; }
   const Derived& derived() const { return d_; }
@@ -203,6 +217,12 @@ class SimulationT {
   void stage_forces();
   void stage_wall_forces();
   void stage_correct();
+  PredictArgs predict_args();
+  void reset_displacement_box();
+  void predict_block(const PredictArgs& a, std::size_t b, std::size_t e);
+  bool convection_due(long step, double time) const;
+  bool strobe_due(double time) const;
+  bool bed_due(double time) const;
   void rebuild(double skin);
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
@@ -246,6 +266,11 @@ class SimulationT {
   // |d|^2), filled by predict; disp_bad_: a non-finite displacement.
   std::array<std::atomic<double>, displacement_box_size<D>> disp_box_{};
   std::atomic<bool> disp_bad_{false};
+  // step(true): fuse_ asks stage_correct to predict too; ahead_: it did, the next predict is done.
+  bool fuse_ = false, ahead_ = false;
+  long fused_steps_ = 0;
+  std::vector<V> v_seen_;                            // energy budget of a fused step: the corrected velocities
+  std::vector<Spin<D>> w_seen_;                      // and spins, which the fused predict has moved on
   V drift_ = V::Zero();                              // common displacement subtracted by the check
   V wall_ref_drift_ = V::Zero();                     // drift_ when the wall list was built
   std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape

@@ -5,6 +5,10 @@
 //   start -+- predict -- neighbours -- detect -- forces --+- correct
 //          +- walls ------------------- wall_forces ------+
 //             (wall_forces also waits for neighbours, which keeps its candidate list)
+//
+// A fused step (Simulation::step(true), when no output reads the state after it) keeps this
+// graph: its correct node also runs the next step's predictor on each block, and the next
+// step's predict node returns at once. Same bits, one pass over the grains fewer per step.
 #pragma once
 
 #include <array>

@@ -55,10 +55,25 @@ double SimulationT<D>::surface_h95() const {
 }
 
 template <int D>
-bool SimulationT<D>::measure_bed_if_due() {
-  if (strobe_.bed.valid || st_.time < box_.shaking.start_time) return false;
+bool SimulationT<D>::bed_due(double time) const {
+  if (strobe_.bed.valid || time < box_.shaking.start_time) return false;
   // Runs with a settle stage, or with the strobe on.
-  if (!(box_.shaking.start_time > 0.0 || cfg_.observe.strobe_phase >= 0)) return false;
+  return box_.shaking.start_time > 0.0 || cfg_.observe.strobe_phase >= 0;
+}
+
+// Whether sample_strobe at this time takes a row (before the first call: assumed so).
+template <int D>
+bool SimulationT<D>::strobe_due(double time) const {
+  const double target = cfg_.observe.strobe_phase;
+  if (target < 0 || d_.omega == 0.0 || time < box_.shaking.start_time) return false;
+  if (!strobe_.started) return true;
+  return box_.shaking.cycles(time) >= target + static_cast<double>(strobe_.next) - 1e-9;
+}
+
+template <int D>
+bool SimulationT<D>::measure_bed_if_due() {
+  if (!bed_due(st_.time)) return false;
+  require_current("the settled-bed measure");
   BedStats& b = strobe_.bed;
   const double floor = box_.floor_y(st_.time);
   const double d = small_diameter_;
@@ -102,6 +117,7 @@ bool SimulationT<D>::sample_strobe(StrobeRow& row) {
     strobe_.started = 1;
   }
   if (u < target + static_cast<double>(strobe_.next) - 1e-9) return false;
+  require_current("the strobe");
   const double floor = box_.floor_y(st_.time);
   const double d = small_diameter_;
   row.step = st_.step;
@@ -163,6 +179,10 @@ template double SimulationT<2>::bed_cm_height() const;
 template double SimulationT<3>::bed_cm_height() const;
 template double SimulationT<2>::surface_h95() const;
 template double SimulationT<3>::surface_h95() const;
+template bool SimulationT<2>::bed_due(double) const;
+template bool SimulationT<3>::bed_due(double) const;
+template bool SimulationT<2>::strobe_due(double) const;
+template bool SimulationT<3>::strobe_due(double) const;
 template bool SimulationT<2>::measure_bed_if_due();
 template bool SimulationT<3>::measure_bed_if_due();
 template bool SimulationT<2>::sample_strobe(StrobeRow&);

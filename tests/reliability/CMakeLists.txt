@@ -10,7 +10,7 @@ set_tests_properties(reliability_checkpoint PROPERTIES LABELS "unit;tsan" ENVIRO
 set(_py /usr/bin/python3)
 set(_dir ${CMAKE_CURRENT_SOURCE_DIR})
 set(_work ${CMAKE_CURRENT_BINARY_DIR}/work)
-foreach(_t restart_equality kill_safety bad_inputs runtime_guards disk_full run_dir_safety)
+foreach(_t restart_equality kill_safety bad_inputs runtime_guards disk_full run_dir_safety fused_equality)
   add_test(NAME reliability_${_t}
     COMMAND ${_py} ${_dir}/${_t}.py --grainflow $<TARGET_FILE:grainflow> --source ${PROJECT_SOURCE_DIR}
             --work ${_work}/${_t})
