@@ -23,6 +23,74 @@ namespace grainflow {
 // wall work is F_wall . v_wall(t_{n+1}) dt. Serial, fixed order: reproducible. For Gear it is
 // exact only to the order of the scheme. (Found and derived by the Brazil-nut study: the first
 // version counted power at the predicted velocity and missed wall contacts.)
+namespace {
+
+// v_rel without its normal part removed: dv + the rotation term, as the law forms it.
+template <int D>
+inline void budget_rel_velocity(const double* n, const double* dv, const double* spin, double* out) {
+  if constexpr (D == 2) {
+    out[0] = dv[0] + spin[0] * n[1];
+    out[1] = dv[1] - spin[0] * n[0];
+  } else {
+    out[0] = dv[0] - (spin[1] * n[2] - spin[2] * n[1]);
+    out[1] = dv[1] - (spin[2] * n[0] - spin[0] * n[2]);
+    out[2] = dv[2] - (spin[0] * n[1] - spin[1] * n[0]);
+  }
+}
+
+template <int D>
+inline double budget_dot(const double* a, const double* b) {
+  double s = a[0] * b[0];
+  for (int c = 1; c < D; ++c) s += a[c] * b[c];
+  return s;
+}
+
+// The pair terms of grain i's slots [k0, k1), added to sums in slot order. A function of its
+// own with restrict pointers: as a lambda over captured references, the select of the sliding
+// or tangential sum by reference kept every sum in memory and reloaded every pointer per slot
+// (the pass cost half of the force kernel's time). Same operations, same order, same bits.
+template <int D>
+inline void budget_row(std::size_t i, std::uint32_t k0, std::uint32_t k1, const std::uint32_t* __restrict partner,
+                       const std::uint8_t* __restrict active, const std::uint8_t* __restrict sliding,
+                       const double* __restrict bn, const double* __restrict bft, const double* __restrict bdn,
+                       const double* __restrict bds, const double* __restrict bdl, const double* __restrict bdr,
+                       const double* __restrict v, const double* __restrict w, const double* __restrict r, double dt,
+                       double* __restrict sums) {
+  constexpr int RD = rot_dofs<D>;
+  double cn = sums[0], ct = sums[1], cs = sums[2], cr = sums[3];
+  for (std::uint32_t k = k0; k < k1; ++k) {
+    // An open slot's terms are exact zeros but for the spring energy it released (bud_dn =
+    // bud_ft = 0 there): its power terms add +-0, which leaves the sums' bits alone (they start
+    // at +0 and never become -0), so they are skipped.
+    if (!active[k]) {
+      ct += -bds[k];
+      if (bdr) cr += bdr[k];
+      continue;
+    }
+    const std::uint32_t j = partner[k];
+    const double* n = bn + D * k;
+    double spin[RD], dv[D], vr[D];
+    // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
+    const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
+    for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
+    for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
+    budget_rel_velocity<D>(n, dv, spin, vr);
+    cn += bdn[k] * (-budget_dot<D>(vr, n)) * dt;
+    const double t = -budget_dot<D>(bft + D * k, vr) * dt - bds[k];
+    if (sliding[k])
+      cs += t;
+    else
+      ct += t;
+    if (bdr) cr += bdr[k];
+  }
+  sums[0] = cn;
+  sums[1] = ct;
+  sums[2] = cs;
+  sums[3] = cr;
+}
+
+}  // namespace
+
 template <int D>
 void SimulationT<D>::accumulate_budget() {
   constexpr int RD = rot_dofs<D>;
@@ -41,22 +109,6 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict v = ahead_ ? flat(v_seen_) : flat(p_.v);
   const double* __restrict w = ahead_ ? flat(w_seen_) : flat(p_.w);
   const double* __restrict r = p_.radius.data();
-  // v_rel without its normal part removed: dv + the rotation term, as the law forms it.
-  auto rel_velocity = [&](const double* n, const double* dv, const double* spin, double* out) {
-    if constexpr (D == 2) {
-      out[0] = dv[0] + spin[0] * n[1];
-      out[1] = dv[1] - spin[0] * n[0];
-    } else {
-      out[0] = dv[0] - (spin[1] * n[2] - spin[2] * n[1]);
-      out[1] = dv[1] - (spin[2] * n[0] - spin[0] * n[2]);
-      out[2] = dv[2] - (spin[0] * n[1] - spin[1] * n[0]);
-    }
-  };
-  auto dot = [](const double* a, const double* b) {
-    double s = a[0] * b[0];
-    for (int c = 1; c < D; ++c) s += a[c] * b[c];
-    return s;
-  };
   double pn = 0, pt = 0, es = 0, pw = 0, er = 0;
   const double* __restrict bdr = l.rolling_budget ? l.bud_dr.data() : nullptr;
   // The pair terms in parallel, over fixed chunks of budget_chunk particles whose sums are
@@ -68,35 +120,12 @@ void SimulationT<D>::accumulate_budget() {
   exec_->execute([&] {
     exec_->for_blocks(chunks, 1, site_reduce, [&](std::size_t cb, std::size_t ce) {
       for (std::size_t ch = cb; ch < ce; ++ch) {
-        double cn = 0, ct = 0, cs = 0, cr = 0;
+        double sums[4] = {0, 0, 0, 0};  // normal, tangential, sliding, rolling
         const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
         for (std::size_t i = ch * budget_chunk; i < i1; ++i)
-          for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
-            // An open slot's terms are exact zeros but for the spring energy it released
-            // (bud_dn = bud_ft = 0 there): its power terms add +-0, which leaves the sums'
-            // bits alone (they start at +0 and never become -0), so they are skipped.
-            if (!active[k]) {
-              ct += -bds[k];
-              if (bdr) cr += bdr[k];
-              continue;
-            }
-            const std::uint32_t j = partner[k];
-            const double* n = bn + D * k;
-            double spin[RD], dv[D], vr[D];
-            // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
-            const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
-            for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
-            for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
-            rel_velocity(n, dv, spin, vr);
-            cn += bdn[k] * (-dot(vr, n)) * dt;
-            const double t = -dot(bft + D * k, vr) * dt - bds[k];
-            (sliding[k] ? cs : ct) += t;
-            if (bdr) cr += bdr[k];
-          }
-        partial[4 * ch] = cn;
-        partial[4 * ch + 1] = ct;
-        partial[4 * ch + 2] = cs;
-        partial[4 * ch + 3] = cr;
+          budget_row<D>(i, row[i], row[i + 1], partner, active, sliding, bn, bft, bdn, bds, bdl, bdr, v, w, r, dt,
+                        sums);
+        for (int q = 0; q < 4; ++q) partial[4 * ch + q] = sums[q];
       }
     });
   });
@@ -123,9 +152,9 @@ void SimulationT<D>::accumulate_budget() {
       }
       const double arm = r[i] - wall_bud_delta_[a];  // centre to the contact point on the wall
       for (int k = 0; k < RD; ++k) spin[k] = w[RD * i + k] * arm;
-      rel_velocity(n, dv, spin, vr);
-      pn += wall_bud_dn_[a] * (-dot(vr, n)) * dt;
-      const double t = -dot(ft, vr) * dt - wall_bud_ds_[a];
+      budget_rel_velocity<D>(n, dv, spin, vr);
+      pn += wall_bud_dn_[a] * (-budget_dot<D>(vr, n)) * dt;
+      const double t = -budget_dot<D>(ft, vr) * dt - wall_bud_ds_[a];
       ((wall_sliding_[i] >> wi & 1) ? es : pt) += t;
       if (!wall_bud_dr_.empty()) er += wall_bud_dr_[a];
     }
