@@ -104,6 +104,7 @@ grainflow_layer(grainflow_engine engine
   engine/sim/observers.cpp
   engine/sim/strobe.cpp
   engine/sim/simulation.cpp
+  engine/sim/domains.cpp
   engine/sim/step_runner.cpp
   engine/sim/walls.cpp
 )

@@ -35,6 +35,47 @@ void SimulationT<D>::rebuild(double skin) {
 }
 
 template <int D>
+void SimulationT<D>::domain_start() {
+  exec_->execute([&] {
+    hooks_->redistribute(*this);
+    rebuild(d_.skin);
+  });
+  initial_contacts();
+}
+
+template <int D>
+void SimulationT<D>::replace_particles(Particles<D> p, std::vector<double> wall_history,
+                                       std::vector<std::uint8_t> wall_active, PairListT<D> old_list) {
+  const std::size_t n = p.size();
+  p_ = std::move(p);
+  wall_history_ = std::move(wall_history);
+  wall_active_ = std::move(wall_active);
+  const std::size_t wall_cs = law_->wall_constant_stride();
+  wall_constants_.assign(wall_cs * walls * n, 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    for (int w = 0; w < walls; ++w)
+      law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i],
+                           wall_constants_.data() + wall_cs * (walls * i + static_cast<std::size_t>(w)));
+  x_ref_ = p_.x;
+  f_wall_.assign(n, V::Zero());
+  tau_wall_.assign(n, SpinTraits<D>::zero());
+  wall_power_.assign(n, 0.0);
+  wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
+  budget_partial_.assign(4 * ((n + budget_chunk - 1) / budget_chunk), 0.0);
+  intruder_ = -1;
+  for (std::size_t i = 0; i < n && intruder_ < 0; ++i)
+    if (p_.type[i] == ParticleType::intruder) intruder_ = static_cast<std::int32_t>(i);
+  old_list.history_stride = list_->history_stride;
+  old_list.constant_stride = list_->constant_stride;
+  old_list.rolling_budget = list_->rolling_budget;
+  *list_ = std::move(old_list);
+  list_->history_new.resize(list_->history_old.size());
+  if (grid_) grid_ = std::make_unique<CellGrid<D>>(p_);
+  wall_list_.clear();
+  wall_list_stale_ = true;
+}
+
+template <int D>
 void SimulationT<D>::set_pair_constants(PairListT<D>& l) {
   const ContactModel<D>& law = *law_;
   exec_->for_blocks(p_.size(), grain_, site_merge, [&](std::size_t b, std::size_t e) {
@@ -45,7 +86,7 @@ void SimulationT<D>::set_pair_constants(PairListT<D>& l) {
 
 template <int D>
 void SimulationT<D>::stage_neighbours() {
-  if (cfg_.simulation.detector == DetectorKind::all_pairs || p_.size() == 0) return;
+  if (cfg_.simulation.detector == DetectorKind::all_pairs || (p_.size() == 0 && !hooks_)) return;
   // The candidate list stays valid while no pair has approached by a skin: with a common
   // vector c and every grain within R of it, |dx_i - dx_j| <= 2R. c = 0 is the classic check
   // (R = the largest displacement); the default also tries c at the centre of the
@@ -53,13 +94,19 @@ void SimulationT<D>::stage_neighbours() {
   // box, or flies as a whole, does not rebuild for that motion alone. Either choice gives the
   // same contacts and bit-identical results (only when the list is rebuilt changes; open
   // candidates add nothing).
+  double box[displacement_box_size<D>];
+  for (std::size_t c = 0; c < displacement_box_size<D>; ++c) box[c] = disp_box_[c].load();
+  bool bad = disp_bad_.load();
+  // A domain of a decomposed run: the ghosts' state from their owners, and the box of every
+  // domain's owned grains (its own box counts the ghosts' local predictions, which are wrong).
+  if (hooks_) hooks_->exchange(*this, box, bad);
   double lo[D], hi[D];
   for (int c = 0; c < D; ++c) {
-    lo[c] = -disp_box_[static_cast<std::size_t>(2 * c)].load();
-    hi[c] = disp_box_[static_cast<std::size_t>(2 * c + 1)].load();
+    lo[c] = -box[2 * c];
+    hi[c] = box[2 * c + 1];
   }
   // R about c = 0 is the largest displacement itself; the smaller of the two R wins.
-  double reach = std::sqrt(disp_box_[2 * D].load());
+  double reach = std::sqrt(box[2 * D]);
   drift_ = V::Zero();
   double reach_drift;
   if constexpr (D == 2) {
@@ -72,7 +119,8 @@ void SimulationT<D>::stage_neighbours() {
     reach = reach_drift;
   }
   const long every = cfg_.neighbours.rebuild_every;
-  if (disp_bad_.load() || !(2.0 * reach < d_.skin) || (every > 0 && st_.steps_since_rebuild >= every)) {
+  if (bad || !(2.0 * reach < d_.skin) || (every > 0 && st_.steps_since_rebuild >= every)) {
+    if (hooks_) hooks_->redistribute(*this);
     rebuild(d_.skin);
     drift_ = V::Zero();
   }
@@ -178,12 +226,15 @@ void SimulationT<D>::stage_detect() {
 }
 
 // Member instantiations (the class itself is instantiated in simulation.cpp).
-#define GRAINFLOW_INSTANTIATE(D)                                   \
-  template void SimulationT<D>::rebuild(double);                   \
-  template void SimulationT<D>::set_pair_constants(PairListT<D>&); \
-  template void SimulationT<D>::stage_neighbours();                \
-  template void SimulationT<D>::update_wall_list();                \
-  template void SimulationT<D>::stage_detect();                    \
+#define GRAINFLOW_INSTANTIATE(D)                                                                                \
+  template void SimulationT<D>::rebuild(double);                                                                \
+  template void SimulationT<D>::set_pair_constants(PairListT<D>&);                                              \
+  template void SimulationT<D>::stage_neighbours();                                                             \
+  template void SimulationT<D>::domain_start();                                                                 \
+  template void SimulationT<D>::replace_particles(Particles<D>, std::vector<double>, std::vector<std::uint8_t>, \
+                                                  PairListT<D>);                                                \
+  template void SimulationT<D>::update_wall_list();                                                             \
+  template void SimulationT<D>::stage_detect();                                                                 \
   template void SimulationT<D>::initial_contacts();
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)

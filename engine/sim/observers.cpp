@@ -333,21 +333,28 @@ Observables SimulationT<D>::observe() const {
 template <int D>
 std::uint64_t SimulationT<D>::state_hash() const {
   require_current("state_hash");
+  return particle_state_hash(p_);
+}
+
+template <int D>
+std::uint64_t particle_state_hash(const Particles<D>& p) {
   Fnv1a h;
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    for (int c = 0; c < D; ++c) h.f64(p_.x[i][c]);
-    for (int c = 0; c < D; ++c) h.f64(p_.v[i][c]);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (int c = 0; c < D; ++c) h.f64(p.x[i][c]);
+    for (int c = 0; c < D; ++c) h.f64(p.v[i][c]);
     if constexpr (D == 2) {
-      h.f64(p_.q[i]);
-      h.f64(p_.w[i]);
+      h.f64(p.q[i]);
+      h.f64(p.w[i]);
     } else {
-      for (int c = 0; c < 3; ++c) h.f64(p_.q[i][c]);
-      for (int c = 0; c < 3; ++c) h.f64(p_.w[i][c]);
-      for (double c : p_.orientation[i]) h.f64(c);
+      for (int c = 0; c < 3; ++c) h.f64(p.q[i][c]);
+      for (int c = 0; c < 3; ++c) h.f64(p.w[i][c]);
+      for (double c : p.orientation[i]) h.f64(c);
     }
   }
   return h.value();
 }
+template std::uint64_t particle_state_hash(const Particles<2>&);
+template std::uint64_t particle_state_hash(const Particles<3>&);
 
 template <int D>
 bool SimulationT<D>::convection_due(long step, double time) const {

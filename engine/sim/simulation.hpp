@@ -123,6 +123,21 @@ struct StrobeState {
 };
 
 template <int D>
+class SimulationT;
+
+// What a domain of a decomposed run (engine/sim/domains.hpp) does inside its step. In
+// stage_neighbours, after predict: exchange() fills the ghosts' predicted x, v, w from their
+// owners and returns the displacement box of every domain's owned grains (the rebuild check's
+// input, the same on every domain); when that check asks for a rebuild, redistribute() gives
+// the domain its new grains (owned and ghosts) through replace_particles, before the rebuild.
+template <int D>
+struct DomainHooks {
+  virtual ~DomainHooks() = default;
+  virtual void exchange(SimulationT<D>& sim, double* box, bool& bad) = 0;
+  virtual void redistribute(SimulationT<D>& sim) = 0;
+};
+
+template <int D>
 class SimulationT {
  public:
   static constexpr int dim = D;
@@ -209,6 +224,18 @@ class SimulationT {
   PairListT<D>& pair_list_mut() { return *list_; }
   void after_restore();  // rebuild adjacency etc. after the pair list was restored
 
+  // Domain decomposition (engine/sim/domains.hpp). A domain's simulation is built with every
+  // grain (so that dt, t_c and the walls are the serial run's), then domain_start() hands it
+  // its own grains and ghosts (hooks->redistribute) and rebuilds its list.
+  void set_domain_hooks(DomainHooks<D>* hooks) { hooks_ = hooks; }
+  void domain_start();
+  // The grains of the domain from now on, in ascending id, with each grain's wall history (the
+  // law's history_stride doubles per wall) and wall contact bits, and a pair list over them
+  // whose history_old holds every pair's history (rows and partners in the new indices). The
+  // next rebuild merges from it. Everything else per grain is rebuilt or per step.
+  void replace_particles(Particles<D> p, std::vector<double> wall_history, std::vector<std::uint8_t> wall_active,
+                         PairListT<D> old_list);
+
  private:
   void stage_walls();
   void stage_predict();
@@ -268,6 +295,7 @@ class SimulationT {
   std::atomic<bool> disp_bad_{false};
   // step(true): fuse_ asks stage_correct to predict too; ahead_: it did, the next predict is done.
   bool fuse_ = false, ahead_ = false;
+  DomainHooks<D>* hooks_ = nullptr;
   long fused_steps_ = 0;
   std::vector<V> v_seen_;                            // energy budget of a fused step: the corrected velocities
   std::vector<Spin<D>> w_seen_;                      // and spins, which the fused predict has moved on
@@ -289,6 +317,11 @@ class SimulationT {
 };
 
 using Simulation = SimulationT<2>;
+
+// FNV-1a of the bit patterns of every particle's x, v, angle, w (and the orientation in 3D), in
+// index order: SimulationT::state_hash, and a decomposed run's over its grains in id order.
+template <int D>
+std::uint64_t particle_state_hash(const Particles<D>& p);
 
 enum GuardBits : int { guard_nan = 1, guard_overlap = 2, guard_escape = 4 };
 

@@ -1,0 +1,118 @@
+// A run cut into spatial domains (issue 19, engine/sim/domains.hpp) gives the serial run's state
+// bit for bit, for every number of domains, while grains migrate between them and cross-domain
+// pairs are evaluated on both sides. The domains here are threads of one process; the MPI
+// backend moves the same data between ranks.
+#include <catch2/catch.hpp>
+
+#include "engine/sim/domains.hpp"
+#include "testkit.hpp"
+
+using namespace grainflow;
+
+namespace {
+
+// The shaken sample cut down (tests/reliability/gftest.py small_bnut): 300 grains and the
+// intruder in a box 30 wide, shaken from step 300, every output observer off.
+const std::vector<std::string> small_shaken = {
+    "particles.count=300",          "box.width=30",
+    "particles.velocity_spread=1.0", "shaking.start_steps=300",
+    "shaking.period=0",             "shaking.period_steps=1000",
+    "simulation.energy_budget=false", "observe.convection_nx=0",
+    "observe.convection_ny=0",      "output.vtk=false"};
+
+template <int D>
+Config sample_config(const char* file, std::vector<std::string> extra) {
+  std::vector<std::string> o = small_shaken;
+  o.insert(o.end(), extra.begin(), extra.end());
+  Config c = load_config(std::string(GRAINFLOW_SOURCE_DIR) + "/samples/" + file, o);
+  c.observe.strobe_phase = -1;  // (no key unsets it)
+  c.output.strobe_phase = -1;
+  return c;
+}
+
+template <int D>
+void check_domains(const Config& c, long steps, std::initializer_list<int> ranks, bool migrates = false) {
+  Particles<D> p = make_particles_d<D>(c);
+  validate_particles(p, c);
+  SimulationT<D> serial(c, p);
+  testkit::run(serial, steps);
+  const std::uint64_t want = serial.state_hash();
+  INFO("serial: " << serial.rebuilds() << " rebuilds, " << serial.count_contacts() << " contacts");
+  for (int r : ranks) {
+    DomainRun<D> run(c, p, r);
+    run.run(steps);
+    const auto& st = run.stats();
+    std::size_t owned = 0, ghosts = 0;
+    for (int k = 0; k < r; ++k) {
+      owned += st.owned[static_cast<std::size_t>(k)];
+      ghosts += st.ghosts[static_cast<std::size_t>(k)];
+    }
+    INFO(r << " domains: " << st.redistributions << " cuts, " << st.migrated << " migrations, " << ghosts
+           << " ghosts");
+    CHECK(run.state_hash() == want);
+    CHECK(owned == p.size());
+    if (r > 1) CHECK(ghosts > 0);
+    if (r > 1 && migrates) {
+      CHECK(st.migrated > 20);  // grains did move between domains, with their state and histories
+      CHECK(st.redistributions > 20);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("a run cut into 1 to 4 domains ends in the serial run's state, 2D", "[domains]") {
+  const std::string integrator = GENERATE("verlet", "gear");
+  std::vector<std::string> extra = {"simulation.integrator=\"" + integrator + "\""};
+  if (integrator == "gear") extra.push_back("simulation.dt_fraction=0.005");
+  check_domains<2>(sample_config<2>("brazil_nut.toml", extra), 1500, {1, 2, 3, 4});
+}
+
+TEST_CASE("a run cut into domains ends in the serial run's state, 3D", "[domains]") {
+  const Config c = sample_config<3>(
+      "brazil_nut_3d.toml", {"particles.count=600", "box.width=16", "box.depth=12", "particles.intruder_factor=2.5",
+                             "particles.velocity_spread=0.5"});
+  check_domains<3>(c, 1200, {2, 3});
+}
+
+// A frictional granular gas in a closed box without gravity: fast grains cross the domains'
+// cuts all the time, so grains migrate at every cut, and colliding pairs straddle the cuts.
+TEST_CASE("a granular gas whose grains migrate between domains ends in the serial run's state", "[domains]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+detector = "cells"
+energy_budget = false
+[particles]
+count = 300
+polydispersity = 0.2
+layout = "random"
+velocity_spread = 3.0
+seed = 11
+[box]
+width = 60.0
+height = 40.0
+top = true
+[material]
+friction = 0.5
+damping = 0.3
+[gravity]
+vector = [0.0, 0.0]
+[output]
+vtk = false
+)");
+  check_domains<2>(c, 3000, {2, 3, 4}, true);
+}
+
+TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
+  check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000,
+                   {2});
+}
+
+TEST_CASE("a decomposed run refuses what it does not support yet, naming the key", "[domains]") {
+  const Config c = sample_config<2>("brazil_nut.toml", {"simulation.energy_budget=true"});
+  Particles<2> p = make_particles_d<2>(c);
+  CHECK_THROWS_WITH(DomainRun<2>(c, p, 2), Catch::Contains("simulation.energy_budget"));
+  const Config one = sample_config<2>("brazil_nut.toml", {});
+  CHECK_THROWS_WITH(DomainRun<2>(one, p, 400), Catch::Contains("at least one grain"));
+}
