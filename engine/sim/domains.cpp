@@ -1,4 +1,5 @@
-// The domains of a decomposed run as threads of one process (see domains.hpp).
+// The domains of a decomposed run (see domains.hpp): the cut, the ghost exchange, the migration
+// records, and R domains as threads over an in-memory transport.
 #include "engine/sim/domains.hpp"
 
 #include <algorithm>
@@ -14,47 +15,67 @@
 namespace grainflow {
 namespace {
 
-struct Aborted {};  // another domain failed: unwind without a message of one's own
+// --- packing into doubles (ids, counts and bytes are exact in a double) ---
+
+inline void put(std::vector<double>& b, double v) { b.push_back(v); }
+template <int K>
+void put(std::vector<double>& b, const Vec<K>& v) {
+  for (int c = 0; c < K; ++c) b.push_back(v[c]);
+}
+inline void get(const double*& p, double& v) { v = *p++; }
+template <int K>
+void get(const double*& p, Vec<K>& v) {
+  for (int c = 0; c < K; ++c) v[c] = *p++;
+}
+
+// Every field of grain i, in a fixed order.
+template <int D>
+void put_particle(std::vector<double>& b, const Particles<D>& p, std::size_t i) {
+  for (const auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) put(b, (*a)[i]);
+  for (const auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) put(b, (*a)[i]);
+  if constexpr (D == 3)
+    for (double c : p.orientation[i]) b.push_back(c);
+  for (const auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) b.push_back((*a)[i]);
+  b.push_back(static_cast<double>(p.type[i]));
+  b.push_back(static_cast<double>(p.material[i]));
+}
+
+// The doubles put_particle writes per grain.
+template <int D>
+constexpr std::size_t particle_doubles = 7 * D + 7 * rot_dofs<D> + (D == 3 ? 4 : 0) + 7;
 
 template <int D>
-void append_particle(Particles<D>& to, const Particles<D>& from, std::size_t i) {
-  to.x.push_back(from.x[i]);
-  to.v.push_back(from.v[i]);
-  to.d2.push_back(from.d2[i]);
-  to.d3.push_back(from.d3[i]);
-  to.d4.push_back(from.d4[i]);
-  to.d5.push_back(from.d5[i]);
-  to.q.push_back(from.q[i]);
-  to.w.push_back(from.w[i]);
-  to.q2.push_back(from.q2[i]);
-  to.q3.push_back(from.q3[i]);
-  to.q4.push_back(from.q4[i]);
-  to.q5.push_back(from.q5[i]);
-  to.f.push_back(from.f[i]);
-  to.tau.push_back(from.tau[i]);
-  if constexpr (D == 3) to.orientation.push_back(from.orientation[i]);
-  to.radius.push_back(from.radius[i]);
-  to.mass.push_back(from.mass[i]);
-  to.inv_mass.push_back(from.inv_mass[i]);
-  to.inertia.push_back(from.inertia[i]);
-  to.inv_inertia.push_back(from.inv_inertia[i]);
-  to.type.push_back(from.type[i]);
-  to.material.push_back(from.material[i]);
+void get_particle(const double*& s, Particles<D>& p) {
+  p.x.emplace_back();
+  get(s, p.x.back());
+  for (auto* a : {&p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) {
+    a->emplace_back();
+    get(s, a->back());
+  }
+  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) {
+    a->emplace_back();
+    get(s, a->back());
+  }
+  if constexpr (D == 3) {
+    std::array<double, 4> o;
+    for (double& c : o) c = *s++;
+    p.orientation.push_back(o);
+  }
+  for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) a->push_back(*s++);
+  p.type.push_back(static_cast<ParticleType>(static_cast<int>(*s++)));
+  p.material.push_back(static_cast<std::uint8_t>(*s++));
 }
 
 // Recursive coordinate bisection balanced by count: at each level the longer extent of the
-// grains' bounding box, cut at the count quantile ranks_left / ranks (the grain below the cut
-// and the one above it lie on either side; ties broken by id, so the cut is deterministic).
-// Fills owner[id] and each domain's region [lo, hi] (infinite at the outside).
+// grains' bounding box, cut at the count quantile left / count (ties broken by id, so the cut is
+// deterministic). Fills owner[id] and each domain's region [lo, hi] (infinite at the outside).
 template <int D>
 void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::array<double, D> lo,
             std::array<double, D> hi, int first, int count, std::vector<int>& owner,
             std::vector<std::pair<std::array<double, D>, std::array<double, D>>>& region) {
-  if (count == 1 || ids.empty()) {
+  if (count == 1) {
     for (std::uint32_t g : ids) owner[g] = first;
-    for (int r = first; r < first + count; ++r) region[static_cast<std::size_t>(r)] = {lo, hi};
-    if (count > 1)  // no grains left for these ranks: empty regions
-      for (int r = first + 1; r < first + count; ++r) region[static_cast<std::size_t>(r)].second = lo;
+    region[static_cast<std::size_t>(first)] = {lo, hi};
     return;
   }
   std::array<double, D> mn, mx;
@@ -75,11 +96,7 @@ void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::a
   });
   const int left = count / 2;
   const std::size_t k = ids.size() * static_cast<std::size_t>(left) / static_cast<std::size_t>(count);
-  double cut = 0.0;
-  if (k == 0)
-    cut = x[ids.front()][axis];
-  else
-    cut = 0.5 * (x[ids[k - 1]][axis] + x[ids[k]][axis]);
+  const double cut = k == 0 ? x[ids.front()][axis] : 0.5 * (x[ids[k - 1]][axis] + x[ids[k]][axis]);
   std::array<double, D> hi_left = hi, lo_right = lo;
   hi_left[static_cast<std::size_t>(axis)] = cut;
   lo_right[static_cast<std::size_t>(axis)] = cut;
@@ -89,175 +106,384 @@ void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::a
   bisect<D>(x, std::move(right), lo_right, hi, first + left, count - left, owner, region);
 }
 
+// The cut (on rank 0): owners, and per domain its grains (owned and within r_i + halo of its
+// region), ascending. Packed for the broadcast as [owner of every id] + per domain [count, ids].
+template <int D>
+std::vector<double> cut(const std::vector<Vec<D>>& x, const std::vector<double>& radius, int ranks, double halo) {
+  const std::size_t n = x.size();
+  std::vector<int> owner(n, 0);
+  std::vector<std::pair<std::array<double, D>, std::array<double, D>>> region(static_cast<std::size_t>(ranks));
+  std::array<double, D> lo, hi;
+  lo.fill(-std::numeric_limits<double>::infinity());
+  hi.fill(std::numeric_limits<double>::infinity());
+  std::vector<std::uint32_t> ids(n);
+  std::iota(ids.begin(), ids.end(), 0u);
+  bisect<D>(x, std::move(ids), lo, hi, 0, ranks, owner, region);
+  std::vector<double> out(owner.begin(), owner.end());
+  for (int r = 0; r < ranks; ++r) {
+    const auto& [rl, rh] = region[static_cast<std::size_t>(r)];
+    const std::size_t at = out.size();
+    out.push_back(0.0);
+    for (std::size_t g = 0; g < n; ++g) {
+      bool take = owner[g] == r;
+      if (!take) {
+        double d2 = 0.0;
+        for (int c = 0; c < D; ++c) {
+          const auto uc = static_cast<std::size_t>(c);
+          const double o = std::max({rl[uc] - x[g][c], x[g][c] - rh[uc], 0.0});
+          d2 += o * o;
+        }
+        const double reach = radius[g] + halo;
+        take = d2 < reach * reach;
+      }
+      if (take) out.push_back(static_cast<double>(g));
+    }
+    out[at] = static_cast<double>(out.size() - at - 1);
+  }
+  return out;
+}
+
 }  // namespace
 
 template <int D>
-struct DomainRun<D>::Domain final : DomainHooks<D> {
-  DomainRun& run;
-  int rank;
-  std::unique_ptr<SimulationT<D>> sim;
-  std::vector<std::uint32_t> id;     // local index -> grain id (ascending)
-  std::vector<std::int32_t> local;   // grain id -> local index (-1: not here)
-  std::vector<std::uint8_t> owned;   // per local index
-  std::vector<std::uint32_t> ghosts;  // local indices of the ghosts
-
-  Domain(DomainRun& r, int k, const Config& cfg, const Particles<D>& all)
-      : run(r), rank(k), sim(std::make_unique<SimulationT<D>>(cfg, all)) {
-    id.resize(all.size());
-    std::iota(id.begin(), id.end(), 0u);
-    local.resize(all.size());
-    std::iota(local.begin(), local.end(), 0);
-    owned.assign(all.size(), 1);
-    sim->set_domain_hooks(this);
-  }
-
-  void exchange(SimulationT<D>& s, double* box, bool& bad) override {
-    // The box of the owned grains' displacements since the last rebuild, as predict forms it.
-    constexpr std::size_t nb = displacement_box_size<D>;
-    double* mine = run.boxes_.data() + nb * static_cast<std::size_t>(rank);
-    std::fill(mine, mine + nb, -std::numeric_limits<double>::infinity());
-    bool my_bad = false;
-    const auto& p = s.particles();
-    const auto& ref = s.reference_positions();
-    for (std::size_t i = 0; i < p.size(); ++i) {
-      if (!owned[i]) continue;
-      double d2 = 0.0;
-      for (int c = 0; c < D; ++c) {
-        const double d = p.x[i][c] - ref[i][c];
-        mine[2 * c] = std::max(mine[2 * c], -d);
-        mine[2 * c + 1] = std::max(mine[2 * c + 1], d);
-        d2 += d * d;
-        my_bad = my_bad || !std::isfinite(d);
-      }
-      mine[2 * D] = std::max(mine[2 * D], d2);
-    }
-    run.bad_[static_cast<std::size_t>(rank)] = my_bad;
-    run.sync();
-    // Every owner has predicted: copy the ghosts' x, v, w (owners are only read, ghosts only
-    // written, so the domains do this at once), and reduce the boxes.
-    auto& pm = s.particles_mut();
-    for (std::uint32_t gi : ghosts) {
-      const std::uint32_t g = id[gi];
-      const Domain& o = *run.dom_[static_cast<std::size_t>(run.owner_[g])];
-      const auto& op = o.sim->particles();
-      const auto oi = static_cast<std::size_t>(o.local[g]);
-      pm.x[gi] = op.x[oi];
-      pm.v[gi] = op.v[oi];
-      pm.w[gi] = op.w[oi];
-    }
-    std::fill(box, box + nb, -std::numeric_limits<double>::infinity());
-    bad = false;
-    for (std::size_t r = 0; r < run.dom_.size(); ++r) {
-      for (std::size_t c = 0; c < nb; ++c) box[c] = std::max(box[c], run.boxes_[nb * r + c]);
-      bad = bad || run.bad_[r];
-    }
-    run.sync();
-  }
-
-  void redistribute(SimulationT<D>& s) override {
-    run.sync();
-    if (rank == 0) run.cut();
-    run.sync();
-    // This domain's grains from their previous owners (before the first cut: itself).
-    const std::vector<std::uint32_t>& ids = run.new_ids_[static_cast<std::size_t>(rank)];
-    std::vector<std::int32_t> now(run.n_, -1);
-    for (std::size_t a = 0; a < ids.size(); ++a) now[ids[a]] = static_cast<std::int32_t>(a);
-    Particles<D> p;
-    std::vector<double> wh;
-    std::vector<std::uint8_t> wa;
-    PairListT<D> l;
-    const std::size_t hs = s.pairs().history_stride;
-    const std::size_t wall_hs = s.law().wall_history_stride();
-    l.history_stride = hs;
-    l.row.assign(ids.size() + 1, 0);
-    for (std::size_t a = 0; a < ids.size(); ++a) {
-      const std::uint32_t g = ids[a];
-      const Domain& o =
-          run.owner_[g] < 0 ? *this : *run.dom_[static_cast<std::size_t>(run.owner_[g])];
-      const auto oi = static_cast<std::size_t>(o.local[g]);
-      const SimulationT<D>& os = *o.sim;
-      append_particle(p, os.particles(), oi);
-      const std::size_t wbase = wall_hs * SimulationT<D>::walls * oi;
-      wh.insert(wh.end(), os.wall_history().begin() + static_cast<long>(wbase),
-                os.wall_history().begin() + static_cast<long>(wbase + wall_hs * SimulationT<D>::walls));
-      wa.push_back(os.wall_contacts()[oi]);
-      // The grain's row (its pairs with higher ids) as its owner has it: complete there.
-      const PairListT<D>& ol = os.pairs();
-      if (oi + 1 < ol.row.size())
-        for (std::uint32_t k = ol.row[oi]; k < ol.row[oi + 1]; ++k) {
-          const std::int32_t b = now[o.id[ol.partner[k]]];
-          if (b < 0) continue;  // not held here: the pair does not concern this domain
-          l.partner.push_back(static_cast<std::uint32_t>(b));
-          l.history_old.insert(l.history_old.end(), ol.history_old.begin() + static_cast<long>(hs * k),
-                               ol.history_old.begin() + static_cast<long>(hs * (k + 1)));
-        }
-      l.row[a + 1] = static_cast<std::uint32_t>(l.partner.size());
-    }
-    run.sync();  // every domain has read the old state: now each replaces its own
-    s.replace_particles(std::move(p), std::move(wh), std::move(wa), std::move(l));
-    id = ids;
-    local = std::move(now);
-    owned.assign(ids.size(), 0);
-    ghosts.clear();
-    for (std::size_t a = 0; a < ids.size(); ++a) {
-      if (run.new_owner_[ids[a]] == rank)
-        owned[a] = 1;
-      else
-        ghosts.push_back(static_cast<std::uint32_t>(a));
-    }
-    run.sync();
-    if (rank == 0) {
-      long moved = 0;
-      for (std::size_t g = 0; g < run.n_; ++g) moved += run.owner_[g] >= 0 && run.owner_[g] != run.new_owner_[g];
-      run.stats_.migrated += moved;
-      ++run.stats_.redistributions;
-      run.owner_ = run.new_owner_;
-      for (std::size_t r = 0; r < run.dom_.size(); ++r) {
-        const Domain& d = *run.dom_[r];
-        run.stats_.owned[r] = d.id.size() - d.ghosts.size();
-        run.stats_.ghosts[r] = d.ghosts.size();
-      }
-    }
-    run.sync();
-  }
-};
-
-template <int D>
-DomainRun<D>::DomainRun(const Config& cfg, const Particles<D>& all, int ranks)
-    : bar_(ranks < 1 ? 1 : ranks), n_(all.size()) {
-  if (ranks < 1) throw InputError(cfg.source + ": a decomposed run needs at least 1 domain, got " + std::to_string(ranks));
+Domain<D>::Domain(const Config& cfg, const Particles<D>& all, Transport& t)
+    : t_(t), sim_(std::make_unique<SimulationT<D>>(cfg, all)), n_(all.size()) {
+  const int ranks = t.size();
   if (cfg.simulation.energy_budget)
-    throw InputError(cfg.source + ": key 'simulation.energy_budget' = true: not yet supported in a decomposed run");
+    throw InputError(cfg.source +
+                     ": key 'simulation.energy_budget' = true: not yet supported in a decomposed run "
+                     "(set it to false)");
   if (cfg.observe.convection_nx > 0 || cfg.observe.strobe_phase >= 0)
-    throw InputError(cfg.source + ": the convection and strobe observers are not yet supported in a decomposed run");
+    throw InputError(cfg.source +
+                     ": the convection and strobe observers ([observe] convection_nx, strobe_phase) are "
+                     "not yet supported in a decomposed run");
+  if (cfg.simulation.detector == DetectorKind::all_pairs)
+    throw InputError(cfg.source +
+                     ": key 'simulation.detector' = \"all-pairs\": a decomposed run needs a skin "
+                     "(verlet-list or cells)");
   if (all.size() < static_cast<std::size_t>(ranks))
     throw InputError(cfg.source + ": " + std::to_string(ranks) + " domains for " + std::to_string(all.size()) +
                      " grains: every domain needs at least one grain");
-  if (cfg.simulation.detector == DetectorKind::all_pairs)
-    throw InputError(cfg.source + ": key 'simulation.detector' = \"all-pairs\": a decomposed run needs a skin "
-                     "(verlet-list or cells)");
   double r_max = 0.0;
   for (double r : all.radius) r_max = std::max(r_max, r);
-  owner_.assign(n_, -1);
-  new_owner_.assign(n_, -1);
-  new_ids_.resize(static_cast<std::size_t>(ranks));
-  boxes_.assign(displacement_box_size<D> * static_cast<std::size_t>(ranks), 0.0);
-  bad_.assign(static_cast<std::size_t>(ranks), 0);
-  stats_.owned.assign(static_cast<std::size_t>(ranks), 0);
-  stats_.ghosts.assign(static_cast<std::size_t>(ranks), 0);
-  for (int r = 0; r < ranks; ++r) dom_.push_back(std::make_unique<Domain>(*this, r, cfg, all));
-  halo_ = r_max + dom_.front()->sim->derived().skin;
-  on_all([](Domain& d) { d.sim->domain_start(); });
+  halo_ = r_max + sim_->derived().skin;
+  id_.resize(n_);
+  std::iota(id_.begin(), id_.end(), 0u);
+  local_.resize(n_);
+  std::iota(local_.begin(), local_.end(), 0);
+  owned_.assign(n_, 1);
+  send_.resize(static_cast<std::size_t>(ranks));
+  recv_.resize(static_cast<std::size_t>(ranks));
+  sim_->set_domain_hooks(this);
+}
+
+template <int D>
+Domain<D>::~Domain() = default;
+
+template <int D>
+void Domain<D>::start() {
+  sim_->domain_start();
+  started_ = true;
+}
+
+template <int D>
+void Domain<D>::run(long steps) {
+  for (long s = 0; s < steps; ++s) sim_->step(s + 1 < steps);
+}
+
+template <int D>
+void Domain<D>::exchange(SimulationT<D>& s, double* box, bool& bad) {
+  // The box of the owned grains' displacements since the last rebuild, as predict forms it,
+  // and a non-finite one; reduced over every domain.
+  constexpr std::size_t nb = displacement_box_size<D>;
+  double red[nb + 1];
+  std::fill(red, red + nb + 1, -std::numeric_limits<double>::infinity());
+  const auto& p = s.particles();
+  const auto& ref = s.reference_positions();
+  bool my_bad = false;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!owned_[i]) continue;
+    double d2 = 0.0;
+    for (int c = 0; c < D; ++c) {
+      const double d = p.x[i][c] - ref[i][c];
+      red[2 * c] = std::max(red[2 * c], -d);
+      red[2 * c + 1] = std::max(red[2 * c + 1], d);
+      d2 += d * d;
+      my_bad = my_bad || !std::isfinite(d);
+    }
+    red[2 * D] = std::max(red[2 * D], d2);
+  }
+  red[nb] = my_bad ? 1.0 : 0.0;
+  t_.allreduce_max(red, static_cast<int>(nb + 1));
+  std::copy(red, red + nb, box);
+  bad = red[nb] > 0.0;
+  // The ghosts' predicted x, v, w from their owners.
+  const std::size_t ranks = send_.size();
+  std::vector<std::vector<double>> out(ranks);
+  for (std::size_t q = 0; q < ranks; ++q)
+    for (std::uint32_t i : send_[q]) {
+      put(out[q], p.x[i]);
+      put(out[q], p.v[i]);
+      put(out[q], p.w[i]);
+    }
+  const auto in = t_.alltoallv(std::move(out));
+  auto& pm = s.particles_mut();
+  for (std::size_t q = 0; q < ranks; ++q) {
+    const double* at = in[q].data();
+    for (std::uint32_t i : recv_[q]) {
+      get(at, pm.x[i]);
+      get(at, pm.v[i]);
+      get(at, pm.w[i]);
+    }
+  }
+}
+
+template <int D>
+void Domain<D>::redistribute(SimulationT<D>& s) {
+  const int ranks = t_.size(), me = t_.rank();
+  const auto ur = static_cast<std::size_t>(ranks);
+  // 1. Rank 0 gets every owned grain's position and radius, cuts, and sends the cut to all.
+  std::vector<double> cut_msg;
+  {
+    std::vector<std::vector<double>> out(ur);
+    const auto& p = s.particles();
+    if (started_ || me == 0)
+      for (std::size_t i = 0; i < p.size(); ++i)
+        if (owned_[i]) {
+          out[0].push_back(static_cast<double>(id_[i]));
+          put(out[0], p.x[i]);
+          out[0].push_back(p.radius[i]);
+        }
+    const auto in = t_.alltoallv(std::move(out));
+    std::vector<std::vector<double>> cast(ur);
+    if (me == 0) {
+      std::vector<Vec<D>> x(n_);
+      std::vector<double> radius(n_);
+      for (const auto& m : in)
+        for (const double* a = m.data(); a < m.data() + m.size();) {
+          const auto g = static_cast<std::size_t>(*a++);
+          get(a, x[g]);
+          radius[g] = *a++;
+        }
+      const std::vector<double> c = cut<D>(x, radius, ranks, halo_);
+      for (auto& m : cast) m = c;
+    }
+    cut_msg = std::move(t_.alltoallv(std::move(cast))[0]);
+  }
+  std::vector<int> owner(n_);
+  for (std::size_t g = 0; g < n_; ++g) owner[g] = static_cast<int>(cut_msg[g]);
+  // holds[r]: domain r's new grains (ascending), as a view into cut_msg.
+  std::vector<std::pair<const double*, std::size_t>> holds(ur);
+  {
+    const double* a = cut_msg.data() + n_;
+    for (std::size_t r = 0; r < ur; ++r) {
+      const auto cnt = static_cast<std::size_t>(*a++);
+      holds[r] = {a, cnt};
+      a += cnt;
+    }
+  }
+  // 2. Each grain's previous owner sends it, whole, to every domain that now holds it (before
+  // the first cut every domain holds every grain and serves itself).
+  const std::size_t hs = s.pairs().history_stride;
+  const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
+  const auto& p = s.particles();
+  const auto& wh = s.wall_history();
+  const auto& wa = s.wall_contacts();
+  const PairListT<D>& ol = s.pairs();
+  auto pack = [&](std::vector<double>& b, std::size_t i) {
+    b.push_back(static_cast<double>(id_[i]));
+    put_particle(b, p, i);
+    b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+    b.push_back(static_cast<double>(wa[i]));
+    const std::uint32_t k0 = ol.row[i], k1 = ol.row[i + 1];
+    b.push_back(static_cast<double>(k1 - k0));
+    for (std::uint32_t k = k0; k < k1; ++k) {
+      b.push_back(static_cast<double>(id_[ol.partner[k]]));
+      b.insert(b.end(), ol.history_old.begin() + static_cast<long>(hs * k),
+               ol.history_old.begin() + static_cast<long>(hs * (k + 1)));
+    }
+  };
+  std::vector<std::vector<double>> out(ur);
+  if (!started_) {
+    const auto [ids, cnt] = holds[static_cast<std::size_t>(me)];
+    for (std::size_t a = 0; a < cnt; ++a) pack(out[static_cast<std::size_t>(me)], static_cast<std::size_t>(ids[a]));
+  } else {
+    for (std::size_t r = 0; r < ur; ++r) {
+      const auto [ids, cnt] = holds[r];
+      for (std::size_t a = 0; a < cnt; ++a) {
+        const auto g = static_cast<std::size_t>(ids[a]);
+        const std::int32_t i = local_[g];
+        if (i >= 0 && owned_[static_cast<std::size_t>(i)]) pack(out[r], static_cast<std::size_t>(i));
+      }
+    }
+  }
+  const auto in = t_.alltoallv(std::move(out));
+  // 3. The new grains in ascending id, their pairs' rows in the new indices.
+  const auto [my_ids, my_cnt] = holds[static_cast<std::size_t>(me)];
+  std::vector<std::int32_t> now(n_, -1);
+  for (std::size_t a = 0; a < my_cnt; ++a) now[static_cast<std::size_t>(my_ids[a])] = static_cast<std::int32_t>(a);
+  std::vector<const double*> rec(my_cnt, nullptr);
+  for (const auto& m : in) {
+    for (const double* a = m.data(); a < m.data() + m.size();) {
+      const auto g = static_cast<std::size_t>(a[0]);
+      rec[static_cast<std::size_t>(now[g])] = a;
+      // Skip the record: id, the fields, wall history, contact bits, the row.
+      const double* b = a + 1 + particle_doubles<D> + whs + 1;
+      const auto m_pairs = static_cast<std::size_t>(*b++);
+      a = b + m_pairs * (1 + hs);
+    }
+  }
+  Particles<D> np;
+  std::vector<double> nwh;
+  std::vector<std::uint8_t> nwa;
+  PairListT<D> nl;
+  nl.history_stride = hs;
+  nl.row.assign(my_cnt + 1, 0);
+  for (std::size_t a = 0; a < my_cnt; ++a) {
+    if (!rec[a]) throw std::logic_error("decomposed run: no record of grain " + std::to_string(my_ids[a]));
+    const double* b = rec[a] + 1;
+    get_particle(b, np);
+    nwh.insert(nwh.end(), b, b + whs);
+    b += whs;
+    nwa.push_back(static_cast<std::uint8_t>(*b++));
+    const auto m_pairs = static_cast<std::size_t>(*b++);
+    for (std::size_t k = 0; k < m_pairs; ++k, b += 1 + hs) {
+      const std::int32_t j = now[static_cast<std::size_t>(b[0])];
+      if (j < 0) continue;  // not held here: the pair does not concern this domain
+      nl.partner.push_back(static_cast<std::uint32_t>(j));
+      nl.history_old.insert(nl.history_old.end(), b + 1, b + 1 + hs);
+    }
+    nl.row[a + 1] = static_cast<std::uint32_t>(nl.partner.size());
+  }
+  if (started_)
+    for (std::size_t g = 0; g < n_; ++g)
+      if (local_[g] >= 0 && owned_[static_cast<std::size_t>(local_[g])] && owner[g] != me) ++stats_.migrated;
+  s.replace_particles(std::move(np), std::move(nwh), std::move(nwa), std::move(nl));
+  id_.assign(my_ids, my_ids + my_cnt);
+  local_ = std::move(now);
+  owned_.assign(my_cnt, 0);
+  for (auto& v : send_) v.clear();
+  for (auto& v : recv_) v.clear();
+  stats_.ghosts = 0;
+  for (std::size_t a = 0; a < my_cnt; ++a) {
+    const int o = owner[id_[a]];
+    if (o == me) {
+      owned_[a] = 1;
+    } else {
+      recv_[static_cast<std::size_t>(o)].push_back(static_cast<std::uint32_t>(a));
+      ++stats_.ghosts;
+    }
+  }
+  stats_.owned = my_cnt - stats_.ghosts;
+  for (std::size_t r = 0; r < ur; ++r) {
+    if (static_cast<int>(r) == me) continue;
+    const auto [ids, cnt] = holds[r];
+    for (std::size_t a = 0; a < cnt; ++a) {
+      const auto g = static_cast<std::size_t>(ids[a]);
+      if (owner[g] == me) send_[r].push_back(static_cast<std::uint32_t>(local_[g]));
+    }
+  }
+  stats_.ghost_doubles = stats_.ghosts * static_cast<std::size_t>(2 * D + rot_dofs<D>);
+  ++stats_.cuts;
+}
+
+template <int D>
+Particles<D> Domain<D>::gather() {
+  const auto& p = sim_->particles();
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size()));
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (owned_[i]) {
+      out[0].push_back(static_cast<double>(id_[i]));
+      put_particle(out[0], p, i);
+    }
+  const auto in = t_.alltoallv(std::move(out));
+  Particles<D> all;
+  if (t_.rank() != 0) return all;
+  std::vector<const double*> at(n_, nullptr);
+  for (const auto& m : in)
+    for (const double* a = m.data(); a < m.data() + m.size();) {
+      at[static_cast<std::size_t>(a[0])] = a + 1;
+      a += 1 + particle_doubles<D>;
+    }
+  for (std::size_t g = 0; g < n_; ++g) {
+    if (!at[g]) throw std::logic_error("decomposed run: grain " + std::to_string(g) + " has no owner");
+    const double* b = at[g];
+    get_particle(b, all);
+  }
+  return all;
+}
+
+template <int D>
+std::uint64_t Domain<D>::state_hash() {
+  const Particles<D> all = gather();
+  return t_.rank() == 0 ? particle_state_hash(all) : 0;
+}
+
+// --- R domains as threads ---
+
+template <int D>
+class DomainRun<D>::Memory {
+ public:
+  explicit Memory(int ranks)
+      : bar(ranks),
+        box(static_cast<std::size_t>(ranks)),
+        mail(static_cast<std::size_t>(ranks), std::vector<std::vector<double>>(static_cast<std::size_t>(ranks))) {}
+  void sync() {
+    bar.arrive_and_wait();
+    if (failed.load()) throw Aborted{};
+  }
+  struct Aborted {};
+  std::barrier<> bar;
+  std::atomic<bool> failed{false};
+  std::vector<std::vector<double>> box;                // per rank: its values to reduce
+  std::vector<std::vector<std::vector<double>>> mail;  // mail[to][from]
+};
+
+namespace {
+
+template <class Mem>
+class MemoryTransport final : public Transport {
+ public:
+  MemoryTransport(Mem& m, int rank, int size) : m_(m), rank_(rank), size_(size) {}
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  std::vector<std::vector<double>> alltoallv(std::vector<std::vector<double>> send) override {
+    for (std::size_t q = 0; q < send.size(); ++q) m_.mail[q][static_cast<std::size_t>(rank_)] = std::move(send[q]);
+    m_.sync();
+    std::vector<std::vector<double>> in = std::move(m_.mail[static_cast<std::size_t>(rank_)]);
+    m_.mail[static_cast<std::size_t>(rank_)].assign(static_cast<std::size_t>(size_), {});
+    m_.sync();
+    return in;
+  }
+  void allreduce_max(double* v, int n) override {
+    m_.box[static_cast<std::size_t>(rank_)].assign(v, v + n);
+    m_.sync();
+    for (int r = 0; r < size_; ++r)
+      for (int c = 0; c < n; ++c)
+        v[c] = std::max(v[c], m_.box[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)]);
+    m_.sync();
+  }
+
+ private:
+  Mem& m_;
+  int rank_, size_;
+};
+
+}  // namespace
+
+template <int D>
+DomainRun<D>::DomainRun(const Config& cfg, const Particles<D>& all, int ranks) {
+  if (ranks < 1)
+    throw InputError(cfg.source + ": a decomposed run needs at least 1 domain, got " + std::to_string(ranks));
+  mem_ = std::make_shared<Memory>(ranks);
+  for (int r = 0; r < ranks; ++r) ends_.push_back(std::make_unique<MemoryTransport<Memory>>(*mem_, r, ranks));
+  for (int r = 0; r < ranks; ++r)
+    dom_.push_back(std::make_unique<Domain<D>>(cfg, all, *ends_[static_cast<std::size_t>(r)]));
+  on_all([](Domain<D>& d) { d.start(); });
 }
 
 template <int D>
 DomainRun<D>::~DomainRun() = default;
-
-template <int D>
-void DomainRun<D>::sync() {
-  bar_.arrive_and_wait();
-  if (failed_.load()) throw Aborted{};
-}
 
 template <int D>
 template <class F>
@@ -269,15 +495,15 @@ void DomainRun<D>::on_all(F f) {
     threads.emplace_back([&, dp = d.get()] {
       try {
         f(*dp);
-      } catch (const Aborted&) {
-        bar_.arrive_and_drop();
+      } catch (const typename Memory::Aborted&) {
+        mem_->bar.arrive_and_drop();
       } catch (...) {
         {
           std::lock_guard<std::mutex> lock(m);
           if (!first) first = std::current_exception();
         }
-        failed_ = true;
-        bar_.arrive_and_drop();
+        mem_->failed = true;
+        mem_->bar.arrive_and_drop();
       }
     });
   for (auto& t : threads) t.join();
@@ -286,68 +512,20 @@ void DomainRun<D>::on_all(F f) {
 
 template <int D>
 void DomainRun<D>::run(long steps) {
-  on_all([steps](Domain& d) {
-    for (long s = 0; s < steps; ++s) d.sim->step(s + 1 < steps);
+  on_all([steps](Domain<D>& d) { d.run(steps); });
+}
+
+template <int D>
+std::uint64_t DomainRun<D>::state_hash() {
+  on_all([this](Domain<D>& d) {
+    const std::uint64_t h = d.state_hash();
+    if (&d == dom_.front().get()) hash_ = h;
   });
+  return hash_;
 }
 
-// Rank 0, between barriers: every domain's owned grains at their predicted positions, cut
-// again; each domain's new grains are its owned ones and every grain within r_i + halo_ of its
-// region (so every candidate pair of an owned grain is held: |x_i - x_j| < r_i + r_j + skin).
-template <int D>
-void DomainRun<D>::cut() {
-  std::vector<Vec<D>> x(n_);
-  std::vector<double> radius(n_);
-  for (std::size_t g = 0; g < n_; ++g) {
-    const Domain& o = *dom_[static_cast<std::size_t>(owner_[g] < 0 ? 0 : owner_[g])];
-    const auto i = static_cast<std::size_t>(o.local[g]);
-    x[g] = o.sim->particles().x[i];
-    radius[g] = o.sim->particles().radius[i];
-  }
-  const int ranks = static_cast<int>(dom_.size());
-  std::vector<std::pair<std::array<double, D>, std::array<double, D>>> region(static_cast<std::size_t>(ranks));
-  std::array<double, D> lo, hi;
-  lo.fill(-std::numeric_limits<double>::infinity());
-  hi.fill(std::numeric_limits<double>::infinity());
-  std::vector<std::uint32_t> ids(n_);
-  std::iota(ids.begin(), ids.end(), 0u);
-  bisect<D>(x, std::move(ids), lo, hi, 0, ranks, new_owner_, region);
-  for (int r = 0; r < ranks; ++r) {
-    const auto& [rl, rh] = region[static_cast<std::size_t>(r)];
-    auto& mine = new_ids_[static_cast<std::size_t>(r)];
-    mine.clear();
-    for (std::size_t g = 0; g < n_; ++g) {
-      if (new_owner_[g] == r) {
-        mine.push_back(static_cast<std::uint32_t>(g));
-        continue;
-      }
-      double d2 = 0.0;
-      for (int c = 0; c < D; ++c) {
-        const double below = rl[static_cast<std::size_t>(c)] - x[g][c], above = x[g][c] - rh[static_cast<std::size_t>(c)];
-        const double out = std::max({below, above, 0.0});
-        d2 += out * out;
-      }
-      const double reach = radius[g] + halo_;
-      if (d2 < reach * reach) mine.push_back(static_cast<std::uint32_t>(g));
-    }
-  }
-}
-
-template <int D>
-Particles<D> DomainRun<D>::gather() const {
-  Particles<D> p;
-  for (std::size_t g = 0; g < n_; ++g) {
-    const Domain& o = *dom_[static_cast<std::size_t>(owner_[g])];
-    append_particle(p, o.sim->particles(), static_cast<std::size_t>(o.local[g]));
-  }
-  return p;
-}
-
-template <int D>
-const SimulationT<D>& DomainRun<D>::domain(int r) const {
-  return *dom_[static_cast<std::size_t>(r)]->sim;
-}
-
+template class Domain<2>;
+template class Domain<3>;
 template class DomainRun<2>;
 template class DomainRun<3>;
 

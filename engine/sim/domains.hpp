@@ -3,22 +3,24 @@
 // rebuilds. The result is bit for bit the serial run's (docs/scale-out.md):
 //
 // - every pair that touches an owned grain is in the domain's list and is evaluated from the
-//   same operands as in the serial run (a ghost's predicted x, v, w are its owner's, copied
-//   after predict), so a pair across a boundary is evaluated on both sides with the same bits,
-//   its tangential history included;
+//   same operands as in the serial run (a ghost's predicted x, v, w are its owner's, sent after
+//   predict), so a pair across a boundary is evaluated on both sides with the same bits, its
+//   tangential history included;
 // - each domain's grains are kept in ascending id, so every per-grain sum runs over the same
 //   partners in the same order as the serial run's;
 // - the rebuild check is a max over the owned grains of every domain, so all domains rebuild at
 //   the same steps; at a rebuild the grains are cut again by recursive coordinate bisection
-//   balanced by count, and each domain takes every grain it now holds, with its whole state,
+//   balanced by count, and each domain receives every grain it now holds, with its whole state,
 //   its wall history and its pairs' histories, from the grain's previous owner (which had all
 //   of its pairs: the halo is every grain within r + r_max + skin of the domain);
 // - ghosts are corrected with an incomplete force each step and overwritten after the next
 //   predict: nothing reads them.
 //
-// This file runs the domains as threads of one process, meeting at a barrier (the transport the
-// MPI backend will replace with messages of the same contents). Not yet supported in a
-// decomposed run: the energy budget, the convection and strobe observers, all-pairs detection.
+// A domain talks to the others only through a Transport (all-to-all messages of doubles and a
+// max-reduction): DomainRun runs R domains as threads of one process over an in-memory
+// transport; the MPI backend (engine/app) runs one domain per rank over MPI. Not yet supported
+// in a decomposed run: the energy budget, the convection and strobe observers, all-pairs
+// detection.
 #pragma once
 
 #include <atomic>
@@ -31,47 +33,79 @@
 
 namespace grainflow {
 
+// One domain's end of the messages between domains. Every domain calls each operation in the
+// same order (they are collective).
+class Transport {
+ public:
+  virtual ~Transport() = default;
+  virtual int rank() const = 0;
+  virtual int size() const = 0;
+  // send[q]: the doubles for domain q; returns what every domain sent to this one (by source).
+  virtual std::vector<std::vector<double>> alltoallv(std::vector<std::vector<double>> send) = 0;
+  virtual void allreduce_max(double* values, int n) = 0;
+};
+
+struct DomainStats {
+  long cuts = 0;                      // rebuilds that cut the domains again (the first one included)
+  long migrated = 0;                  // grains that changed owner at them (the first cut not counted)
+  std::size_t owned = 0, ghosts = 0;  // this domain's, after the last cut
+  std::size_t ghost_doubles = 0;      // doubles received per step for the ghosts
+};
+
+// One domain: a simulation built with every grain (so that dt, t_c and the walls are the serial
+// run's), which start() cuts down to its own grains and ghosts.
+template <int D>
+class Domain final : DomainHooks<D> {
+ public:
+  Domain(const Config& cfg, const Particles<D>& all, Transport& t);
+  ~Domain() override;
+  void start();                // the first cut (collective)
+  void run(long steps);        // `steps` steps, fused but for the last (collective)
+  Particles<D> gather();       // collective: every domain's owned grains in id order on rank 0
+  std::uint64_t state_hash();  // collective: the serial run's hash, on rank 0 (0 elsewhere)
+  const DomainStats& stats() const { return stats_; }
+  SimulationT<D>& sim() { return *sim_; }
+
+ private:
+  void exchange(SimulationT<D>& s, double* box, bool& bad) override;
+  void redistribute(SimulationT<D>& s) override;
+
+  Transport& t_;
+  std::unique_ptr<SimulationT<D>> sim_;
+  std::size_t n_ = 0;
+  double halo_ = 0.0;  // r_max + skin
+  bool started_ = false;
+  std::vector<std::uint32_t> id_;    // local index -> grain id (ascending)
+  std::vector<std::int32_t> local_;  // grain id -> local index (-1: not here)
+  std::vector<std::uint8_t> owned_;  // per local index
+  // Ghost exchange: per domain q, my owned grains that q holds as ghosts, and my ghosts that q
+  // owns (local indices, ascending id on both sides).
+  std::vector<std::vector<std::uint32_t>> send_, recv_;
+  DomainStats stats_;
+};
+
+// R domains as threads of one process over an in-memory transport (tests, and a model of the
+// MPI run that needs no mpirun).
 template <int D>
 class DomainRun {
  public:
-  struct Stats {
-    long redistributions = 0;  // rebuilds that cut the domains again (the first one included)
-    long migrated = 0;         // grains that changed owner at them (not counting the first)
-    std::vector<std::size_t> owned, ghosts;  // per domain, after the last cut
-  };
-
-  // R domains of cfg's run over `all` (the serial run's grains in id order).
   DomainRun(const Config& cfg, const Particles<D>& all, int ranks);
   ~DomainRun();
   DomainRun(const DomainRun&) = delete;
   DomainRun& operator=(const DomainRun&) = delete;
-
-  void run(long steps);  // every domain `steps` steps, fused but for the last
-  // The owned grains of every domain in id order, and their state hash (the serial run's).
-  Particles<D> gather() const;
-  std::uint64_t state_hash() const { return particle_state_hash(gather()); }
-  const Stats& stats() const { return stats_; }
+  void run(long steps);
+  std::uint64_t state_hash();
   int ranks() const { return static_cast<int>(dom_.size()); }
-  const SimulationT<D>& domain(int r) const;
+  const DomainStats& stats(int r) const { return dom_[static_cast<std::size_t>(r)]->stats(); }
 
  private:
-  struct Domain;
-  void sync();  // the barrier; throws when another domain failed
-  void cut();   // rank 0: the new owners and each domain's new grains
+  class Memory;  // the in-memory transport
   template <class F>
-  void on_all(F f);  // f(domain) on one thread per domain, rethrowing the first failure
-
-  std::vector<std::unique_ptr<Domain>> dom_;
-  std::barrier<> bar_;
-  std::atomic<bool> failed_{false};
-  std::size_t n_ = 0;
-  double halo_ = 0.0;               // r_max + skin: a ghost is within r_i + halo_ of the domain
-  std::vector<int> owner_;          // per grain id: its domain (-1 before the first cut)
-  std::vector<int> new_owner_;      // the cut being made
-  std::vector<std::vector<std::uint32_t>> new_ids_;  // per domain: its grains after the cut
-  std::vector<double> boxes_;       // per domain: its owned grains' displacement box
-  std::vector<std::uint8_t> bad_;   // per domain: a non-finite displacement
-  Stats stats_;
+  void on_all(F f);
+  std::shared_ptr<Memory> mem_;
+  std::vector<std::unique_ptr<Transport>> ends_;
+  std::vector<std::unique_ptr<Domain<D>>> dom_;
+  std::uint64_t hash_ = 0;
 };
 
 }  // namespace grainflow

@@ -13,12 +13,16 @@ namespace {
 
 // The shaken sample cut down (tests/reliability/gftest.py small_bnut): 300 grains and the
 // intruder in a box 30 wide, shaken from step 300, every output observer off.
-const std::vector<std::string> small_shaken = {
-    "particles.count=300",          "box.width=30",
-    "particles.velocity_spread=1.0", "shaking.start_steps=300",
-    "shaking.period=0",             "shaking.period_steps=1000",
-    "simulation.energy_budget=false", "observe.convection_nx=0",
-    "observe.convection_ny=0",      "output.vtk=false"};
+const std::vector<std::string> small_shaken = {"particles.count=300",
+                                               "box.width=30",
+                                               "particles.velocity_spread=1.0",
+                                               "shaking.start_steps=300",
+                                               "shaking.period=0",
+                                               "shaking.period_steps=1000",
+                                               "simulation.energy_budget=false",
+                                               "observe.convection_nx=0",
+                                               "observe.convection_ny=0",
+                                               "output.vtk=false"};
 
 template <int D>
 Config sample_config(const char* file, std::vector<std::string> extra) {
@@ -41,20 +45,21 @@ void check_domains(const Config& c, long steps, std::initializer_list<int> ranks
   for (int r : ranks) {
     DomainRun<D> run(c, p, r);
     run.run(steps);
-    const auto& st = run.stats();
     std::size_t owned = 0, ghosts = 0;
+    long migrated = 0, cuts = run.stats(0).cuts;
     for (int k = 0; k < r; ++k) {
-      owned += st.owned[static_cast<std::size_t>(k)];
-      ghosts += st.ghosts[static_cast<std::size_t>(k)];
+      owned += run.stats(k).owned;
+      ghosts += run.stats(k).ghosts;
+      migrated += run.stats(k).migrated;
+      CHECK(run.stats(k).cuts == cuts);
     }
-    INFO(r << " domains: " << st.redistributions << " cuts, " << st.migrated << " migrations, " << ghosts
-           << " ghosts");
+    INFO(r << " domains: " << cuts << " cuts, " << migrated << " migrations, " << ghosts << " ghosts");
     CHECK(run.state_hash() == want);
     CHECK(owned == p.size());
     if (r > 1) CHECK(ghosts > 0);
     if (r > 1 && migrates) {
-      CHECK(st.migrated > 20);  // grains did move between domains, with their state and histories
-      CHECK(st.redistributions > 20);
+      CHECK(migrated > 20);  // grains did move between domains, with their state and histories
+      CHECK(cuts > 20);
     }
   }
 }
@@ -69,9 +74,9 @@ TEST_CASE("a run cut into 1 to 4 domains ends in the serial run's state, 2D", "[
 }
 
 TEST_CASE("a run cut into domains ends in the serial run's state, 3D", "[domains]") {
-  const Config c = sample_config<3>(
-      "brazil_nut_3d.toml", {"particles.count=600", "box.width=16", "box.depth=12", "particles.intruder_factor=2.5",
-                             "particles.velocity_spread=0.5"});
+  const Config c =
+      sample_config<3>("brazil_nut_3d.toml", {"particles.count=600", "box.width=16", "box.depth=12",
+                                              "particles.intruder_factor=2.5", "particles.velocity_spread=0.5"});
   check_domains<3>(c, 1200, {2, 3});
 }
 
@@ -105,8 +110,7 @@ vtk = false
 }
 
 TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
-  check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000,
-                   {2});
+  check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000, {2});
 }
 
 TEST_CASE("a decomposed run refuses what it does not support yet, naming the key", "[domains]") {
