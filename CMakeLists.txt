@@ -134,6 +134,25 @@ target_link_libraries(grainflow_all INTERFACE grainflow_app)
 add_executable(grainflow tools/grainflow_main.cpp)
 target_link_libraries(grainflow PRIVATE grainflow::app grainflow_flags)
 
+# The MPI backend (issue 19): `mpirun -np R grainflow run CONFIG`, one domain per rank. AUTO
+# builds it when Open MPI is found (Debian libopenmpi-dev); without it everything else is as
+# before. Only the grainflow binary links MPI (not the installed libraries).
+set(GRAINFLOW_WITH_MPI AUTO CACHE STRING "the MPI backend: AUTO (when MPI is found), ON or OFF")
+set(GRAINFLOW_HAVE_MPI OFF)
+if(NOT GRAINFLOW_WITH_MPI STREQUAL "OFF")
+  find_package(MPI COMPONENTS CXX QUIET)
+  if(MPI_CXX_FOUND)
+    set(GRAINFLOW_HAVE_MPI ON)
+    grainflow_layer(grainflow_mpi mpi engine/app/mpi_run.cpp)
+    target_link_libraries(grainflow_mpi PUBLIC grainflow_app MPI::MPI_CXX PRIVATE nlohmann_json::nlohmann_json)
+    target_link_libraries(grainflow PRIVATE grainflow_mpi)
+    target_compile_definitions(grainflow PRIVATE GRAINFLOW_HAVE_MPI)
+  elseif(GRAINFLOW_WITH_MPI STREQUAL "ON")
+    message(FATAL_ERROR "GRAINFLOW_WITH_MPI=ON but no MPI was found (apt-get install libopenmpi-dev openmpi-bin)")
+  endif()
+endif()
+message(STATUS "grainflow: MPI backend ${GRAINFLOW_HAVE_MPI}")
+
 install(TARGETS grainflow_core grainflow_physics grainflow_engine grainflow_vtk grainflow_io grainflow_app grainflow_all
         EXPORT grainflowTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

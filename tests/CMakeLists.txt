@@ -1,5 +1,6 @@
 # Catch2 v2 tests. Labels: `unit` (default suite), `long` (long physics runs; CI runs them in a
-# short form with GRAINFLOW_SHORT=1), `tsan` (the subset run under ThreadSanitizer).
+# short form with GRAINFLOW_SHORT=1), `tsan` (the subset run under ThreadSanitizer), `mpi`
+# (mpirun runs of the MPI backend; not under the sanitizers, whose runs take `unit` and `tsan`).
 add_library(grainflow_catch_main STATIC catch_main.cpp)
 target_compile_features(grainflow_catch_main PUBLIC cxx_std_20)
 target_link_libraries(grainflow_catch_main PRIVATE grainflow_flags)
@@ -23,3 +24,4 @@ add_subdirectory(bne)
 add_subdirectory(bench)
 add_subdirectory(layers)
 add_subdirectory(python)
+add_subdirectory(mpi)

@@ -12,6 +12,9 @@
 #include "engine/app/run.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/io/config.hpp"
+#ifdef GRAINFLOW_HAVE_MPI
+#include "engine/app/mpi_run.hpp"
+#endif
 
 namespace {
 
@@ -38,6 +41,14 @@ int main(int argc, char** argv) {
   // last line: during a run SIGPIPE stops the run with a checkpoint (engine/app/run.cpp);
   // outside it, writes to a closed pipe just fail.
   std::signal(SIGPIPE, SIG_IGN);
+#ifdef GRAINFLOW_HAVE_MPI
+  // Started by mpirun: a decomposed run, one domain per rank; every error is printed by rank 0
+  // only (the others fail the same way, or follow rank 0's verdict).
+  const grainflow::MpiSession mpi;
+  const bool speaks = !mpi.active() || mpi.rank() == 0;
+#else
+  const bool speaks = true;
+#endif
   try {
     const grainflow::Command a = grainflow::parse_command_line(std::vector<std::string>(argv + 1, argv + argc));
     if (a.command == "version") {
@@ -78,15 +89,18 @@ int main(int argc, char** argv) {
       req.origins = a.origins;
       req.extra_steps = a.steps;
     }
+#ifdef GRAINFLOW_HAVE_MPI
+    if (mpi.active()) return grainflow::run_decomposed(req, mpi);
+#endif
     return grainflow::run(req);
   } catch (const grainflow::Error& e) {
-    std::cerr << "grainflow: " << one_line(e.what()) << "\n";
+    if (speaks) std::cerr << "grainflow: " << one_line(e.what()) << "\n";
     return e.code;
   } catch (const std::bad_alloc&) {
-    std::cerr << "grainflow: out of memory (see --max-memory and the memory estimate of the start line)\n";
+    if (speaks) std::cerr << "grainflow: out of memory (see --max-memory and the memory estimate of the start line)\n";
     return grainflow::exit_io;
   } catch (const std::exception& e) {
-    std::cerr << "grainflow: internal error: " << one_line(e.what()) << "\n";
+    if (speaks) std::cerr << "grainflow: internal error: " << one_line(e.what()) << "\n";
     return 1;
   }
 }

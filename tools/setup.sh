@@ -5,7 +5,7 @@
 # ParaView for the rendering test and the viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
 # unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
 set -eu
-pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev pybind11-dev python3-dev python3-numpy python3-pytest"
+pkgs="cmake ninja-build g++ libtbb-dev libeigen3-dev catch2 libvtk9-dev libtomlplusplus-dev python3-matplotlib clang-format libcli11-dev nlohmann-json3-dev pybind11-dev python3-dev python3-numpy python3-pytest libopenmpi-dev openmpi-bin"
 with_pv=0
 for arg in "$@"; do
   case "$arg" in

@@ -34,7 +34,14 @@ struct CellGrid<D>::RowBuffers {
 
 template <int D>
 CellGrid<D>::CellGrid(const Particles<D>& p) {
+  classify(p);
+}
+
+template <int D>
+void CellGrid<D>::classify(const Particles<D>& p) {
   const std::size_t n = p.size();
+  large_.clear();
+  r_small_max_ = 0.0;
   std::vector<double> r(p.radius.begin(), p.radius.end());
   double median = 0.0;
   if (n) {

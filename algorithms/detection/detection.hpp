@@ -61,6 +61,8 @@ template <int D>
 class CellGrid {
  public:
   explicit CellGrid(const Particles<D>& p);
+  // The large grains of a new particle set (a domain's grains after a rebuild); the buffers stay.
+  void classify(const Particles<D>& p);
   void build_pairs(const Particles<D>& p, double skin, CellInsertion insertion, Executor& exec, std::size_t grain,
                    PairListT<D>& out);
   std::size_t cell_count() const {

@@ -179,7 +179,7 @@ bool resume_may_change(const std::string& key) {
       "output.interval",      "output.strobe_phase",    "output.checkpoint_every", "output.checkpoint_interval",
       "parallel.backend",     "parallel.threads",       "parallel.schedule",       "parallel.chunk",
       "parallel.partitioner", "parallel.grain",         "parallel.simd",           "parallel.force_mode",
-      "parallel.fuse"};
+      "parallel.fuse",        "parallel.rebalance"};
   for (const char* k : keys)
     if (key == k) return true;
   return false;

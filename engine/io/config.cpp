@@ -692,6 +692,8 @@ Config parse_config(const std::string& text, const std::string& source, const st
   par.force_mode = r.choice("parallel", "force_mode", par.force_mode, force_mode_names);
   par.simd = r.choice("parallel", "simd", par.simd, string_choices(simd_names));
   par.fuse = r.boolean("parallel", "fuse", par.fuse);
+  par.rebalance = r.number("parallel", "rebalance", par.rebalance);
+  ck.positive("parallel.rebalance", par.rebalance);
 
   auto& o = c.output;
   o.vtk = r.boolean("output", "vtk", o.vtk);
@@ -936,6 +938,7 @@ std::string config_to_toml(const Config& c) {
   t.str("force_mode", to_string(par.force_mode));
   t.str("simd", par.simd);
   t.boolean("fuse", par.fuse);
+  t.num("rebalance", par.rebalance);
 
   const auto& o = c.output;
   t.section("output");

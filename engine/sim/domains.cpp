@@ -40,6 +40,45 @@ void put_particle(std::vector<double>& b, const Particles<D>& p, std::size_t i) 
   b.push_back(static_cast<double>(p.material[i]));
 }
 
+template <int D>
+void append_particle(Particles<D>& to, const Particles<D>& from, std::size_t i) {
+  for (auto [t, f] : {std::pair{&to.x, &from.x},
+                      {&to.v, &from.v},
+                      {&to.d2, &from.d2},
+                      {&to.d3, &from.d3},
+                      {&to.d4, &from.d4},
+                      {&to.d5, &from.d5},
+                      {&to.f, &from.f}})
+    t->push_back((*f)[i]);
+  for (auto [t, f] : {std::pair{&to.q, &from.q},
+                      {&to.w, &from.w},
+                      {&to.q2, &from.q2},
+                      {&to.q3, &from.q3},
+                      {&to.q4, &from.q4},
+                      {&to.q5, &from.q5},
+                      {&to.tau, &from.tau}})
+    t->push_back((*f)[i]);
+  if constexpr (D == 3) to.orientation.push_back(from.orientation[i]);
+  for (auto [t, f] : {std::pair{&to.radius, &from.radius},
+                      {&to.mass, &from.mass},
+                      {&to.inv_mass, &from.inv_mass},
+                      {&to.inertia, &from.inertia},
+                      {&to.inv_inertia, &from.inv_inertia}})
+    t->push_back((*f)[i]);
+  to.type.push_back(from.type[i]);
+  to.material.push_back(from.material[i]);
+}
+
+template <int D>
+void clear_particles(Particles<D>& p) {
+  for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) a->clear();
+  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) a->clear();
+  p.orientation.clear();
+  for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) a->clear();
+  p.type.clear();
+  p.material.clear();
+}
+
 // The doubles put_particle writes per grain.
 template <int D>
 constexpr std::size_t particle_doubles = 7 * D + 7 * rot_dofs<D> + (D == 3 ? 4 : 0) + 7;
@@ -106,10 +145,34 @@ void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::a
   bisect<D>(x, std::move(right), lo_right, hi, first + left, count - left, owner, region);
 }
 
-// The cut (on rank 0): owners, and per domain its grains (owned and within r_i + halo of its
-// region), ascending. Packed for the broadcast as [owner of every id] + per domain [count, ids].
+// Whether a grain at x with radius r is within r + halo of a region: its holders are its owner
+// and every domain it is near (the same test at the cut, at each migration and for the ghost
+// lists, so sender and receiver agree).
 template <int D>
-std::vector<double> cut(const std::vector<Vec<D>>& x, const std::vector<double>& radius, int ranks, double halo) {
+bool near(const Vec<D>& x, double r, const std::array<double, 2 * D>& region, double halo) {
+  double d2 = 0.0;
+  for (int c = 0; c < D; ++c) {
+    const auto uc = static_cast<std::size_t>(c);
+    const double o = std::max({region[2 * uc] - x[c], x[c] - region[2 * uc + 1], 0.0});
+    d2 += o * o;
+  }
+  const double reach = r + halo;
+  return d2 < reach * reach;
+}
+
+template <int D>
+bool inside(const Vec<D>& x, const std::array<double, 2 * D>& region) {
+  for (int c = 0; c < D; ++c) {
+    const auto uc = static_cast<std::size_t>(c);
+    if (!(x[c] >= region[2 * uc] && x[c] < region[2 * uc + 1])) return false;
+  }
+  return true;
+}
+
+// The cut (on rank 0), packed for the broadcast as [owner of every id] + [each domain's region
+// as lo_0, hi_0, lo_1, hi_1, ...].
+template <int D>
+std::vector<double> cut(const std::vector<Vec<D>>& x, int ranks) {
   const std::size_t n = x.size();
   std::vector<int> owner(n, 0);
   std::vector<std::pair<std::array<double, D>, std::array<double, D>>> region(static_cast<std::size_t>(ranks));
@@ -120,26 +183,11 @@ std::vector<double> cut(const std::vector<Vec<D>>& x, const std::vector<double>&
   std::iota(ids.begin(), ids.end(), 0u);
   bisect<D>(x, std::move(ids), lo, hi, 0, ranks, owner, region);
   std::vector<double> out(owner.begin(), owner.end());
-  for (int r = 0; r < ranks; ++r) {
-    const auto& [rl, rh] = region[static_cast<std::size_t>(r)];
-    const std::size_t at = out.size();
-    out.push_back(0.0);
-    for (std::size_t g = 0; g < n; ++g) {
-      bool take = owner[g] == r;
-      if (!take) {
-        double d2 = 0.0;
-        for (int c = 0; c < D; ++c) {
-          const auto uc = static_cast<std::size_t>(c);
-          const double o = std::max({rl[uc] - x[g][c], x[g][c] - rh[uc], 0.0});
-          d2 += o * o;
-        }
-        const double reach = radius[g] + halo;
-        take = d2 < reach * reach;
-      }
-      if (take) out.push_back(static_cast<double>(g));
+  for (const auto& [rl, rh] : region)
+    for (int c = 0; c < D; ++c) {
+      out.push_back(rl[static_cast<std::size_t>(c)]);
+      out.push_back(rh[static_cast<std::size_t>(c)]);
     }
-    out[at] = static_cast<double>(out.size() - at - 1);
-  }
   return out;
 }
 
@@ -167,6 +215,7 @@ Domain<D>::Domain(const Config& cfg, const Particles<D>& all, Transport& t)
   double r_max = 0.0;
   for (double r : all.radius) r_max = std::max(r_max, r);
   halo_ = r_max + sim_->derived().skin;
+  rebalance_ = cfg.parallel.rebalance;
   id_.resize(n_);
   std::iota(id_.begin(), id_.end(), 0u);
   local_.resize(n_);
@@ -219,17 +268,22 @@ void Domain<D>::exchange(SimulationT<D>& s, double* box, bool& bad) {
   bad = red[nb] > 0.0;
   // The ghosts' predicted x, v, w from their owners.
   const std::size_t ranks = send_.size();
-  std::vector<std::vector<double>> out(ranks);
-  for (std::size_t q = 0; q < ranks; ++q)
+  out_.resize(ranks);
+  for (std::size_t q = 0; q < ranks; ++q) {
+    out_[q].clear();
     for (std::uint32_t i : send_[q]) {
-      put(out[q], p.x[i]);
-      put(out[q], p.v[i]);
-      put(out[q], p.w[i]);
+      put(out_[q], p.x[i]);
+      put(out_[q], p.v[i]);
+      put(out_[q], p.w[i]);
     }
-  const auto in = t_.alltoallv(std::move(out));
+  }
+  in_.resize(ranks);
+  for (std::size_t q = 0; q < ranks; ++q)
+    in_[q].resize(recv_[q].size() * static_cast<std::size_t>(2 * D + rot_dofs<D>));
+  t_.exchange_sized(out_, in_);
   auto& pm = s.particles_mut();
   for (std::size_t q = 0; q < ranks; ++q) {
-    const double* at = in[q].data();
+    const double* at = in_[q].data();
     for (std::uint32_t i : recv_[q]) {
       get(at, pm.x[i]);
       get(at, pm.v[i]);
@@ -238,60 +292,68 @@ void Domain<D>::exchange(SimulationT<D>& s, double* box, bool& bad) {
   }
 }
 
+// At a rebuild. Between cuts the regions stay: each owned grain goes to the region it is in now
+// (migration), with a copy to every region it is near (ghosts). The first time, and when the
+// owned counts have drifted apart by more than parallel.rebalance, rank 0 cuts again from every
+// owned grain's position. Either way every grain's record comes from its previous owner.
 template <int D>
 void Domain<D>::redistribute(SimulationT<D>& s) {
   const int ranks = t_.size(), me = t_.rank();
   const auto ur = static_cast<std::size_t>(ranks);
-  // 1. Rank 0 gets every owned grain's position and radius, cuts, and sends the cut to all.
-  std::vector<double> cut_msg;
-  {
+  const bool full = !started_ || recut_;
+  const auto& p = s.particles();
+  std::vector<int> owner_of;  // per local index: the grain's owner from now on (own grains only)
+  owner_of.assign(p.size(), -1);
+  if (full) {
     std::vector<std::vector<double>> out(ur);
-    const auto& p = s.particles();
     if (started_ || me == 0)
       for (std::size_t i = 0; i < p.size(); ++i)
         if (owned_[i]) {
           out[0].push_back(static_cast<double>(id_[i]));
           put(out[0], p.x[i]);
-          out[0].push_back(p.radius[i]);
         }
-    const auto in = t_.alltoallv(std::move(out));
+    std::vector<std::vector<double>> in, msg_in;
+    t_.alltoallv(out, in);
     std::vector<std::vector<double>> cast(ur);
     if (me == 0) {
       std::vector<Vec<D>> x(n_);
-      std::vector<double> radius(n_);
       for (const auto& m : in)
         for (const double* a = m.data(); a < m.data() + m.size();) {
           const auto g = static_cast<std::size_t>(*a++);
           get(a, x[g]);
-          radius[g] = *a++;
         }
-      const std::vector<double> c = cut<D>(x, radius, ranks, halo_);
+      const std::vector<double> c = cut<D>(x, ranks);
       for (auto& m : cast) m = c;
     }
-    cut_msg = std::move(t_.alltoallv(std::move(cast))[0]);
-  }
-  std::vector<int> owner(n_);
-  for (std::size_t g = 0; g < n_; ++g) owner[g] = static_cast<int>(cut_msg[g]);
-  // holds[r]: domain r's new grains (ascending), as a view into cut_msg.
-  std::vector<std::pair<const double*, std::size_t>> holds(ur);
-  {
-    const double* a = cut_msg.data() + n_;
-    for (std::size_t r = 0; r < ur; ++r) {
-      const auto cnt = static_cast<std::size_t>(*a++);
-      holds[r] = {a, cnt};
-      a += cnt;
+    t_.alltoallv(cast, msg_in);
+    const std::vector<double>& msg = msg_in[0];
+    regions_.assign(ur, {});
+    for (std::size_t r = 0; r < ur; ++r)
+      for (std::size_t c = 0; c < 2 * D; ++c) regions_[r][c] = msg[n_ + 2 * D * r + c];
+    for (std::size_t i = 0; i < p.size(); ++i) owner_of[i] = static_cast<int>(msg[id_[i]]);
+    recut_ = false;
+    ++stats_.cuts;
+  } else {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      if (!owned_[i]) continue;
+      owner_of[i] = me;  // (a grain outside every region, impossible as they tile space, stays)
+      for (std::size_t r = 0; r < ur; ++r)
+        if (inside<D>(p.x[i], regions_[r])) {
+          owner_of[i] = static_cast<int>(r);
+          break;
+        }
     }
   }
-  // 2. Each grain's previous owner sends it, whole, to every domain that now holds it (before
-  // the first cut every domain holds every grain and serves itself).
+  // Each grain's record from its previous owner to its new owner and every domain it is near
+  // (before the first cut every domain holds every grain and serves itself).
   const std::size_t hs = s.pairs().history_stride;
   const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
-  const auto& p = s.particles();
   const auto& wh = s.wall_history();
   const auto& wa = s.wall_contacts();
   const PairListT<D>& ol = s.pairs();
-  auto pack = [&](std::vector<double>& b, std::size_t i) {
+  auto pack = [&](std::vector<double>& b, std::size_t i, int owner) {
     b.push_back(static_cast<double>(id_[i]));
+    b.push_back(static_cast<double>(owner));
     put_particle(b, p, i);
     b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
     b.push_back(static_cast<double>(wa[i]));
@@ -303,45 +365,67 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
                ol.history_old.begin() + static_cast<long>(hs * (k + 1)));
     }
   };
-  std::vector<std::vector<double>> out(ur);
-  if (!started_) {
-    const auto [ids, cnt] = holds[static_cast<std::size_t>(me)];
-    for (std::size_t a = 0; a < cnt; ++a) pack(out[static_cast<std::size_t>(me)], static_cast<std::size_t>(ids[a]));
-  } else {
-    for (std::size_t r = 0; r < ur; ++r) {
-      const auto [ids, cnt] = holds[r];
-      for (std::size_t a = 0; a < cnt; ++a) {
-        const auto g = static_cast<std::size_t>(ids[a]);
-        const std::int32_t i = local_[g];
-        if (i >= 0 && owned_[static_cast<std::size_t>(i)]) pack(out[r], static_cast<std::size_t>(i));
-      }
+  // A grain that stays here (owned or as a ghost) is copied over directly, without a record.
+  std::vector<Source>& rec = rec_;
+  rec.clear();
+  out_.resize(ur);
+  for (auto& o : out_) o.clear();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!owned_[i]) continue;
+    const int o = owner_of[i];
+    for (std::size_t q = 0; q < ur; ++q) {
+      if (static_cast<int>(q) != o && !near<D>(p.x[i], p.radius[i], regions_[q], halo_)) continue;
+      if (static_cast<int>(q) == me)
+        rec.push_back({id_[i], o, nullptr, static_cast<std::uint32_t>(i)});
+      else if (started_)  // (the first cut: every domain holds every grain and serves itself)
+        pack(out_[q], i, o);
     }
+    if (started_ && o != me) ++stats_.migrated;
   }
-  const auto in = t_.alltoallv(std::move(out));
-  // 3. The new grains in ascending id, their pairs' rows in the new indices.
-  const auto [my_ids, my_cnt] = holds[static_cast<std::size_t>(me)];
-  std::vector<std::int32_t> now(n_, -1);
-  for (std::size_t a = 0; a < my_cnt; ++a) now[static_cast<std::size_t>(my_ids[a])] = static_cast<std::int32_t>(a);
-  std::vector<const double*> rec(my_cnt, nullptr);
-  for (const auto& m : in) {
+  t_.alltoallv(out_, in_);
+  // The new grains in ascending id, their pairs' rows in the new indices.
+  for (const auto& m : in_)
     for (const double* a = m.data(); a < m.data() + m.size();) {
-      const auto g = static_cast<std::size_t>(a[0]);
-      rec[static_cast<std::size_t>(now[g])] = a;
-      // Skip the record: id, the fields, wall history, contact bits, the row.
-      const double* b = a + 1 + particle_doubles<D> + whs + 1;
+      rec.push_back({static_cast<std::uint32_t>(a[0]), static_cast<int>(a[1]), a, 0});
+      const double* b = a + 2 + particle_doubles<D> + whs + 1;
       const auto m_pairs = static_cast<std::size_t>(*b++);
       a = b + m_pairs * (1 + hs);
     }
-  }
-  Particles<D> np;
-  std::vector<double> nwh;
-  std::vector<std::uint8_t> nwa;
-  PairListT<D> nl;
+  std::sort(rec.begin(), rec.end(), [](const Source& x, const Source& y) { return x.id < y.id; });
+  const std::size_t cnt = rec.size();
+  std::vector<std::int32_t>& now = now_;
+  now.assign(n_, -1);
+  for (std::size_t a = 0; a < cnt; ++a) now[rec[a].id] = static_cast<std::int32_t>(a);
+  Particles<D>& np = np_;
+  clear_particles(np);
+  std::vector<double>& nwh = nwh_;
+  std::vector<std::uint8_t>& nwa = nwa_;
+  nwh.clear();
+  nwa.clear();
+  std::vector<int> owner(cnt);
+  PairListT<D>& nl = nl_;
   nl.history_stride = hs;
-  nl.row.assign(my_cnt + 1, 0);
-  for (std::size_t a = 0; a < my_cnt; ++a) {
-    if (!rec[a]) throw std::logic_error("decomposed run: no record of grain " + std::to_string(my_ids[a]));
-    const double* b = rec[a] + 1;
+  nl.row.assign(cnt + 1, 0);
+  nl.partner.clear();
+  nl.history_old.clear();
+  for (std::size_t a = 0; a < cnt; ++a) {
+    owner[a] = rec[a].owner;
+    if (!rec[a].record) {
+      const std::size_t i = rec[a].here;
+      append_particle(np, p, i);
+      nwh.insert(nwh.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+      nwa.push_back(wa[i]);
+      for (std::uint32_t k = ol.row[i]; k < ol.row[i + 1]; ++k) {
+        const std::int32_t j = now[id_[ol.partner[k]]];
+        if (j < 0) continue;
+        nl.partner.push_back(static_cast<std::uint32_t>(j));
+        nl.history_old.insert(nl.history_old.end(), ol.history_old.begin() + static_cast<long>(hs * k),
+                              ol.history_old.begin() + static_cast<long>(hs * (k + 1)));
+      }
+      nl.row[a + 1] = static_cast<std::uint32_t>(nl.partner.size());
+      continue;
+    }
+    const double* b = rec[a].record + 2;
     get_particle(b, np);
     nwh.insert(nwh.end(), b, b + whs);
     b += whs;
@@ -355,48 +439,52 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
     }
     nl.row[a + 1] = static_cast<std::uint32_t>(nl.partner.size());
   }
-  if (started_)
-    for (std::size_t g = 0; g < n_; ++g)
-      if (local_[g] >= 0 && owned_[static_cast<std::size_t>(local_[g])] && owner[g] != me) ++stats_.migrated;
-  s.replace_particles(std::move(np), std::move(nwh), std::move(nwa), std::move(nl));
-  id_.assign(my_ids, my_ids + my_cnt);
-  local_ = std::move(now);
-  owned_.assign(my_cnt, 0);
+  s.replace_particles(np, nwh, nwa, nl);  // swaps: the old buffers come back for the next time
+  id_.resize(cnt);
+  for (std::size_t a = 0; a < cnt; ++a) id_[a] = rec[a].id;
+  local_.swap(now);
+  owned_.assign(cnt, 0);
   for (auto& v : send_) v.clear();
   for (auto& v : recv_) v.clear();
   stats_.ghosts = 0;
-  for (std::size_t a = 0; a < my_cnt; ++a) {
-    const int o = owner[id_[a]];
-    if (o == me) {
-      owned_[a] = 1;
-    } else {
-      recv_[static_cast<std::size_t>(o)].push_back(static_cast<std::uint32_t>(a));
+  const auto& q = s.particles();
+  for (std::size_t a = 0; a < cnt; ++a) {
+    if (owner[a] != me) {
+      recv_[static_cast<std::size_t>(owner[a])].push_back(static_cast<std::uint32_t>(a));
       ++stats_.ghosts;
+      continue;
     }
+    owned_[a] = 1;
+    for (std::size_t r = 0; r < ur; ++r)
+      if (static_cast<int>(r) != me && near<D>(q.x[a], q.radius[a], regions_[r], halo_))
+        send_[r].push_back(static_cast<std::uint32_t>(a));
   }
-  stats_.owned = my_cnt - stats_.ghosts;
-  for (std::size_t r = 0; r < ur; ++r) {
-    if (static_cast<int>(r) == me) continue;
-    const auto [ids, cnt] = holds[r];
-    for (std::size_t a = 0; a < cnt; ++a) {
-      const auto g = static_cast<std::size_t>(ids[a]);
-      if (owner[g] == me) send_[r].push_back(static_cast<std::uint32_t>(local_[g]));
-    }
-  }
+  stats_.owned = cnt - stats_.ghosts;
   stats_.ghost_doubles = stats_.ghosts * static_cast<std::size_t>(2 * D + rot_dofs<D>);
-  ++stats_.cuts;
+  ++stats_.rebuilds;
+  // Rebalance: the largest owned count against the mean.
+  double counts[2] = {static_cast<double>(stats_.owned), -static_cast<double>(stats_.owned)};
+  t_.allreduce_max(counts, 2);
+  const double mean = static_cast<double>(n_) / static_cast<double>(ranks);
+  stats_.imbalance = counts[0] / mean;
+  if (!full && stats_.imbalance > 1.0 + rebalance_) {
+    ++stats_.rebalances;
+    recut_ = true;
+    started_ = true;
+    redistribute(s);
+  }
 }
 
 template <int D>
 Particles<D> Domain<D>::gather() {
   const auto& p = sim_->particles();
-  std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size()));
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size())), in;
   for (std::size_t i = 0; i < p.size(); ++i)
     if (owned_[i]) {
       out[0].push_back(static_cast<double>(id_[i]));
       put_particle(out[0], p, i);
     }
-  const auto in = t_.alltoallv(std::move(out));
+  t_.alltoallv(out, in);
   Particles<D> all;
   if (t_.rank() != 0) return all;
   std::vector<const double*> at(n_, nullptr);
@@ -447,13 +535,16 @@ class MemoryTransport final : public Transport {
   MemoryTransport(Mem& m, int rank, int size) : m_(m), rank_(rank), size_(size) {}
   int rank() const override { return rank_; }
   int size() const override { return size_; }
-  std::vector<std::vector<double>> alltoallv(std::vector<std::vector<double>> send) override {
-    for (std::size_t q = 0; q < send.size(); ++q) m_.mail[q][static_cast<std::size_t>(rank_)] = std::move(send[q]);
+  void alltoallv(const std::vector<std::vector<double>>& send, std::vector<std::vector<double>>& recv) override {
+    const auto me = static_cast<std::size_t>(rank_);
+    for (std::size_t q = 0; q < send.size(); ++q) m_.mail[q][me] = send[q];
     m_.sync();
-    std::vector<std::vector<double>> in = std::move(m_.mail[static_cast<std::size_t>(rank_)]);
-    m_.mail[static_cast<std::size_t>(rank_)].assign(static_cast<std::size_t>(size_), {});
+    recv.resize(static_cast<std::size_t>(size_));
+    for (std::size_t r = 0; r < recv.size(); ++r) {
+      recv[r].swap(m_.mail[me][r]);
+      m_.mail[me][r].clear();
+    }
     m_.sync();
-    return in;
   }
   void allreduce_max(double* v, int n) override {
     m_.box[static_cast<std::size_t>(rank_)].assign(v, v + n);

@@ -40,15 +40,24 @@ class Transport {
   virtual ~Transport() = default;
   virtual int rank() const = 0;
   virtual int size() const = 0;
-  // send[q]: the doubles for domain q; returns what every domain sent to this one (by source).
-  virtual std::vector<std::vector<double>> alltoallv(std::vector<std::vector<double>> send) = 0;
+  // send[q]: the doubles for domain q; recv[q] gets what domain q sent to this one (the vectors
+  // are reused: a run's messages cost no allocation once they reached their size).
+  virtual void alltoallv(const std::vector<std::vector<double>>& send, std::vector<std::vector<double>>& recv) = 0;
+  // The same when every recv[q] already has the size of what q sends (the ghost exchange, whose
+  // sizes are fixed between rebuilds): messages only between the domains that exchange ghosts.
+  virtual void exchange_sized(const std::vector<std::vector<double>>& send, std::vector<std::vector<double>>& recv) {
+    alltoallv(send, recv);
+  }
   virtual void allreduce_max(double* values, int n) = 0;
 };
 
 struct DomainStats {
-  long cuts = 0;                      // rebuilds that cut the domains again (the first one included)
-  long migrated = 0;                  // grains that changed owner at them (the first cut not counted)
-  std::size_t owned = 0, ghosts = 0;  // this domain's, after the last cut
+  long rebuilds = 0;                  // neighbour rebuilds (grains migrate and ghosts are renewed at each)
+  long cuts = 0;                      // of them, the ones that cut the domains again (the first included)
+  long rebalances = 0;                // cuts made because the owned counts drifted apart
+  double imbalance = 1.0;             // largest owned count over the mean, after the last rebuild
+  long migrated = 0;                  // grains that changed owner (the first cut not counted)
+  std::size_t owned = 0, ghosts = 0;  // this domain's, after the last rebuild
   std::size_t ghost_doubles = 0;      // doubles received per step for the ghosts
 };
 
@@ -73,14 +82,31 @@ class Domain final : DomainHooks<D> {
   Transport& t_;
   std::unique_ptr<SimulationT<D>> sim_;
   std::size_t n_ = 0;
-  double halo_ = 0.0;  // r_max + skin
-  bool started_ = false;
-  std::vector<std::uint32_t> id_;    // local index -> grain id (ascending)
-  std::vector<std::int32_t> local_;  // grain id -> local index (-1: not here)
-  std::vector<std::uint8_t> owned_;  // per local index
+  double halo_ = 0.0;       // r_max + skin
+  double rebalance_ = 0.1;  // parallel.rebalance
+  bool started_ = false, recut_ = false;
+  std::vector<std::array<double, 2 * D>> regions_;  // per domain: lo_0, hi_0, lo_1, hi_1, ...
+  std::vector<std::uint32_t> id_;                   // local index -> grain id (ascending)
+  std::vector<std::int32_t> local_;                 // grain id -> local index (-1: not here)
+  std::vector<std::uint8_t> owned_;                 // per local index
   // Ghost exchange: per domain q, my owned grains that q holds as ghosts, and my ghosts that q
   // owns (local indices, ascending id on both sides).
   std::vector<std::vector<std::uint32_t>> send_, recv_;
+  // Reused across steps and rebuilds (fresh vectors at every rebuild were a fifth of the time,
+  // in page faults).
+  std::vector<std::vector<double>> out_, in_;
+  Particles<D> np_;
+  std::vector<double> nwh_;
+  std::vector<std::uint8_t> nwa_;
+  PairListT<D> nl_;
+  std::vector<std::int32_t> now_;
+  struct Source {  // where a grain of the next set comes from
+    std::uint32_t id;
+    int owner;
+    const double* record;  // a record from another domain, or
+    std::uint32_t here;    // the local index of a grain that stays (record == nullptr)
+  };
+  std::vector<Source> rec_;
   DomainStats stats_;
 };
 

@@ -44,12 +44,12 @@ void SimulationT<D>::domain_start() {
 }
 
 template <int D>
-void SimulationT<D>::replace_particles(Particles<D> p, std::vector<double> wall_history,
-                                       std::vector<std::uint8_t> wall_active, PairListT<D> old_list) {
+void SimulationT<D>::replace_particles(Particles<D>& p, std::vector<double>& wall_history,
+                                       std::vector<std::uint8_t>& wall_active, PairListT<D>& old_list) {
   const std::size_t n = p.size();
-  p_ = std::move(p);
-  wall_history_ = std::move(wall_history);
-  wall_active_ = std::move(wall_active);
+  std::swap(p_, p);
+  wall_history_.swap(wall_history);
+  wall_active_.swap(wall_active);
   const std::size_t wall_cs = law_->wall_constant_stride();
   wall_constants_.assign(wall_cs * walls * n, 0.0);
   for (std::size_t i = 0; i < n; ++i)
@@ -68,9 +68,9 @@ void SimulationT<D>::replace_particles(Particles<D> p, std::vector<double> wall_
   old_list.history_stride = list_->history_stride;
   old_list.constant_stride = list_->constant_stride;
   old_list.rolling_budget = list_->rolling_budget;
-  *list_ = std::move(old_list);
+  std::swap(*list_, old_list);
   list_->history_new.resize(list_->history_old.size());
-  if (grid_) grid_ = std::make_unique<CellGrid<D>>(p_);
+  if (grid_) grid_->classify(p_);
   wall_list_.clear();
   wall_list_stale_ = true;
 }
@@ -226,15 +226,15 @@ void SimulationT<D>::stage_detect() {
 }
 
 // Member instantiations (the class itself is instantiated in simulation.cpp).
-#define GRAINFLOW_INSTANTIATE(D)                                                                                \
-  template void SimulationT<D>::rebuild(double);                                                                \
-  template void SimulationT<D>::set_pair_constants(PairListT<D>&);                                              \
-  template void SimulationT<D>::stage_neighbours();                                                             \
-  template void SimulationT<D>::domain_start();                                                                 \
-  template void SimulationT<D>::replace_particles(Particles<D>, std::vector<double>, std::vector<std::uint8_t>, \
-                                                  PairListT<D>);                                                \
-  template void SimulationT<D>::update_wall_list();                                                             \
-  template void SimulationT<D>::stage_detect();                                                                 \
+#define GRAINFLOW_INSTANTIATE(D)                                                                                   \
+  template void SimulationT<D>::rebuild(double);                                                                   \
+  template void SimulationT<D>::set_pair_constants(PairListT<D>&);                                                 \
+  template void SimulationT<D>::stage_neighbours();                                                                \
+  template void SimulationT<D>::domain_start();                                                                    \
+  template void SimulationT<D>::replace_particles(Particles<D>&, std::vector<double>&, std::vector<std::uint8_t>&, \
+                                                  PairListT<D>&);                                                  \
+  template void SimulationT<D>::update_wall_list();                                                                \
+  template void SimulationT<D>::stage_detect();                                                                    \
   template void SimulationT<D>::initial_contacts();
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)

@@ -182,6 +182,9 @@ struct ParallelConfig {
   // Run correct(n) and predict(n + 1) as one pass over the grains when no output reads the
   // state between them (Simulation::step; bit-identical either way).
   bool fuse = true;
+  // A decomposed run (mpirun) cuts its domains again when the largest owned count exceeds the
+  // mean by this fraction.
+  double rebalance = 0.1;
 
   ExecutorOptions executor() const { return {backend, threads, schedule, chunk, partitioner}; }
 };

@@ -232,9 +232,10 @@ class SimulationT {
   // The grains of the domain from now on, in ascending id, with each grain's wall history (the
   // law's history_stride doubles per wall) and wall contact bits, and a pair list over them
   // whose history_old holds every pair's history (rows and partners in the new indices). The
-  // next rebuild merges from it. Everything else per grain is rebuilt or per step.
-  void replace_particles(Particles<D> p, std::vector<double> wall_history, std::vector<std::uint8_t> wall_active,
-                         PairListT<D> old_list);
+  // next rebuild merges from it. Everything else per grain is rebuilt or per step. Swapped in:
+  // the arguments come back holding the previous grains' buffers (for reuse).
+  void replace_particles(Particles<D>& p, std::vector<double>& wall_history, std::vector<std::uint8_t>& wall_active,
+                         PairListT<D>& old_list);
 
  private:
   void stage_walls();

@@ -46,20 +46,23 @@ void check_domains(const Config& c, long steps, std::initializer_list<int> ranks
     DomainRun<D> run(c, p, r);
     run.run(steps);
     std::size_t owned = 0, ghosts = 0;
-    long migrated = 0, cuts = run.stats(0).cuts;
+    long migrated = 0, cuts = run.stats(0).cuts, rebuilds = run.stats(0).rebuilds;
     for (int k = 0; k < r; ++k) {
       owned += run.stats(k).owned;
       ghosts += run.stats(k).ghosts;
       migrated += run.stats(k).migrated;
-      CHECK(run.stats(k).cuts == cuts);
+      CHECK(run.stats(k).cuts == cuts);  // collective: every domain cut at the same rebuilds
+      CHECK(run.stats(k).imbalance <= 1.0 + c.parallel.rebalance + 1e-12);
     }
-    INFO(r << " domains: " << cuts << " cuts, " << migrated << " migrations, " << ghosts << " ghosts");
+    INFO(r << " domains: " << rebuilds << " rebuilds, " << cuts << " cuts, " << migrated << " migrations, " << ghosts
+           << " ghosts");
     CHECK(run.state_hash() == want);
     CHECK(owned == p.size());
     if (r > 1) CHECK(ghosts > 0);
     if (r > 1 && migrates) {
       CHECK(migrated > 20);  // grains did move between domains, with their state and histories
-      CHECK(cuts > 20);
+      CHECK(rebuilds > 20);
+      CHECK(cuts > 1);  // the gas drifts out of balance: the domains were cut again
     }
   }
 }
@@ -103,6 +106,8 @@ friction = 0.5
 damping = 0.3
 [gravity]
 vector = [0.0, 0.0]
+[parallel]
+rebalance = 0.02
 [output]
 vtk = false
 )");

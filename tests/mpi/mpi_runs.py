@@ -1,0 +1,88 @@
+"""`mpirun -np R grainflow run` (issue 19): one state_hash across rank counts and against the serial
+run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) and on the 3D one;
+grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
+once, by rank 0, with the serial run's exit code; the outputs a decomposed run does not write yet
+are named in its summary. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77
+(skipped) without mpirun."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reliability"))
+import gftest  # noqa: E402
+
+STEPS = "1500"
+
+
+def env():
+    e = dict(os.environ)
+    e.update({"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+              "OMPI_MCA_rmaps_base_oversubscribe": "1", "OMP_WAIT_POLICY": "passive"})
+    return e
+
+
+def mpirun(ranks, args, timeout=240):
+    cmd = ["mpirun", "--oversubscribe", "-np", str(ranks)] + args
+    p = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
+
+
+def main():
+    a = gftest.parse_args(__doc__)
+    c = gftest.Checker("mpi_runs")
+    if not shutil.which("mpirun"):
+        print("mpi_runs: no mpirun: skipped")
+        sys.exit(gftest.SKIP)
+    cases = [("2D verlet", gftest.small_bnut(a.source, "verlet", "serial")),
+             ("2D gear", gftest.small_bnut(a.source, "gear", "serial")),
+             ("3D verlet", gftest.small_bnut_3d(a.source, "verlet", "serial"))]
+    for tag, base in cases:
+        base = base + ["--steps", STEPS, "--quiet", "--set", "output.checkpoint_every=0"]
+        serial = os.path.join(a.work, tag.replace(" ", "-") + "-serial")
+        rc, _, err = gftest.run(a.grainflow, ["run"] + base + ["--out", serial])
+        if not c.equal(rc, 0, tag + " serial: exit code (" + err.strip() + ")"):
+            continue
+        want = gftest.summary(serial)["state_hash"]
+        ranks = (1, 2, 3) if tag.startswith("2D") else (2, 3)
+        for r in ranks:
+            out = os.path.join(a.work, "%s-np%d" % (tag.replace(" ", "-"), r))
+            rc, _, err = mpirun(r, [a.grainflow, "run"] + base + ["--out", out])
+            if not c.equal(rc, 0, "%s np %d: exit code (%s)" % (tag, r, err.strip()[-300:])):
+                continue
+            s = gftest.summary(out)
+            d = s["decomposition"]
+            print("%-10s np %d: %s (serial %s), halo %.3f, %d migrated, %d cuts" % (
+                tag, r, s["state_hash"], want, d["halo_fraction"], d["migrated"], d["cuts"]), flush=True)
+            c.equal(s["state_hash"], want, "%s np %d: state_hash" % (tag, r))
+            c.equal(s["ranks"], r, "%s np %d: summary ranks" % (tag, r))
+            c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
+            if r > 1:
+                c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
+            c.check("trace.csv" in s["not_written"], "%s np %d: the summary names what it did not write" % (tag, r))
+            c.check(os.path.exists(os.path.join(out, "final_state.csv")), "%s np %d: final_state.csv" % (tag, r))
+    # TBB threads inside the ranks.
+    base = gftest.small_bnut(a.source, "verlet", "tbb") + ["--steps", STEPS, "--quiet",
+                                                           "--set", "output.checkpoint_every=0"]
+    serial = os.path.join(a.work, "tbb-serial")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", serial])
+    out = os.path.join(a.work, "tbb-np2")
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", out])
+    if c.equal(rc, 0, "np 2 x TBB 2: exit code (%s)" % err.strip()[-300:]):
+        c.equal(gftest.summary(out)["state_hash"], gftest.summary(serial)["state_hash"], "np 2 x TBB 2: state_hash")
+        c.equal(gftest.summary(out)["threads_per_rank"], 2, "np 2 x TBB 2: threads per rank")
+    # A bad input: one line, from rank 0, exit 2, nothing written.
+    bad = os.path.join(a.work, "bad")
+    rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
+                            "particles.count=-5", "--out", bad])
+    lines = [l for l in err.splitlines() if l.startswith("grainflow:")]
+    c.equal(rc, 2, "bad input under mpirun: exit code")
+    c.equal(len(lines), 1, "bad input under mpirun: one message (got %r)" % lines)
+    c.check(lines and "particles.count" in lines[0] and "-5" in lines[0], "the message names the key and the value")
+    c.check(not os.path.exists(os.path.join(bad, "summary.json")), "bad input: nothing written")
+    c.finish()
+
+
+if __name__ == "__main__":
+    main()
