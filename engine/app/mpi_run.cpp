@@ -160,8 +160,19 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   dom.start();
   const long target = cfg.simulation.steps;
   const auto t0 = std::chrono::steady_clock::now();
+  auto t_progress = t0;
   for (long s = 0; s < target; ++s) {
     dom.sim().step(s + 1 < target);
+    if (mpi.rank() == 0 && !quiet && (s & 63) == 63) {  // progress, as the serial run's
+      const auto now = std::chrono::steady_clock::now();
+      if (now - t_progress > std::chrono::seconds(5)) {
+        t_progress = now;
+        const double rate = static_cast<double>(s + 1) / std::chrono::duration<double>(now - t0).count();
+        std::cout << "step " << s + 1 << "/" << target << " (" << 100 * (s + 1) / target << "%), "
+                  << static_cast<long>(rate * static_cast<double>(all.size())) << " particle-steps/s, "
+                  << static_cast<long>(static_cast<double>(target - s - 1) / rate) << " s left" << std::endl;
+      }
+    }
     // A guard on any rank stops them all; rank 0 reports the first failing rank's message.
     const std::string g = dom.sim().check_guards();
     double failing = g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank());
@@ -198,7 +209,8 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["dt"] = dom.sim().derived().dt;
   j["simulated_time"] = static_cast<double>(target) * dom.sim().derived().dt;
   j["wall_seconds"] = wall;
-  j["particle_steps_per_second"] = wall > 0 ? static_cast<double>(gathered.size()) * static_cast<double>(target) / wall : 0.0;
+  j["particle_steps_per_second"] =
+      wall > 0 ? static_cast<double>(gathered.size()) * static_cast<double>(target) / wall : 0.0;
   j["ranks"] = mpi.size();
   j["backend"] = to_string(cfg.parallel.backend);
   j["threads_per_rank"] = cfg.parallel.threads;
