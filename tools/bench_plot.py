@@ -10,7 +10,9 @@ marker and line style. Figure 3 (performance): wall time per step vs grains, one
 backend variant, colour per detector (the paper's black/red/green), line style per thread
 count. Figure 4: speedup and efficiency vs threads, one column per detector, one line per
 grain count. fig_variants: speedup at the most threads of every variant, per detector and
-grain count, as a table of coloured cells.
+grain count, as a table of coloured cells. The shaken Brazil-nut sample (the rows of workload
+"shaken", issue 12) is its own series in each: stars at its N in Figure 3, its own curve in the
+cells column of Figure 4, its own row in fig_variants.
 """
 import csv
 import math
@@ -40,6 +42,17 @@ THREAD_STYLES = ["-", "--", ":", "-.", (0, (5, 1)), (0, (3, 1, 1, 1, 1, 1))]
 # Grain counts in Figure 4: blue, orange, reddish purple, sky blue, yellow (then repeat).
 GRAIN_COLOURS = ["#0072B2", "#E69F00", "#CC79A7", "#56B4E9", "#F0E442"]
 GRAIN_MARKERS = ["o", "s", "^", "D", "v"]
+# The shaken sample: stars, blue in Figure 3 (not a detector's colour), vermillion dashed in
+# Figure 4 (not a grain count's colour).
+SHAKEN_MARKER = "*"
+SHAKEN_SIZE = 7
+SHAKEN_COLOUR3 = "#0072B2"
+SHAKEN_COLOUR4 = "#D55E00"
+
+
+def shaken_label(rows, sep=" "):
+    r = rows[0]
+    return "shaken sample%s(%d, %s)" % (sep, r["grains"], r["detector"])
 
 
 def read(path):
@@ -69,14 +82,14 @@ def seconds(t):
     return "%g s" % t
 
 
-def figure3(rows, variants, detectors, threads, grains, out):
-    """Wall time per step vs grains, one panel per variant."""
+def figure3(rows, variants, detectors, threads, grains, out, shaken=()):
+    """Wall time per step vs grains, one panel per variant; the shaken sample's stars at its N."""
     ncol = 2 if len(variants) > 1 else 1
     cells = len(variants) + 1  # one more for the legend
     nrow = (cells + ncol - 1) // ncol
     fig, axes = plt.subplots(nrow, ncol, figsize=(WIDTH, 0.5 + 1.45 * nrow), squeeze=False,
                              sharex=True, sharey=True, layout="constrained")
-    per_step = [r["wall_s"] / float(r["steps"]) for r in rows if r["wall_s"] > 0]
+    per_step = [r["wall_s"] / float(r["steps"]) for r in list(rows) + list(shaken) if r["wall_s"] > 0]
     ydecades = range(int(math.floor(math.log10(min(per_step)))),
                      int(math.ceil(math.log10(max(per_step)))) + 1)
     for k, v in enumerate(variants):
@@ -89,6 +102,13 @@ def figure3(rows, variants, detectors, threads, grains, out):
                     ax.plot([p[0] for p in pts], [p[1] for p in pts], color=COLOURS[d],
                             linestyle=THREAD_STYLES[ti % len(THREAD_STYLES)], marker=MARKERS[d],
                             markerfacecolor="white" if ti else COLOURS[d])
+        for ti, t in enumerate(threads):
+            pts = [(r["grains"], r["wall_s"] / float(r["steps"])) for r in shaken
+                   if r["variant"] == v and r["threads"] == t]
+            if pts:
+                ax.plot([p[0] for p in pts], [p[1] for p in pts], linestyle="none", marker=SHAKEN_MARKER,
+                        markersize=SHAKEN_SIZE, color=SHAKEN_COLOUR3,
+                        markerfacecolor="white" if ti else SHAKEN_COLOUR3, zorder=3)
         ax.set_xscale("log")
         ax.set_yscale("log")
         decades = range(int(math.floor(math.log10(min(grains)))),
@@ -111,6 +131,9 @@ def figure3(rows, variants, detectors, threads, grains, out):
                        marker="o", markerfacecolor="white" if ti else "0.3",
                        label="%d thread%s" % (t, "" if t == 1 else "s"))
                 for ti, t in enumerate(threads)]
+    if shaken:
+        handles.append(Line2D([], [], color=SHAKEN_COLOUR3, linestyle="none", marker=SHAKEN_MARKER,
+                              markersize=SHAKEN_SIZE, label=shaken_label(shaken, "\n")))
     free[0].legend(handles=handles, loc="center", handlelength=2.2, borderaxespad=0)
     fig.supxlabel("grains N", fontsize=FONT)
     fig.supylabel("wall time per step", fontsize=FONT)
@@ -118,10 +141,12 @@ def figure3(rows, variants, detectors, threads, grains, out):
     save(fig, os.path.join(out, "fig3_walltime.png"))
 
 
-def figure4(rows, v, detectors, threads, grains, out):
-    """Speedup and efficiency vs threads for variant v, one column per detector."""
-    fig = plt.figure(figsize=(WIDTH, 3.9), layout="constrained")
-    gs = fig.add_gridspec(3, len(detectors), height_ratios=[1, 1, 0.3])
+def figure4(rows, v, detectors, threads, grains, out, shaken=()):
+    """Speedup and efficiency vs threads for variant v, one column per detector; the shaken
+    sample's curve in its detector's column."""
+    with_shaken = any(r["variant"] == v and r["speedup"] for r in shaken)
+    fig = plt.figure(figsize=(WIDTH, 4.1 if with_shaken else 3.9), layout="constrained")
+    gs = fig.add_gridspec(3, len(detectors), height_ratios=[1, 1, 0.42 if with_shaken else 0.3])
     axes = [[], []]
     for c in range(len(detectors)):
         for row in (0, 1):
@@ -145,6 +170,12 @@ def figure4(rows, v, detectors, threads, grains, out):
                          marker=GRAIN_MARKERS[gi % len(GRAIN_MARKERS)])
             axes[0][c].plot([p[0] for p in pts], [p[1] for p in pts], **style)
             axes[1][c].plot([p[0] for p in pts], [p[2] for p in pts], **style)
+        pts = sorted((r["threads"], r["speedup"], r["efficiency"]) for r in shaken
+                     if r["variant"] == v and r["detector"] == d and r["speedup"])
+        if pts:
+            style = dict(color=SHAKEN_COLOUR4, marker=SHAKEN_MARKER, markersize=SHAKEN_SIZE, linestyle="--", zorder=3)
+            axes[0][c].plot([p[0] for p in pts], [p[1] for p in pts], **style)
+            axes[1][c].plot([p[0] for p in pts], [p[2] for p in pts], **style)
         axes[0][c].plot(threads, threads, color="0.45", linewidth=1.0, linestyle=":")
         axes[1][c].axhline(1.0, color="0.45", linewidth=1.0, linestyle=":")
         axes[0][c].set_title(d, pad=2)
@@ -163,24 +194,33 @@ def figure4(rows, v, detectors, threads, grains, out):
     for c in range(len(detectors)):
         axes[1][c].set_xlabel("threads p")
     fig.suptitle("Figure 4: speedup and efficiency\nof %s" % v)
-    legend_ax.legend(handles=handles, loc="center", ncol=3, handlelength=1.8, columnspacing=1.0,
-                     borderaxespad=0)
+    first = legend_ax.legend(handles=handles, loc="upper center" if with_shaken else "center", ncol=3,
+                             handlelength=1.8, columnspacing=1.0, borderaxespad=0)
+    if with_shaken:  # the shaken sample's entry on a line of its own, below the grain counts
+        legend_ax.add_artist(first)
+        legend_ax.legend(handles=[Line2D([], [], color=SHAKEN_COLOUR4, marker=SHAKEN_MARKER, markersize=SHAKEN_SIZE,
+                                         linestyle="--", label=shaken_label(shaken))],
+                         loc="lower center", handlelength=1.8, borderaxespad=0)
     save(fig, os.path.join(out, "fig4_speedup_efficiency_%s.png" % v.replace(":", "_")))
 
 
-def figure_variants(rows, variants, detectors, threads, grains, out):
-    """Speedup at the most threads, rows (detector, N) x columns variant, printed in the cells."""
+def figure_variants(rows, variants, detectors, threads, grains, out, shaken=()):
+    """Speedup at the most threads, rows (detector, N) x columns variant, printed in the cells;
+    the shaken sample's row last, in a group of its own."""
     tmax = max(threads)
     groups = [(d, n) for d in detectors for n in grains
               if any(r["detector"] == d and r["grains"] == n and r["threads"] == tmax
                      and r["speedup"] for r in rows)]
+    if any(r["threads"] == tmax and r["speedup"] for r in shaken):
+        groups.append(("shaken", shaken[0]["grains"]))
     if not groups or tmax <= 1:
         return
     table = []
     for d, n in groups:
         line = []
         for v in variants:
-            m = [r["speedup"] for r in rows if r["variant"] == v and r["detector"] == d
+            src = shaken if d == "shaken" else rows
+            m = [r["speedup"] for r in src if r["variant"] == v and (d == "shaken" or r["detector"] == d)
                  and r["grains"] == n and r["threads"] == tmax]
             line.append(m[0] if m and m[0] else float("nan"))
         table.append(line)
@@ -221,6 +261,7 @@ def main():
     out = sys.argv[1]
     rows = read(os.path.join(out, "scaling.csv"))
     for r in rows:
+        r["workload"] = r.get("workload") or "bed"  # (a scaling.csv from before issue 12 has no workload)
         r["grains"], r["threads"] = int(r["grains"]), int(r["threads"])
         r["wall_s"] = float(r["wall_s"])
         r["speedup"] = float(r["speedup"]) if r["speedup"] else None
@@ -231,12 +272,14 @@ def main():
         if r["variant"] != "serial" and r["variant"] not in variants:
             variants.append(r["variant"])
     threads = sorted({r["threads"] for r in rows})
+    shaken = [r for r in rows if r["workload"] == "shaken"]
+    rows = [r for r in rows if r["workload"] != "shaken"]
     grains = sorted({r["grains"] for r in rows})
 
-    figure3(rows, variants, detectors, threads, grains, out)
+    figure3(rows, variants, detectors, threads, grains, out, shaken)
     for v in variants:
-        figure4(rows, v, detectors, threads, grains, out)
-    figure_variants(rows, variants, detectors, threads, grains, out)
+        figure4(rows, v, detectors, threads, grains, out, shaken)
+    figure_variants(rows, variants, detectors, threads, grains, out, shaken)
 
 
 if __name__ == "__main__":

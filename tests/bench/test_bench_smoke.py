@@ -49,7 +49,7 @@ def main():
     cmd = [sys.executable, BENCH, "all", "--grainflow", grainflow, "--out", out, "--cache", os.path.join(work, "cache"),
            "--grains", "200", "--scaling-grains", "100,200", "--peer-grains", "200", "--memory-grains", "200",
            "--steps", "50", "--scaling-steps", "50", "--scaling-min-particle-steps", "0", "--memory-steps", "20",
-           "--brazil-steps", "50",
+           "--brazil-steps", "50", "--shaken-steps", "20",
            "--repeats", "1", "--warmup", "0", "--peer", "none", "--threads", "1,2", "--no-plots",
            "--scaling-all-pairs-max", "0", "--scaling-verlet-list-max", "0"]
     t0 = time.time()
@@ -74,8 +74,13 @@ def main():
                                                         "efficiency", "particle_steps_per_s"] + STAGES)
     check(sorted({s["variant"] for s in sc}) == sorted(VARIANTS + ["serial"]), "scaling covers every backend variant")
     check({s["threads"] for s in sc} == {"1", "2"}, "scaling covers threads 1 and 2")
+    shaken = [s for s in sc if s.get("workload") == "shaken"]
+    check(sorted({s["variant"] for s in shaken}) == sorted(VARIANTS + ["serial"]) and {s["grains"] for s in shaken} == {"2501"},
+          "scaling has the shaken sample (2501 grains) for every backend variant")
     with open(os.path.join(out, "scaling.md")) as f:
-        check("log-log slope" in f.read(), "scaling.md has the slopes")
+        text = f.read()
+        check("log-log slope" in text, "scaling.md has the slopes")
+        check("## shaken sample" in text and "one state_hash" in text, "scaling.md has the shaken sample's table")
     check("slope of log(wall time) vs log(N)" in r.stdout, "slopes printed")
 
     has_columns(os.path.join(out, "peer.csv"), ["grains", "threads", "grainflow_pps", "peer", "ratio"])

@@ -21,7 +21,7 @@ HELP = """grainflow benchmarks (issue 6): the paper's profile tables (Tables 1-3
 (Figures 3-4), a peer comparison with LAMMPS, memory and the Brazil-nut overhead.
 
   tools/bench.py profile --grains 1000,10000,100000 --steps 1000 --out DIR
-  tools/bench.py scaling --grains 100,1000,10000 --threads 1,2 --steps 200 --out DIR
+  tools/bench.py scaling --grains 100,1000,10000 --threads 1,2 --steps 200 --out DIR   # + the shaken sample
   tools/bench.py peer --grains 10000 --steps 1000 --threads 1 --peer lammps --out DIR
   tools/bench.py peer --law hertz --grains 10000,100000 --threads 1,2 --out DIR   # Hertz-Mindlin
   tools/bench.py memory --grains 1000000 --steps 100 --out DIR
@@ -81,6 +81,10 @@ def main(argv=None):
     p.add_argument("--scaling-steps", type=int, help="all: steps of the scaling runs (default 200)")
     p.add_argument("--scaling-min-particle-steps", type=float, default=2e7,
                    help="scaling: at least this many particle-steps per run (more steps for small N; not for all-pairs)")
+    p.add_argument("--no-shaken", action="store_true",
+                   help="scaling (and all): skip the shaken Brazil-nut sample's curve (samples/brazil_nut.toml)")
+    p.add_argument("--shaken-steps", type=int, default=2000,
+                   help="scaling: shaken steps per run of the shaken sample, from its settled bed")
     p.add_argument("--peer-grains", help="all: grain counts of the peer part (default 10000,100000)")
     p.add_argument("--memory-grains", help="all: grain counts of the memory part (default 1000000)")
     p.add_argument("--memory-steps", type=int, default=100)

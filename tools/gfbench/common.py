@@ -149,6 +149,14 @@ def machine_info(grainflow, peer=None):
             flags = m.group(1).strip()
     except OSError:
         pass
+    if not flags:  # the Makefile generator: the engine target's flags.make
+        try:
+            with open(os.path.join(build, "CMakeFiles", "grainflow_engine.dir", "flags.make")) as f:
+                m = re.search(r"^CXX_FLAGS = (.*)$", f.read(), re.M)
+            if m:
+                flags = m.group(1).strip()
+        except OSError:
+            pass
     if not flags:
         flags = (cache.get("CMAKE_CXX_FLAGS", "") + " " + cache.get("CMAKE_CXX_FLAGS_" + cache.get("CMAKE_BUILD_TYPE", "RELEASE").upper(), "")).strip()
     info["build_type"] = cache.get("CMAKE_BUILD_TYPE", "?")

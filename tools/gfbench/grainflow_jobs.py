@@ -54,7 +54,8 @@ class Job:
         r = {"wall": s["wall_seconds"], "process_wall": wall, "cpu": cpu, "maxrss_kib": rss,
              "pps": s["particle_steps_per_second"], "rebuilds": s["neighbour_rebuilds"], "contacts": s["contacts"],
              "dt": s["dt"], "collision_time": s["collision_time"], "kinetic": s["kinetic_energy"],
-             "particles": s["particles"], "integrator": s["integrator"], "load1": load1}
+             "particles": s["particles"], "integrator": s["integrator"], "load1": load1,
+             "state_hash": s.get("state_hash")}
         for k in STAGES:
             r[k] = s["stages"][k]
         try:
