@@ -15,6 +15,7 @@
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/version.hpp"
+#include "engine/io/checkpoint.hpp"
 #include "engine/io/setup.hpp"
 #include "engine/io/text_output.hpp"
 #include "engine/sim/domains.hpp"
@@ -100,48 +101,84 @@ std::string to_rank0(Transport& t, const std::string& mine, int& from) {
   throw Error(code, "");
 }
 
+// The newest valid checkpoint of a run directory, read on every rank.
+template <int D>
+std::unique_ptr<SimulationT<D>> read_newest(const RunRequest& req, std::string& run_id) {
+  const auto all = io::list_checkpoints(req.out_dir);
+  if (all.empty()) throw CheckpointError(req.out_dir + ": no checkpoint to resume from (set output.checkpoint_every)");
+  std::string errors;
+  for (const auto& path : all) {
+    try {
+      return io::read_checkpoint_d<D>(path, req.overrides, &run_id, req.origins);
+    } catch (const CheckpointError& e) {
+      errors += std::string(errors.empty() ? "" : "; ") + e.what();
+    }
+  }
+  throw CheckpointError("no valid checkpoint in " + req.out_dir + ": " + errors);
+}
+
 template <int D>
 int run_d(const RunRequest& req, const MpiSession& mpi) {
-  if (req.resume) throw InputError(req.out_dir + ": resume is not yet supported by a decomposed run (mpirun)");
+  MpiTransport t(MPI_COMM_WORLD);
+  std::unique_ptr<SimulationT<D>> restored;
+  std::string run_id;
+  if (req.resume) {
+    if (!std::filesystem::is_directory(req.out_dir))
+      throw CheckpointError(req.out_dir + ": no such run directory (nothing to resume)");
+    restored = read_newest<D>(req, run_id);  // the same file on every rank
+    if (run_id.empty() || run_id.find('-') != std::string::npos) run_id = new_run_id();
+  } else {
+    run_id = new_run_id();
+  }
   // The outputs a decomposed run does not write yet are switched off, and said so: none of them
-  // changes the state (the energy budget and the observers only read it).
-  Config cfg = req.config;
+  // changes the state (the energy budget and the observers only read it). Its checkpoints record
+  // the configuration as run (those outputs off), so that a serial run resumes them as well.
+  Config cfg = restored ? restored->config() : req.config;
   std::vector<std::string> off;
   if (cfg.output.vtk) off.push_back("VTK frames (output.vtk)");
-  if (cfg.output.checkpoint_every > 0 || cfg.output.checkpoint_interval > 0) off.push_back("checkpoints");
+  if (cfg.output.checkpoint_interval > 0) off.push_back("time-based checkpoints (output.checkpoint_interval)");
   if (cfg.simulation.energy_budget) off.push_back("the energy budget");
   if (cfg.observe.convection_nx > 0) off.push_back("convection.csv");
   if (cfg.observe.strobe_phase >= 0 || cfg.output.strobe_phase >= 0) off.push_back("strobe.csv");
   off.push_back("trace.csv");
   cfg.output.vtk = false;
-  cfg.output.checkpoint_every = 0;
   cfg.output.checkpoint_interval = 0;
   cfg.simulation.energy_budget = false;
   cfg.observe.convection_nx = cfg.observe.convection_ny = 0;
   cfg.observe.strobe_phase = cfg.output.strobe_phase = -1;
-  MpiTransport t(MPI_COMM_WORLD);
-  Particles<D> all = make_particles_d<D>(cfg);
-  validate_particles(all, cfg);
-  Domain<D> dom(cfg, all, t);  // the decomposition's own input checks: the same on every rank
+  cfg.toml_text = config_to_toml(cfg);
+  std::unique_ptr<Domain<D>> domp;
+  if (restored) {
+    // (A checkpoint of a serial run with those outputs on is refused here by the domain's checks.)
+    domp = std::make_unique<Domain<D>>(std::move(restored), t);
+  } else {
+    Particles<D> all = make_particles_d<D>(cfg);
+    validate_particles(all, cfg);
+    domp = std::make_unique<Domain<D>>(cfg, all, t);  // the decomposition's input checks: the same on every rank
+  }
+  Domain<D>& dom = *domp;
+  const std::size_t n_grains = dom.sim().particles().size();
   // The run directory is rank 0's; the others wait for its verdict.
   int status = 0;
   std::string why;
   std::unique_ptr<RunDirectory> rd;
-  const std::string run_id = new_run_id();
   if (mpi.rank() == 0) {
     try {
       rd = std::make_unique<RunDirectory>(req.out_dir);
-      const auto others = rd->run_files();
-      if (!others.empty()) {
-        if (!req.overwrite)
-          throw InputError("--out " + req.out_dir + " holds the files of another run (" + others.front() +
-                           "): use --overwrite to replace them, or another --out");
-        rd->remove_run_files();
+      if (!req.resume) {
+        const auto others = rd->run_files();
+        if (!others.empty()) {
+          if (!req.overwrite)
+            throw InputError("--out " + req.out_dir + " holds the files of another run (" + others.front() +
+                             "): use --overwrite to replace them, or another --out");
+          rd->remove_run_files();
+        }
+        write_file_atomically(req.out_dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " +
+                                                                run_id + " (" + std::to_string(mpi.size()) +
+                                                                " ranks): the effective configuration\n" +
+                                                                config_to_toml(cfg));
       }
-      write_file_atomically(req.out_dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " + run_id +
-                                                              " (" + std::to_string(mpi.size()) +
-                                                              " ranks): the effective configuration\n" +
-                                                              config_to_toml(cfg));
+      rd->clean_stray();
     } catch (const Error& e) {
       status = e.code;
       why = e.what();
@@ -153,24 +190,47 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   const bool quiet = req.quiet || cfg.simulation.quiet;
   std::string not_written;
   for (const auto& o : off) not_written += (not_written.empty() ? "" : ", ") + o;
-  if (mpi.rank() == 0 && !quiet)  // (before the first cut, while every rank holds every grain)
-    std::cout << dom.sim().describe() << ", ranks=" << mpi.size() << " (one domain each), run " << run_id << "\n"
-              << "grainflow: a decomposed run writes summary.json and final_state.csv only; not written: "
+  if (mpi.rank() == 0 && !quiet) {  // (before the first cut, while every rank holds every grain)
+    std::cout << dom.sim().describe() << ", ranks=" << mpi.size() << " (one domain each), run " << run_id << "\n";
+    if (req.resume) std::cout << "grainflow: resuming " << req.out_dir << " at step " << dom.sim().step_count() << "\n";
+    std::cout << "grainflow: a decomposed run writes summary.json, final_state.csv and checkpoints; not written: "
               << not_written << std::endl;
+  }
+  const long first = dom.sim().step_count();
+  long target = cfg.simulation.steps;
+  if (req.resume && req.extra_steps >= 0) target = first + req.extra_steps;
+  const long every = cfg.output.checkpoint_every;
+  // A checkpoint: gathered on rank 0, written there, its outcome shared (an I/O error stops all).
+  long checkpointed = -1;
+  auto checkpoint = [&] {
+    const auto view = dom.gather_view();
+    double bad = 0.0;
+    std::string err;
+    if (view) try {
+        io::write_checkpoint(req.out_dir, *view, run_id);
+      } catch (const Error& e) {
+        bad = static_cast<double>(e.code);
+        err = e.what();
+      }
+    t.allreduce_max(&bad, 1);
+    if (bad > 0) fail_all(mpi, static_cast<int>(bad), err);
+    checkpointed = dom.sim().step_count();
+  };
   dom.start();
-  const long target = cfg.simulation.steps;
   const auto t0 = std::chrono::steady_clock::now();
   auto t_progress = t0;
-  for (long s = 0; s < target; ++s) {
-    dom.sim().step(s + 1 < target);
-    if (mpi.rank() == 0 && !quiet && (s & 63) == 63) {  // progress, as the serial run's
+  for (long s = first; s < target; ++s) {
+    const long next = s + 1;
+    const bool due = every > 0 && next % every == 0;
+    dom.sim().step(next < target && !due);
+    if (mpi.rank() == 0 && !quiet && (next & 63) == 0) {  // progress, as the serial run's
       const auto now = std::chrono::steady_clock::now();
       if (now - t_progress > std::chrono::seconds(5)) {
         t_progress = now;
-        const double rate = static_cast<double>(s + 1) / std::chrono::duration<double>(now - t0).count();
-        std::cout << "step " << s + 1 << "/" << target << " (" << 100 * (s + 1) / target << "%), "
-                  << static_cast<long>(rate * static_cast<double>(all.size())) << " particle-steps/s, "
-                  << static_cast<long>(static_cast<double>(target - s - 1) / rate) << " s left" << std::endl;
+        const double rate = static_cast<double>(next - first) / std::chrono::duration<double>(now - t0).count();
+        std::cout << "step " << next << "/" << target << " (" << 100 * next / target << "%), "
+                  << static_cast<long>(rate * static_cast<double>(n_grains)) << " particle-steps/s, "
+                  << static_cast<long>(static_cast<double>(target - next) / rate) << " s left" << std::endl;
       }
     }
     // A guard on any rank stops them all; rank 0 reports the first failing rank's message.
@@ -178,12 +238,15 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     double failing = g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank());
     t.allreduce_max(&failing, 1);
     if (failing > 0) {
-      const int first = mpi.size() - static_cast<int>(failing);
+      const int first_bad = mpi.size() - static_cast<int>(failing);
       int from = -1;
-      const std::string msg = to_rank0(t, mpi.rank() == first ? g : std::string(), from);
+      const std::string msg = to_rank0(t, mpi.rank() == first_bad ? g : std::string(), from);
       fail_all(mpi, exit_runtime, "rank " + std::to_string(from) + ": " + msg);
     }
+    if (due) checkpoint();
   }
+  // The end state too (as the serial run), so that resume --steps N goes on from here.
+  if (every > 0 && checkpointed != dom.sim().step_count()) checkpoint();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const Particles<D> gathered = dom.gather();
   // Per-rank statistics to rank 0.
@@ -197,6 +260,7 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
 
   const std::uint64_t hash = particle_state_hash(gathered);
   SimulationT<D> view(cfg, gathered);  // the end state, for final_state.csv and its observables
+  view.dynamic_state() = dom.sim().dynamic_state();
   if (cfg.output.final_state) io::write_final_state(req.out_dir + "/final_state.csv", view);
   nlohmann::json j;
   j["grainflow_version"] = version();
@@ -206,8 +270,9 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["dimension"] = D;
   j["particles"] = gathered.size();
   j["steps"] = target;
+  j["steps_this_run"] = target - first;
   j["dt"] = dom.sim().derived().dt;
-  j["simulated_time"] = static_cast<double>(target) * dom.sim().derived().dt;
+  j["simulated_time"] = dom.sim().time();
   j["wall_seconds"] = wall;
   j["particle_steps_per_second"] =
       wall > 0 ? static_cast<double>(gathered.size()) * static_cast<double>(target) / wall : 0.0;

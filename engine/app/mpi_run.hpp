@@ -10,7 +10,7 @@ namespace grainflow {
 
 class MpiSession {
  public:
-  MpiSession();  // MPI_Init_thread (MPI_THREAD_SERIALIZED) when launched by mpirun
+  MpiSession();   // MPI_Init_thread (MPI_THREAD_SERIALIZED) when launched by mpirun
   ~MpiSession();  // MPI_Finalize
   MpiSession(const MpiSession&) = delete;
   MpiSession& operator=(const MpiSession&) = delete;

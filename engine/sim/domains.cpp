@@ -195,7 +195,13 @@ std::vector<double> cut(const std::vector<Vec<D>>& x, int ranks) {
 
 template <int D>
 Domain<D>::Domain(const Config& cfg, const Particles<D>& all, Transport& t)
-    : t_(t), sim_(std::make_unique<SimulationT<D>>(cfg, all)), n_(all.size()) {
+    : Domain(std::make_unique<SimulationT<D>>(cfg, all), t) {}
+
+template <int D>
+Domain<D>::Domain(std::unique_ptr<SimulationT<D>> sim, Transport& t)
+    : t_(t), sim_(std::move(sim)), n_(sim_->particles().size()) {
+  const Config& cfg = sim_->config();
+  const Particles<D>& all = sim_->particles();
   const int ranks = t.size();
   if (cfg.simulation.energy_budget)
     throw InputError(cfg.source +
@@ -499,6 +505,74 @@ Particles<D> Domain<D>::gather() {
     get_particle(b, all);
   }
   return all;
+}
+
+template <int D>
+std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
+  SimulationT<D>& s = *sim_;
+  const auto& p = s.particles();
+  const auto& ref = s.reference_positions();
+  const auto& wh = s.wall_history();
+  const PairListT<D>& l = s.pairs();
+  const std::size_t hs = l.history_stride;
+  const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size())), in;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if (!owned_[i]) continue;
+    auto& b = out[0];
+    b.push_back(static_cast<double>(id_[i]));
+    put_particle(b, p, i);
+    put(b, ref[i]);
+    b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+    b.push_back(static_cast<double>(l.row[i + 1] - l.row[i]));
+    for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
+      b.push_back(static_cast<double>(id_[l.partner[k]]));
+      b.insert(b.end(), l.history_old.begin() + static_cast<long>(hs * k),
+               l.history_old.begin() + static_cast<long>(hs * (k + 1)));
+    }
+  }
+  t_.alltoallv(out, in);
+  if (t_.rank() != 0) return nullptr;
+  std::vector<const double*> at(n_, nullptr);
+  for (const auto& m : in)
+    for (const double* a = m.data(); a < m.data() + m.size();) {
+      at[static_cast<std::size_t>(a[0])] = a + 1;
+      const double* b = a + 1 + particle_doubles<D> + D + whs;
+      const auto m_pairs = static_cast<std::size_t>(*b++);
+      a = b + m_pairs * (1 + hs);
+    }
+  Particles<D> all;
+  std::vector<Vec<D>> x_ref(n_);
+  std::vector<double> wall_h;
+  std::vector<std::uint32_t> row(n_ + 1, 0), partner;
+  std::vector<double> hist;
+  for (std::size_t g = 0; g < n_; ++g) {
+    if (!at[g]) throw std::logic_error("decomposed run: grain " + std::to_string(g) + " has no owner");
+    const double* b = at[g];
+    get_particle(b, all);
+    get(b, x_ref[g]);
+    wall_h.insert(wall_h.end(), b, b + whs);
+    b += whs;
+    const auto m_pairs = static_cast<std::size_t>(*b++);
+    for (std::size_t k = 0; k < m_pairs; ++k, b += 1 + hs) {
+      partner.push_back(static_cast<std::uint32_t>(b[0]));
+      hist.insert(hist.end(), b + 1, b + 1 + hs);
+    }
+    row[g + 1] = static_cast<std::uint32_t>(partner.size());
+  }
+  // As read_checkpoint restores a simulation.
+  const Config& cfg = s.config();
+  auto view = std::make_unique<SimulationT<D>>(cfg, std::move(all));
+  auto& vl = view->pair_list_mut();
+  vl.row = std::move(row);
+  vl.partner = std::move(partner);
+  vl.size_slots(cfg.simulation.energy_budget, view->keeps_slot_forces());
+  vl.history_old = std::move(hist);
+  view->wall_history() = std::move(wall_h);
+  view->reference_positions() = std::move(x_ref);
+  view->dynamic_state() = s.dynamic_state();
+  view->after_restore();
+  return view;
 }
 
 template <int D>

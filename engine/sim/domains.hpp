@@ -67,11 +67,17 @@ template <int D>
 class Domain final : DomainHooks<D> {
  public:
   Domain(const Config& cfg, const Particles<D>& all, Transport& t);
+  // From a simulation of every grain (a checkpoint read on every rank).
+  Domain(std::unique_ptr<SimulationT<D>> sim, Transport& t);
   ~Domain() override;
   void start();                // the first cut (collective)
   void run(long steps);        // `steps` steps, fused but for the last (collective)
   Particles<D> gather();       // collective: every domain's owned grains in id order on rank 0
   std::uint64_t state_hash();  // collective: the serial run's hash, on rank 0 (0 elsewhere)
+  // Collective: on rank 0 the serial run's simulation at this step (grains, pair list with its
+  // histories, wall histories, reference positions, counters), for a checkpoint that any number
+  // of ranks, or a serial run, resumes; nullptr elsewhere.
+  std::unique_ptr<SimulationT<D>> gather_view();
   const DomainStats& stats() const { return stats_; }
   SimulationT<D>& sim() { return *sim_; }
 

@@ -3,7 +3,8 @@ run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) a
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
 once, by rank 0, with the serial run's exit code; the outputs a decomposed run does not write yet
 are named in its summary. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77
-(skipped) without mpirun."""
+(skipped) without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume
+on 1 (a serial run) and on 3 ranks to the straight serial run's state."""
 import json
 import os
 import shutil
@@ -72,6 +73,27 @@ def main():
     if c.equal(rc, 0, "np 2 x TBB 2: exit code (%s)" % err.strip()[-300:]):
         c.equal(gftest.summary(out)["state_hash"], gftest.summary(serial)["state_hash"], "np 2 x TBB 2: state_hash")
         c.equal(gftest.summary(out)["threads_per_rank"], 2, "np 2 x TBB 2: threads per rank")
+    # Restart across rank counts: 2 ranks write checkpoints for T steps; a serial `resume` and a
+    # 3-rank one go on for T more; both end in the straight serial 2T run's state.
+    half = 750
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--quiet", "--set", "output.checkpoint_every=250"]
+    straight = os.path.join(a.work, "restart-straight")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", straight, "--steps", str(2 * half)])
+    want = gftest.summary(straight)["state_hash"]
+    first = os.path.join(a.work, "restart-np2")
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", first, "--steps", str(half)])
+    if c.equal(rc, 0, "restart: np 2 for T: exit code (%s)" % err.strip()[-300:]):
+        c.check(("checkpoint-%012d.gfc" % half) in gftest.checkpoints(first), "restart: np 2 wrote its end checkpoint")
+        for tag, cmd in (("serial", None), ("np 3", 3)):
+            d = first + "-" + tag.replace(" ", "")
+            shutil.copytree(first, d)
+            args = ["resume", d, "--steps", str(half), "--quiet"]
+            rc, _, err = gftest.run(a.grainflow, args) if cmd is None else mpirun(cmd, [a.grainflow] + args)
+            if c.equal(rc, 0, "restart: resume %s: exit code (%s)" % (tag, err.strip()[-300:])):
+                got = gftest.summary(d)["state_hash"]
+                print("restart: np 2 for %d steps, then %s resume for %d: %s (straight serial %s)" % (
+                    half, tag, half, got, want), flush=True)
+                c.equal(got, want, "restart: np 2 then %s resume: state_hash of the straight run" % tag)
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
