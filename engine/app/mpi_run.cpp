@@ -252,8 +252,9 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   // Per-rank statistics to rank 0.
   std::vector<std::vector<double>> out(static_cast<std::size_t>(mpi.size()));
   const DomainStats& st = dom.stats();
-  out[0] = {static_cast<double>(st.owned), static_cast<double>(st.ghosts), static_cast<double>(st.migrated),
-            static_cast<double>(st.cuts), static_cast<double>(st.ghost_doubles)};
+  out[0] = {static_cast<double>(st.owned),     static_cast<double>(st.ghosts),        static_cast<double>(st.migrated),
+            static_cast<double>(st.cuts),      static_cast<double>(st.ghost_doubles), static_cast<double>(st.kept),
+            static_cast<double>(st.rebalances)};
   std::vector<std::vector<double>> per_rank;
   t.alltoallv(out, per_rank);
   if (mpi.rank() != 0) return exit_ok;
@@ -295,6 +296,8 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   long migrated = 0;
   for (const auto& r : per_rank) migrated += static_cast<long>(r[2]);
   d["cuts"] = static_cast<long>(per_rank[0][3]);
+  d["rebuilds_without_migration"] = static_cast<long>(per_rank[0][5]);
+  d["rebalances"] = static_cast<long>(per_rank[0][6]);
   d["migrated"] = migrated;
   d["halo_fraction"] = owned ? static_cast<double>(ghosts) / static_cast<double>(owned) : 0.0;
   j["decomposition"] = d;

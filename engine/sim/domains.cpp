@@ -349,6 +349,34 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
           break;
         }
     }
+    // Most rebuilds move no grain across a region and no grain into or out of a halo: then every
+    // domain keeps its grains as they are (a ghost's x, v, w are exact, the rest of its state is
+    // never read) and only the list is rebuilt. Checked on every domain, agreed by a reduction.
+    if (ur <= 64) {
+      std::vector<std::uint64_t>& held = held_;
+      held.assign(p.size(), 0);
+      for (std::size_t q = 0; q < ur; ++q)
+        for (std::uint32_t i : send_[q]) held[i] |= std::uint64_t{1} << q;
+      double changed = 0.0;
+      for (std::size_t i = 0; i < p.size() && changed == 0.0; ++i) {
+        if (!owned_[i]) continue;
+        if (owner_of[i] != me) {
+          changed = 1.0;
+          break;
+        }
+        std::uint64_t now_held = 0;
+        for (std::size_t q = 0; q < ur; ++q)
+          if (static_cast<int>(q) != me && near<D>(p.x[i], p.radius[i], regions_[q], halo_))
+            now_held |= std::uint64_t{1} << q;
+        if (now_held != held[i]) changed = 1.0;
+      }
+      t_.allreduce_max(&changed, 1);
+      if (changed == 0.0) {
+        ++stats_.rebuilds;
+        ++stats_.kept;
+        return;
+      }
+    }
   }
   // Each grain's record from its previous owner to its new owner and every domain it is near
   // (before the first cut every domain holds every grain and serves itself).

@@ -57,6 +57,7 @@ struct DomainStats {
   long rebalances = 0;                // cuts made because the owned counts drifted apart
   double imbalance = 1.0;             // largest owned count over the mean, after the last rebuild
   long migrated = 0;                  // grains that changed owner (the first cut not counted)
+  long kept = 0;                      // rebuilds at which no grain changed domain or halo
   std::size_t owned = 0, ghosts = 0;  // this domain's, after the last rebuild
   std::size_t ghost_doubles = 0;      // doubles received per step for the ghosts
 };
@@ -106,7 +107,8 @@ class Domain final : DomainHooks<D> {
   std::vector<std::uint8_t> nwa_;
   PairListT<D> nl_;
   std::vector<std::int32_t> now_;
-  struct Source {  // where a grain of the next set comes from
+  std::vector<std::uint64_t> held_;  // per local grain: the domains holding it as a ghost (bits)
+  struct Source {                    // where a grain of the next set comes from
     std::uint32_t id;
     int owner;
     const double* record;  // a record from another domain, or
