@@ -252,9 +252,15 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   // Per-rank statistics to rank 0.
   std::vector<std::vector<double>> out(static_cast<std::size_t>(mpi.size()));
   const DomainStats& st = dom.stats();
-  out[0] = {static_cast<double>(st.owned),     static_cast<double>(st.ghosts),        static_cast<double>(st.migrated),
-            static_cast<double>(st.cuts),      static_cast<double>(st.ghost_doubles), static_cast<double>(st.kept),
-            static_cast<double>(st.rebalances)};
+  out[0] = {static_cast<double>(st.owned),
+            static_cast<double>(st.ghosts),
+            static_cast<double>(st.migrated),
+            static_cast<double>(st.cuts),
+            static_cast<double>(st.ghost_doubles),
+            static_cast<double>(st.kept),
+            static_cast<double>(st.rebalances),
+            static_cast<double>(dom.owned_contacts().first),
+            static_cast<double>(dom.owned_contacts().second)};
   std::vector<std::vector<double>> per_rank;
   t.alltoallv(out, per_rank);
   if (mpi.rank() != 0) return exit_ok;
@@ -283,7 +289,24 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["detector"] = to_string(cfg.simulation.detector);
   j["integrator"] = to_string(cfg.simulation.integrator);
   j["neighbour_rebuilds"] = dom.sim().rebuilds();
+  {  // rank 0's stage seconds (its neighbours stage includes the ghost exchange and the migrations)
+    const auto& st = dom.sim().stage_seconds();
+    auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
+    j["stages"] = {{"predict", at(Stage::predict) + at(Stage::walls)},
+                   {"neighbours", at(Stage::neighbours)},
+                   {"detect", at(Stage::detect)},
+                   {"forces", at(Stage::forces) + at(Stage::wall_forces)},
+                   {"correct", at(Stage::correct)}};
+  }
   j["kinetic_energy"] = view.observe().kinetic;
+  j["collision_time"] = dom.sim().derived().collision_time;
+  long contacts = 0, wall_contacts = 0;
+  for (const auto& r : per_rank) {
+    contacts += static_cast<long>(r[7]);
+    wall_contacts += static_cast<long>(r[8]);
+  }
+  j["contacts"] = contacts;
+  j["wall_contacts"] = wall_contacts;
   nlohmann::json d = nlohmann::json::object();
   std::size_t owned = 0, ghosts = 0;
   for (const auto& r : per_rank) {

@@ -604,6 +604,20 @@ std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
 }
 
 template <int D>
+std::pair<std::size_t, std::size_t> Domain<D>::owned_contacts() const {
+  const PairListT<D>& l = sim_->pairs();
+  const auto& wa = sim_->wall_contacts();
+  std::size_t pairs = 0, walls = 0;
+  for (std::size_t i = 0; i < owned_.size(); ++i) {
+    if (!owned_[i]) continue;
+    if (l.active.size() == l.slots())
+      for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) pairs += l.active[k];
+    walls += static_cast<std::size_t>(__builtin_popcount(wa[i]));
+  }
+  return {pairs, walls};
+}
+
+template <int D>
 std::uint64_t Domain<D>::state_hash() {
   const Particles<D> all = gather();
   return t_.rank() == 0 ? particle_state_hash(all) : 0;

@@ -80,6 +80,9 @@ class Domain final : DomainHooks<D> {
   // of ranks, or a serial run, resumes; nullptr elsewhere.
   std::unique_ptr<SimulationT<D>> gather_view();
   const DomainStats& stats() const { return stats_; }
+  // This step's grain-grain contacts whose lower id this domain owns, and its owned grains' wall
+  // contacts (summed over the domains: the serial counts).
+  std::pair<std::size_t, std::size_t> owned_contacts() const;
   SimulationT<D>& sim() { return *sim_; }
 
  private:

@@ -101,6 +101,33 @@ class Job:
         self.setup_cpu = r["cpu"] if r else None
 
 
+class MpiJob(Job):
+    """grainflow under `mpirun -np RANKS` (one domain per rank, the serial backend inside each),
+    pinned like a multi-thread job to the first RANKS CPUs, one rank per core."""
+
+    def __init__(self, name, n, ranks, **kw):
+        super().__init__(name, n, threads=ranks, **kw)
+        self.ranks = ranks
+
+    def command(self, ctx, out, steps):
+        cmd = super().command(ctx, out, steps)
+        cmd[cmd.index("--backend") + 1] = "serial"
+        cmd[cmd.index("--threads") + 1] = "1"
+        return ["mpirun", "--allow-run-as-root", "-np", str(self.ranks), "--bind-to", "core"] + cmd
+
+
+def has_mpi(grainflow):
+    """Whether this grainflow binary has the MPI backend (links libmpi) and mpirun exists."""
+    if not shutil.which("mpirun") or not shutil.which("ldd"):
+        return False
+    try:
+        import subprocess
+        out = subprocess.run(["ldd", grainflow], capture_output=True, text=True).stdout
+    except OSError:
+        return False
+    return "libmpi" in out
+
+
 def measure(ctx, jobs, repeats=None, warmup=None):
     """Warm-up runs, then `repeats` rounds over all jobs (interleaved)."""
     repeats = ctx.args.repeats if repeats is None else repeats

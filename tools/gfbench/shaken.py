@@ -18,7 +18,7 @@ import subprocess
 import tomllib
 
 from .common import HERE, SRC, die, fmt, header_lines, int_list, log, run_timed, tail, write_csv, write_md
-from .grainflow_jobs import Job, measure
+from .grainflow_jobs import Job, MpiJob, has_mpi, measure
 from .lammps import LammpsJob, lammps_gamma_n, lammps_info
 
 SAMPLE = os.path.join(SRC, "samples", "brazil_nut.toml")
@@ -358,6 +358,9 @@ def timing(ctx, tw, steps, threads):
         if t == 1:
             jobs.append(("grainflow drift=false", t, Job("shaken-serial-t1-nodrift", len(tw.bed), threads=1, steps=steps,
                                                          config=SAMPLE, extra=base + ["--set", "neighbours.drift=false"])))
+        if t > 1 and has_mpi(ctx.grainflow):  # grainflow's MPI backend, t ranks (issue 19)
+            jobs.append(("grainflow MPI", t, MpiJob("shaken-mpi-np%d" % t, len(tw.bed), t, steps=steps, config=SAMPLE,
+                                                    extra=base)))
         jobs.append(("LAMMPS", t, LammpsJob(len(tw.bed), t, steps, tw.inp(), dict(tw.variables, every=str(steps)),
                                             tag="shaken")))
     measure(ctx, [j for _, _, j in jobs])
