@@ -6,7 +6,7 @@ import os
 
 from .beds import bench_config, make_bed
 from .common import die, fmt, header_lines, int_list, write_csv, write_md
-from .grainflow_jobs import Job, measure
+from .grainflow_jobs import Job, MpiJob, has_mpi, measure
 from .lammps import LammpsJob, lammps_gamma_n, lammps_info, mean_mass, model_differences, write_lammps_input
 
 
@@ -40,8 +40,11 @@ def cmd_peer(ctx, grains=None, threads=None, steps=None, peer=None):
                     die("grainflow failed on the peer bed")
                 inp, variables, conv = write_lammps_input(ctx, bed, steps, probe["dt"], t)
                 jobs.append(LammpsJob(n, t, steps, inp, variables))
+            # grainflow's MPI backend with t ranks, interleaved with the others (issue 19).
+            mpi = (MpiJob("peer-n%d-mpi-np%d" % (n, t), n, t, detector="cells", steps=steps, config=cfg)
+                   if t > 1 and has_mpi(ctx.grainflow) else None)
             gf.measure_setup(ctx)
-            measure(ctx, jobs)
+            measure(ctx, jobs + ([mpi] if mpi else []))
             g = gf.summary()
             lm = jobs[1].summary() if len(jobs) > 1 else None
             ratio = g["pps"] / lm["pps"] if (g and lm and lm["pps"] > 0) else None
@@ -66,6 +69,12 @@ def cmd_peer(ctx, grains=None, threads=None, steps=None, peer=None):
                             "lammps_pps_cpu": round(lm["pps_cpu"]) if lm.get("pps_cpu") else ""})
                 if g and g.get("pps_cpu") and lm.get("pps_cpu"):
                     row["ratio_cpu"] = round(g["pps_cpu"] / lm["pps_cpu"], 4)
+            m = mpi.summary() if mpi else None
+            if m:
+                row["grainflow_mpi_ranks"] = t
+                row["grainflow_mpi_pps"] = round(m["pps"])
+                if lm and lm["pps"] > 0:
+                    row["mpi_ratio"] = round(m["pps"] / lm["pps"], 4)
             rows.append(row)
             line = "peer N=%d, %d thread(s)/rank(s), %d steps: grainflow (%s, cells, %s) %s particle-steps/s [%s..%s]" % (
                 n, t, steps, backend, g["integrator"] if g else eng.integrator, fmt(g["pps"]) if g else "-", fmt(g["pps_min"]) if g else "-", fmt(g["pps_max"]) if g else "-")
@@ -74,6 +83,10 @@ def cmd_peer(ctx, grains=None, threads=None, steps=None, peer=None):
                     t, fmt(lm["pps"]), fmt(lm["pps_min"]), fmt(lm["pps_max"]), ratio)
                 if row.get("ratio_cpu"):
                     line += " (per CPU-second of the loop: %.3f)" % row["ratio_cpu"]
+            if m:
+                line += "; grainflow MPI (%d ranks) %s [%s..%s]%s" % (
+                    t, fmt(m["pps"]), fmt(m["pps_min"]), fmt(m["pps_max"]),
+                    ("; MPI/LAMMPS = %.3f" % row["mpi_ratio"]) if row.get("mpi_ratio") else "")
             lines.append((line, ratio, n, t, row.get("ratio_cpu")))
     fields = ["grains", "threads", "steps", "grainflow_backend", "grainflow_detector", "grainflow_integrator", "dt",
               "grainflow_wall_s", "grainflow_pps", "grainflow_pps_min", "grainflow_pps_max", "grainflow_rebuilds",
