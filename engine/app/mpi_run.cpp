@@ -117,6 +117,25 @@ std::unique_ptr<SimulationT<D>> read_newest(const RunRequest& req, std::string& 
   throw CheckpointError("no valid checkpoint in " + req.out_dir + ": " + errors);
 }
 
+// The same state under another configuration that differs only in outputs a decomposed run does
+// not write (a serial run's checkpoint resumed by mpirun): grains, pair list with histories, wall
+// histories, reference positions and counters copied, as read_checkpoint restores them.
+template <int D>
+std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& from) {
+  auto to = std::make_unique<SimulationT<D>>(cfg, from.particles());
+  auto& l = to->pair_list_mut();
+  const auto& f = from.pairs();
+  l.row = f.row;
+  l.partner = f.partner;
+  l.size_slots(cfg.simulation.energy_budget, to->keeps_slot_forces());
+  l.history_old = f.history_old;
+  to->wall_history() = from.wall_history();
+  to->reference_positions() = from.reference_positions();
+  to->dynamic_state() = from.dynamic_state();
+  to->after_restore();
+  return to;
+}
+
 template <int D>
 int run_d(const RunRequest& req, const MpiSession& mpi) {
   MpiTransport t(MPI_COMM_WORLD);
@@ -149,7 +168,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   cfg.toml_text = config_to_toml(cfg);
   std::unique_ptr<Domain<D>> domp;
   if (restored) {
-    // (A checkpoint of a serial run with those outputs on is refused here by the domain's checks.)
+    // A serial run's checkpoint with those outputs on: the same state under the reduced config.
+    if (restored->config().simulation.energy_budget || restored->config().observe.convection_nx > 0 ||
+        restored->config().observe.strobe_phase >= 0 || restored->config().output.vtk)
+      restored = with_config<D>(cfg, *restored);
     domp = std::make_unique<Domain<D>>(std::move(restored), t);
   } else {
     Particles<D> all = make_particles_d<D>(cfg);

@@ -4,7 +4,8 @@ grains did migrate and ghosts were exchanged (summary.json decomposition); a bad
 once, by rank 0, with the serial run's exit code; the outputs a decomposed run does not write yet
 are named in its summary. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77
 (skipped) without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume
-on 1 (a serial run) and on 3 ranks to the straight serial run's state."""
+on 1 (a serial run) and on 3 ranks to the straight serial run's state, and 2 ranks resume a
+serial run's checkpoint (the full sample, its energy budget and observers on)."""
 import json
 import os
 import shutil
@@ -94,6 +95,19 @@ def main():
                 print("restart: np 2 for %d steps, then %s resume for %d: %s (straight serial %s)" % (
                     half, tag, half, got, want), flush=True)
                 c.equal(got, want, "restart: np 2 then %s resume: state_hash of the straight run" % tag)
+    # A serial run's checkpoint, with the outputs a decomposed run does not write (the sample's
+    # energy budget, convection, strobe), resumed by 2 ranks.
+    serial_first = os.path.join(a.work, "restart-serial-first")
+    sbase = [os.path.join(a.source, "samples", "brazil_nut.toml"), "--quiet", "--set", "output.vtk=false",
+             "--set", "output.checkpoint_every=100"]
+    rc, _, err = gftest.run(a.grainflow, ["run"] + sbase + ["--out", serial_first, "--steps", "300"])
+    if c.equal(rc, 0, "serial run with checkpoints: exit code (%s)" % err.strip()):
+        full = os.path.join(a.work, "restart-serial-full")
+        gftest.run(a.grainflow, ["run"] + sbase + ["--out", full, "--steps", "500"])
+        rc, _, err = mpirun(2, [a.grainflow, "resume", serial_first, "--steps", "200", "--quiet"])
+        if c.equal(rc, 0, "np 2 resumes a serial checkpoint: exit code (%s)" % err.strip()[-300:]):
+            c.equal(gftest.summary(serial_first)["state_hash"], gftest.summary(full)["state_hash"],
+                    "np 2 resumes a serial checkpoint: the straight serial run's state_hash")
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
