@@ -123,16 +123,8 @@ std::unique_ptr<SimulationT<D>> read_newest(const RunRequest& req, std::string& 
 template <int D>
 std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& from) {
   auto to = std::make_unique<SimulationT<D>>(cfg, from.particles());
-  auto& l = to->pair_list_mut();
   const auto& f = from.pairs();
-  l.row = f.row;
-  l.partner = f.partner;
-  l.size_slots(cfg.simulation.energy_budget, to->keeps_slot_forces());
-  l.history_old = f.history_old;
-  to->wall_history() = from.wall_history();
-  to->reference_positions() = from.reference_positions();
-  to->dynamic_state() = from.dynamic_state();
-  to->after_restore();
+  to->restore(f.row, f.partner, f.history_old, from.wall_history(), from.reference_positions(), from.dynamic_state());
   return to;
 }
 
@@ -311,15 +303,9 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["detector"] = to_string(cfg.simulation.detector);
   j["integrator"] = to_string(cfg.simulation.integrator);
   j["neighbour_rebuilds"] = dom.sim().rebuilds();
-  {  // rank 0's stage seconds (its neighbours stage includes the ghost exchange and the migrations)
-    const auto& st = dom.sim().stage_seconds();
-    auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
-    j["stages"] = {{"predict", at(Stage::predict) + at(Stage::walls)},
-                   {"neighbours", at(Stage::neighbours)},
-                   {"detect", at(Stage::detect)},
-                   {"forces", at(Stage::forces) + at(Stage::wall_forces)},
-                   {"correct", at(Stage::correct)}};
-  }
+  // Rank 0's stage seconds (its neighbours stage includes the ghost exchange and the migrations).
+  j["stages"] = nlohmann::json::object();
+  for (const auto& [name, seconds] : paper_stages(dom.sim().stage_seconds())) j["stages"][name] = seconds;
   j["kinetic_energy"] = view.observe().kinetic;
   j["collision_time"] = dom.sim().derived().collision_time;
   long contacts = 0, wall_contacts = 0;

@@ -430,13 +430,6 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
                      std::to_string(fcount.size()) + " cells, the configuration asks for " + std::to_string(cells) +
                      ")");
   auto sim = std::make_unique<SimulationT<D>>(cfg, std::move(p));
-  auto& l = sim->pair_list_mut();
-  l.row = std::move(row);
-  l.partner = std::move(partner);
-  l.size_slots(cfg.simulation.energy_budget, sim->keeps_slot_forces());
-  l.history_old = std::move(springs);
-  sim->wall_history() = std::move(wall_springs);
-  sim->reference_positions() = std::move(x_ref);
   auto& f = sim->convection_mut();
   f.vx = std::move(fvx);
   f.vy = std::move(fvy);
@@ -454,8 +447,7 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
     sim->strobe_state() = strobe;
     sim->strobe_positions() = std::move(s_prev);
   }
-  sim->dynamic_state() = st;
-  sim->after_restore();
+  sim->restore(std::move(row), std::move(partner), std::move(springs), std::move(wall_springs), std::move(x_ref), st);
   return sim;
 }
 

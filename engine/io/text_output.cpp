@@ -234,13 +234,8 @@ void write_summary(const std::string& path, SimulationT<D>& sim, const RunTiming
                  {"dissipated_sliding", o.energy.sliding},
                  {"dissipated_rolling", o.energy.rolling}};
   const auto& st = sim.stage_seconds();
-  auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
-  // The paper's five routines; wall motion is in predict and wall forces in forces.
-  j["stages"] = {{"predict", at(Stage::predict) + at(Stage::walls)},
-                 {"neighbours", at(Stage::neighbours)},
-                 {"detect", at(Stage::detect)},
-                 {"forces", at(Stage::forces) + at(Stage::wall_forces)},
-                 {"correct", at(Stage::correct)}};
+  j["stages"] = json::object();
+  for (const auto& [name, seconds] : paper_stages(st)) j["stages"][name] = seconds;
   json detail = json::object();
   for (std::size_t k = 0; k < stage_count; ++k) detail[stage_table[k].name] = st[k];
   j["stage_detail"] = detail;

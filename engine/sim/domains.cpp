@@ -588,18 +588,9 @@ std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
     }
     row[g + 1] = static_cast<std::uint32_t>(partner.size());
   }
-  // As read_checkpoint restores a simulation.
-  const Config& cfg = s.config();
-  auto view = std::make_unique<SimulationT<D>>(cfg, std::move(all));
-  auto& vl = view->pair_list_mut();
-  vl.row = std::move(row);
-  vl.partner = std::move(partner);
-  vl.size_slots(cfg.simulation.energy_budget, view->keeps_slot_forces());
-  vl.history_old = std::move(hist);
-  view->wall_history() = std::move(wall_h);
-  view->reference_positions() = std::move(x_ref);
-  view->dynamic_state() = s.dynamic_state();
-  view->after_restore();
+  auto view = std::make_unique<SimulationT<D>>(s.config(), std::move(all));
+  view->restore(std::move(row), std::move(partner), std::move(hist), std::move(wall_h), std::move(x_ref),
+                s.dynamic_state());
   return view;
 }
 

@@ -486,6 +486,21 @@ void SimulationT<D>::stage_correct() {
 }
 
 template <int D>
+void SimulationT<D>::restore(std::vector<std::uint32_t> row, std::vector<std::uint32_t> partner,
+                             std::vector<double> history, std::vector<double> wall_history, std::vector<V> x_ref,
+                             const DynamicState& st) {
+  auto& l = *list_;
+  l.row = std::move(row);
+  l.partner = std::move(partner);
+  l.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces());
+  l.history_old = std::move(history);
+  wall_history_ = std::move(wall_history);
+  x_ref_ = std::move(x_ref);
+  st_ = st;
+  after_restore();
+}
+
+template <int D>
 void SimulationT<D>::after_restore() {
   ahead_ = false;
   set_pair_constants(*list_);

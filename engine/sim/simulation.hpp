@@ -223,6 +223,11 @@ class SimulationT {
   std::vector<V>& reference_positions() { return x_ref_; }
   PairListT<D>& pair_list_mut() { return *list_; }
   void after_restore();  // rebuild adjacency etc. after the pair list was restored
+  // A saved state on this simulation's grains (a checkpoint, a decomposed run gathered on rank 0,
+  // another configuration's simulation): the candidate list with its histories, the wall
+  // histories, the reference positions and the counters; then after_restore().
+  void restore(std::vector<std::uint32_t> row, std::vector<std::uint32_t> partner, std::vector<double> history,
+               std::vector<double> wall_history, std::vector<V> x_ref, const DynamicState& st);
 
   // Domain decomposition (engine/sim/domains.hpp). A domain's simulation is built with every
   // grain (so that dt, t_c and the walls are the serial run's), then domain_start() hands it

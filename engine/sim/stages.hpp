@@ -13,6 +13,7 @@
 
 #include <array>
 #include <cstddef>
+#include <utility>
 
 namespace grainflow {
 
@@ -42,6 +43,17 @@ inline constexpr std::array<StageInfo, stage_count> stage_table{{
 }};
 
 inline constexpr const char* stage_name(Stage s) { return stage_table[static_cast<std::size_t>(s)].name; }
+
+// The paper's five routines from the stage seconds (summary.json "stages"): wall motion counts
+// in predict, wall forces in forces.
+inline std::array<std::pair<const char*, double>, 5> paper_stages(const std::array<double, stage_count>& st) {
+  auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
+  return {{{"predict", at(Stage::predict) + at(Stage::walls)},
+           {"neighbours", at(Stage::neighbours)},
+           {"detect", at(Stage::detect)},
+           {"forces", at(Stage::forces) + at(Stage::wall_forces)},
+           {"correct", at(Stage::correct)}}};
+}
 
 // The table lists every stage after the stages it follows (checked at compile time), so running
 // it in order is a valid schedule.
