@@ -8,6 +8,7 @@
 #include <limits>
 #include <mutex>
 #include <numeric>
+#include <stdexcept>
 #include <thread>
 
 #include "engine/core/errors.hpp"
@@ -148,6 +149,9 @@ void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::a
 // Whether a grain at x with radius r is within r + halo of a region: its holders are its owner
 // and every domain it is near (the same test at the cut, at each migration and for the ghost
 // lists, so sender and receiver agree).
+// At most this many large grains are held by every domain (more, and they are small grains).
+constexpr std::size_t max_large = 64;
+
 template <int D>
 bool near(const Vec<D>& x, double r, const std::array<double, 2 * D>& region, double halo) {
   double d2 = 0.0;
@@ -218,9 +222,22 @@ Domain<D>::Domain(std::unique_ptr<SimulationT<D>> sim, Transport& t)
   if (all.size() < static_cast<std::size_t>(ranks))
     throw InputError(cfg.source + ": " + std::to_string(ranks) + " domains for " + std::to_string(all.size()) +
                      " grains: every domain needs at least one grain");
-  double r_max = 0.0;
-  for (double r : all.radius) r_max = std::max(r_max, r);
-  halo_ = r_max + sim_->derived().skin;
+  // Large grains: radius above twice the median (as tools/halo_model.py counts them), when there
+  // are few (every domain holds them and every step sends them to every domain); the others'
+  // halo is then set by the largest small grain.
+  skin_ = sim_->derived().skin;
+  std::vector<double> radii(all.radius.begin(), all.radius.end());
+  std::nth_element(radii.begin(), radii.begin() + static_cast<long>(radii.size() / 2), radii.end());
+  const double large_above = 2.0 * radii[radii.size() / 2];
+  is_large_.assign(n_, 0);
+  for (std::size_t g = 0; g < n_; ++g)
+    if (all.radius[g] > large_above) large_.push_back(static_cast<std::uint32_t>(g));
+  if (large_.size() > max_large) large_.clear();
+  for (std::uint32_t g : large_) is_large_[g] = 1;
+  double r_small = 0.0;
+  for (std::size_t g = 0; g < n_; ++g)
+    if (!is_large_[g]) r_small = std::max(r_small, all.radius[g]);
+  halo_ = r_small + skin_;
   rebalance_ = cfg.parallel.rebalance;
   id_.resize(n_);
   std::iota(id_.begin(), id_.end(), 0u);
@@ -298,6 +315,47 @@ void Domain<D>::exchange(SimulationT<D>& s, double* box, bool& bad) {
   }
 }
 
+template <int D>
+bool Domain<D>::needed_on(const Vec<D>& x, double r, bool large, std::size_t q) const {
+  if (large) return true;
+  if (near<D>(x, r, regions_[q], halo_)) return true;
+  for (const Large& l : large_at_) {
+    if (static_cast<std::size_t>(l.owner) != q) continue;
+    const double reach = r + l.r + skin_;
+    if ((x - l.x).squaredNorm() < reach * reach) return true;
+  }
+  return false;
+}
+
+// Where the large grains are and who owns them after this redistribution, on every domain alike:
+// the cut's owners, or (between cuts) the region each is in, as the owner decides for its own.
+template <int D>
+void Domain<D>::locate_large(const std::vector<int>& owner_of, const std::vector<double>* cut_owners) {
+  large_at_.clear();
+  const auto& p = sim_->particles();
+  for (std::uint32_t g : large_) {
+    const std::int32_t a = local_[g];
+    if (a < 0) throw std::logic_error("domain: a large grain is not held here");
+    const auto ua = static_cast<std::size_t>(a);
+    int o = -1;
+    if (cut_owners) {
+      o = static_cast<int>((*cut_owners)[g]);
+    } else if (owned_[ua]) {
+      o = owner_of[ua];
+    } else {
+      for (std::size_t q = 0; q < recv_.size() && o < 0; ++q)  // its owner until now
+        if (std::binary_search(recv_[q].begin(), recv_[q].end(), static_cast<std::uint32_t>(a)))
+          o = static_cast<int>(q);
+      for (std::size_t r = 0; r < regions_.size(); ++r)
+        if (inside<D>(p.x[ua], regions_[r])) {
+          o = static_cast<int>(r);
+          break;
+        }
+    }
+    large_at_.push_back({p.x[ua], p.radius[ua], o});
+  }
+}
+
 // At a rebuild. Between cuts the regions stay: each owned grain goes to the region it is in now
 // (migration), with a copy to every region it is near (ghosts). The first time, and when the
 // owned counts have drifted apart by more than parallel.rebalance, rank 0 cuts again from every
@@ -337,6 +395,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
     for (std::size_t r = 0; r < ur; ++r)
       for (std::size_t c = 0; c < 2 * D; ++c) regions_[r][c] = msg[n_ + 2 * D * r + c];
     for (std::size_t i = 0; i < p.size(); ++i) owner_of[i] = static_cast<int>(msg[id_[i]]);
+    locate_large(owner_of, &msg);
     recut_ = false;
     ++stats_.cuts;
   } else {
@@ -349,6 +408,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
           break;
         }
     }
+    locate_large(owner_of, nullptr);
     // Most rebuilds move no grain across a region and no grain into or out of a halo: then every
     // domain keeps its grains as they are (a ghost's x, v, w are exact, the rest of its state is
     // never read) and only the list is rebuilt. Checked on every domain, agreed by a reduction.
@@ -366,7 +426,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
         }
         std::uint64_t now_held = 0;
         for (std::size_t q = 0; q < ur; ++q)
-          if (static_cast<int>(q) != me && near<D>(p.x[i], p.radius[i], regions_[q], halo_))
+          if (static_cast<int>(q) != me && needed_on(p.x[i], p.radius[i], is_large_[id_[i]], q))
             now_held |= std::uint64_t{1} << q;
         if (now_held != held[i]) changed = 1.0;
       }
@@ -408,7 +468,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
     if (!owned_[i]) continue;
     const int o = owner_of[i];
     for (std::size_t q = 0; q < ur; ++q) {
-      if (static_cast<int>(q) != o && !near<D>(p.x[i], p.radius[i], regions_[q], halo_)) continue;
+      if (static_cast<int>(q) != o && !needed_on(p.x[i], p.radius[i], is_large_[id_[i]], q)) continue;
       if (static_cast<int>(q) == me)
         rec.push_back({id_[i], o, nullptr, static_cast<std::uint32_t>(i)});
       else if (started_)  // (the first cut: every domain holds every grain and serves itself)
@@ -490,7 +550,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
     }
     owned_[a] = 1;
     for (std::size_t r = 0; r < ur; ++r)
-      if (static_cast<int>(r) != me && near<D>(q.x[a], q.radius[a], regions_[r], halo_))
+      if (static_cast<int>(r) != me && needed_on(q.x[a], q.radius[a], is_large_[id_[a]], r))
         send_[r].push_back(static_cast<std::uint32_t>(a));
   }
   stats_.owned = cnt - stats_.ghosts;

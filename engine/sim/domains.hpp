@@ -12,7 +12,11 @@
 //   the same steps; at a rebuild the grains are cut again by recursive coordinate bisection
 //   balanced by count, and each domain receives every grain it now holds, with its whole state,
 //   its wall history and its pairs' histories, from the grain's previous owner (which had all
-//   of its pairs: the halo is every grain within r + r_max + skin of the domain);
+//   of its pairs: the halo is every grain within r + r_small + skin of the domain, with r_small
+//   the largest radius of the small grains);
+// - the few large grains (the intruder: radius above twice the median) are held by every
+//   domain, and a small grain is also a ghost of the domain that owns a large grain it is within
+//   r + r_large + skin of, so that one intruder does not widen every domain's halo to its radius;
 // - ghosts are corrected with an incomplete force each step and overwritten after the next
 //   predict: nothing reads them.
 //
@@ -92,7 +96,22 @@ class Domain final : DomainHooks<D> {
   Transport& t_;
   std::unique_ptr<SimulationT<D>> sim_;
   std::size_t n_ = 0;
-  double halo_ = 0.0;       // r_max + skin
+  double halo_ = 0.0;  // r_small + skin: every grain's halo about a region
+  double skin_ = 0.0;
+  // The large grains (ascending id): held by every domain. At each redistribution: where they
+  // are and who owns them from now on (the same on every domain).
+  std::vector<std::uint32_t> large_;
+  std::vector<std::uint8_t> is_large_;  // per grain id
+  struct Large {
+    Vec<D> x;
+    double r;
+    int owner;
+  };
+  std::vector<Large> large_at_;
+  // Whether grain (x, r) is needed on domain q other than its owner: a large grain always; a
+  // small one when near q's region or near a large grain q owns.
+  bool needed_on(const Vec<D>& x, double r, bool large, std::size_t q) const;
+  void locate_large(const std::vector<int>& owner_of, const std::vector<double>* cut_owners);
   double rebalance_ = 0.1;  // parallel.rebalance
   bool started_ = false, recut_ = false;
   std::vector<std::array<double, 2 * D>> regions_;  // per domain: lo_0, hi_0, lo_1, hi_1, ...

@@ -114,6 +114,41 @@ vtk = false
   check_domains<2>(c, 3000, {2, 3, 4}, true);
 }
 
+// The same gas around a large grain (radius 5 against 1 +- 20 %): every domain holds it, and a
+// small grain is a ghost of the large grain's owner when it is near the large grain rather than
+// near the owner's region (the halo is set by the small grains: docs/scale-out.md). The gas
+// pushes the large grain about and the cuts move, so its pairs straddle the cuts; a pair missed
+// by the narrow halo would change the state.
+TEST_CASE("a large grain among migrating small ones keeps the halo small and the serial state", "[domains]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+detector = "cells"
+energy_budget = false
+[particles]
+count = 300
+polydispersity = 0.2
+layout = "random"
+velocity_spread = 3.0
+intruder_factor = 5.0
+seed = 5
+[box]
+width = 60.0
+height = 44.0
+top = true
+[material]
+friction = 0.5
+damping = 0.3
+[gravity]
+vector = [0.0, 0.0]
+[parallel]
+rebalance = 0.02
+[output]
+vtk = false
+)");
+  check_domains<2>(c, 3000, {2, 3, 4}, true);
+}
+
 TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
   check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000, {2});
 }
