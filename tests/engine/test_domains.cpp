@@ -85,8 +85,10 @@ TEST_CASE("a run cut into domains ends in the serial run's state, 3D", "[domains
 
 // A frictional granular gas in a closed box without gravity: fast grains cross the domains'
 // cuts all the time, so grains migrate at every cut, and colliding pairs straddle the cuts.
-TEST_CASE("a granular gas whose grains migrate between domains ends in the serial run's state", "[domains]") {
-  const Config c = testkit::config(R"(
+// `particles` adds to (or overrides) its [particles] table, `box` is its width and height.
+namespace {
+Config granular_gas(const std::string& particles, const std::string& box) {
+  return testkit::config(R"(
 [simulation]
 integrator = "verlet"
 detector = "cells"
@@ -96,10 +98,9 @@ count = 300
 polydispersity = 0.2
 layout = "random"
 velocity_spread = 3.0
-seed = 11
+)" + particles + R"(
 [box]
-width = 60.0
-height = 40.0
+)" + box + R"(
 top = true
 [material]
 friction = 0.5
@@ -111,42 +112,21 @@ rebalance = 0.02
 [output]
 vtk = false
 )");
-  check_domains<2>(c, 3000, {2, 3, 4}, true);
+}
+}  // namespace
+
+TEST_CASE("a granular gas whose grains migrate between domains ends in the serial run's state", "[domains]") {
+  check_domains<2>(granular_gas("seed = 11", "width = 60.0\nheight = 40.0"), 3000, {2, 3, 4}, true);
 }
 
 // The same gas around a large grain (radius 5 against 1 +- 20 %): every domain holds it, and a
 // small grain is a ghost of the large grain's owner when it is near the large grain rather than
 // near the owner's region (the halo is set by the small grains: docs/scale-out.md). The gas
 // pushes the large grain about and the cuts move, so its pairs straddle the cuts; a pair missed
-// by the narrow halo would change the state.
+// by the narrow halo would change the state (it does with the targeted halo switched off).
 TEST_CASE("a large grain among migrating small ones keeps the halo small and the serial state", "[domains]") {
-  const Config c = testkit::config(R"(
-[simulation]
-integrator = "verlet"
-detector = "cells"
-energy_budget = false
-[particles]
-count = 300
-polydispersity = 0.2
-layout = "random"
-velocity_spread = 3.0
-intruder_factor = 5.0
-seed = 5
-[box]
-width = 60.0
-height = 44.0
-top = true
-[material]
-friction = 0.5
-damping = 0.3
-[gravity]
-vector = [0.0, 0.0]
-[parallel]
-rebalance = 0.02
-[output]
-vtk = false
-)");
-  check_domains<2>(c, 3000, {2, 3, 4}, true);
+  check_domains<2>(granular_gas("intruder_factor = 5.0\nseed = 5", "width = 60.0\nheight = 44.0"), 3000, {2, 3, 4},
+                   true);
 }
 
 TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
