@@ -4,6 +4,7 @@
 #include "engine/core/tsan_annotations.hpp"
 
 #include <array>
+#include <exception>
 
 #include <omp.h>
 #include <oneapi/tbb/blocked_range.h>
@@ -90,6 +91,10 @@ class TbbExecutor final : public Executor {
   std::array<tbb::affinity_partitioner, site_total> affinity_;
 };
 
+// OpenMP: a loop outside execute() is its own `omp parallel for`. Inside execute() (a whole
+// step, a rebuild) one team lives for all of f: the calling thread runs f, and each for_blocks
+// it calls hands the loop to the team, which waits at a barrier in between (one parallel region
+// per step instead of one per loop; the blocks and their order are the same, so are the bits).
 class OpenMpExecutor final : public Executor {
  public:
   OpenMpExecutor(int threads, const std::string& schedule, int chunk) : threads_(threads) {
@@ -104,19 +109,73 @@ class OpenMpExecutor final : public Executor {
     if (n == 0) return;
     if (n <= grain) return body(0, n);
     const long blocks = static_cast<long>((n + grain - 1) / grain);
-#pragma omp parallel for schedule(runtime) num_threads(threads_)
-    for (long b = 0; b < blocks; ++b) {
-      const std::size_t begin = static_cast<std::size_t>(b) * grain;
-      const std::size_t end = begin + grain < n ? begin + grain : n;
-      body(begin, end);
+    if (in_body_) {  // a loop inside a loop's body: its blocks in order, on this thread
+      for (long b = 0; b < blocks; ++b) run_block(n, grain, b, body);
+      return;
     }
+    if (team_) {
+      job_ = {n, grain, blocks, &body};
+#pragma omp barrier
+      share();
+      return;
+    }
+#pragma omp parallel for schedule(runtime) num_threads(threads_)
+    for (long b = 0; b < blocks; ++b) run_block(n, grain, b, body);
+  }
+  void execute(FunctionRef<void()> f) override {
+    if (team_ || in_body_ || threads_ <= 1) return f();
+    std::exception_ptr error;
+#pragma omp parallel num_threads(threads_)
+    {
+      if (omp_get_thread_num() == 0) {
+        team_ = true;
+        try {
+          f();
+        } catch (...) {
+          error = std::current_exception();
+        }
+        team_ = false;
+        job_ = {};  // no blocks: the team's end
+#pragma omp barrier
+      } else {
+        for (;;) {
+#pragma omp barrier
+          if (job_.blocks == 0) break;
+          share();
+        }
+      }
+    }
+    if (error) std::rethrow_exception(error);
   }
   BackendKind kind() const override { return BackendKind::openmp; }
   int threads() const override { return threads_; }
 
  private:
+  struct Job {
+    std::size_t n = 0, grain = 0;
+    long blocks = 0;
+    const Body* body = nullptr;
+  };
+  static void run_block(std::size_t n, std::size_t grain, long b, const Body& body) {
+    const std::size_t begin = static_cast<std::size_t>(b) * grain;
+    const std::size_t end = begin + grain < n ? begin + grain : n;
+    body(begin, end);
+  }
+  // Every thread of the team: the posted loop's blocks, shared by the run's schedule (its
+  // implicit barrier ends the loop for all).
+  void share() {
+    const Job j = job_;
+    in_body_ = true;
+#pragma omp for schedule(runtime)
+    for (long b = 0; b < j.blocks; ++b) run_block(j.n, j.grain, b, *j.body);
+    in_body_ = false;
+  }
   int threads_;
+  bool team_ = false;  // read by the thread that runs execute's f only
+  Job job_;            // written by that thread before a barrier, read by the team after it
+  static thread_local bool in_body_;
 };
+thread_local bool OpenMpExecutor::in_body_ = false;
 
 }  // namespace
 

@@ -14,15 +14,19 @@ namespace {
 // ThreadSanitizer sync address of the graph's edges (a global: acquiring it reads no node state).
 char tsan_graph = 0;
 
+// The stages in table order, inside one execute() (OpenMP: one parallel region per step).
 class SequentialRunner final : public StepRunner {
  public:
-  explicit SequentialRunner(std::function<void(Stage)> f) : run_(std::move(f)) {}
+  SequentialRunner(std::function<void(Stage)> f, Executor& exec) : run_(std::move(f)), exec_(exec) {}
   void run_step() override {
-    for (const StageInfo& s : stage_table) run_(s.stage);
+    exec_.execute([&] {
+      for (const StageInfo& s : stage_table) run_(s.stage);
+    });
   }
 
  private:
   std::function<void(Stage)> run_;
+  Executor& exec_;
 };
 
 class FlowGraphRunner final : public StepRunner {
@@ -77,7 +81,7 @@ class FlowGraphRunner final : public StepRunner {
 
 std::unique_ptr<StepRunner> make_step_runner(std::function<void(Stage)> run_stage, Executor& exec) {
   if (exec.kind() == BackendKind::tbb) return std::make_unique<FlowGraphRunner>(std::move(run_stage), exec);
-  return std::make_unique<SequentialRunner>(std::move(run_stage));
+  return std::make_unique<SequentialRunner>(std::move(run_stage), exec);
 }
 
 }  // namespace grainflow
