@@ -21,16 +21,30 @@ void atomic_max(std::atomic<double>& a, double v) {
   }
 }
 
-// 3D: q <- dq(w dt) q, the exact rotation by the angle |w| dt about w (the step's corrected
-// angular velocity), then normalised. Reads w only: the dynamics never see it.
+// 3D: q <- dq(w dt) q, the rotation by the angle |w| dt about w (the step's corrected angular
+// velocity), then normalised. Reads w only: the dynamics never see it. dq = (cos h, sin(h)/h *
+// (dt/2) w) with h = |w| dt / 2; for h <= 1/16 (a turn of 1/8 rad per step: every granular run)
+// cos h and sin(h)/h are their Taylor polynomials in h^2 to h^8, exact to the last bit or one
+// ulp (the next terms are below 1e-19), in plain multiplications and additions: no libm call,
+// whose result may depend on the CPU's variant of it (glibc picks __sincos_fma where FMA exists),
+// no root and no division. Larger turns take std::cos and std::sin.
 template <int D>
 void advance_orientation(Particles<D>& p, std::size_t b, std::size_t e, double dt) {
+  const double half_dt = 0.5 * dt;
   for (std::size_t i = b; i < e; ++i) {
     const auto& w = p.w[i];
-    const double wn = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-    if (!(wn > 0)) continue;
-    const double half = 0.5 * wn * dt;
-    const double c = std::cos(half), sn = std::sin(half) / wn;
+    const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+    if (!(w2 > 0)) continue;
+    const double h2 = half_dt * half_dt * w2;
+    double c, sn;
+    if (h2 <= 1.0 / 256.0) {
+      c = 1.0 + h2 * (-1.0 / 2.0 + h2 * (1.0 / 24.0 + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40320.0))));
+      sn = (1.0 + h2 * (-1.0 / 6.0 + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362880.0))))) * half_dt;
+    } else {
+      const double wn = std::sqrt(w2), h = half_dt * wn;
+      c = std::cos(h);
+      sn = std::sin(h) / wn;
+    }
     const double rw = c, rx = sn * w[0], ry = sn * w[1], rz = sn * w[2];
     auto& q = p.orientation[i];
     const double qw = q[0], qx = q[1], qy = q[2], qz = q[3];

@@ -319,6 +319,45 @@ vector = [0.0, 0.0, 0.0]
   for (int k = 0; k < 4; ++k) CHECK(q[static_cast<std::size_t>(k)] == Approx(e[k]).margin(1e-9));
 }
 
+// The rotation per step uses Taylor polynomials of cos h and sin(h)/h for half-angles h <= 1/16
+// and std::cos / std::sin above (engine/sim/simulation.cpp, advance_orientation): either side of
+// that switch the orientation after 2000 steps is the exact rotation exp(w t / 2) to 1e-12.
+TEST_CASE("3D: fast spins either side of the polynomial's range rotate the orientation exactly", "[physics][spheres]") {
+  const double h = GENERATE(0.001, 0.0624, 0.0626, 0.2);
+  const Config c = testkit::config(R"(
+[simulation]
+dimension = 3
+integrator = "verlet"
+[particles]
+count = 1
+[box]
+width = 10.0
+depth = 10.0
+bottom = false
+left = false
+right = false
+back = false
+front = false
+[gravity]
+vector = [0.0, 0.0, 0.0]
+)");
+  Particles<3> probe;
+  probe.add(V3(5, 5, 5), V3::Zero(), V3::Zero(), 1.0, c.particles.density, ParticleType::grain);
+  const double dt = sphere_sim(c, std::move(probe))->derived().dt;
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -0.2, 0.5).normalized();
+  const Eigen::Vector3d w = axis * (2.0 * h / dt);  // half-angle h per step
+  Particles<3> p;
+  p.add(V3(5, 5, 5), V3::Zero(), w, 1.0, c.particles.density, ParticleType::grain);
+  auto sim = sphere_sim(c, std::move(p));
+  const long steps = 2000;
+  for (long s = 0; s < steps; ++s) sim->step();
+  const auto& q = sim->particles().orientation[0];
+  const double a = static_cast<double>(steps) * h;  // the half-angle turned in all
+  const double e[4] = {std::cos(a), std::sin(a) * axis.x(), std::sin(a) * axis.y(), std::sin(a) * axis.z()};
+  CAPTURE(h, dt, q[0], e[0]);
+  for (int k = 0; k < 4; ++k) CHECK(q[static_cast<std::size_t>(k)] == Approx(e[k]).margin(1e-12));
+}
+
 TEST_CASE("3D: one state hash for every backend, thread count and detector", "[spheres][parallel]") {
   const char* bed = R"(
 [simulation]
