@@ -280,9 +280,10 @@ TEST_CASE("3D: linear and angular momentum (spin included) of a free frictional 
   CHECK((l1 - l0).norm() < 1e-12 * ls);
 }
 
-TEST_CASE("3D: the orientation of a spinning sphere stays a unit quaternion and follows exp(w t / 2)",
-          "[physics][spheres]") {
-  const Config c = testkit::config(R"(
+namespace {
+// One sphere in a box without walls or gravity: it keeps its spin.
+Config free_sphere_config() {
+  return testkit::config(R"(
 [simulation]
 dimension = 3
 integrator = "verlet"
@@ -299,6 +300,12 @@ front = false
 [gravity]
 vector = [0.0, 0.0, 0.0]
 )");
+}
+}  // namespace
+
+TEST_CASE("3D: the orientation of a spinning sphere stays a unit quaternion and follows exp(w t / 2)",
+          "[physics][spheres]") {
+  const Config c = free_sphere_config();
   Particles<3> p;
   const Eigen::Vector3d w(0.3, -0.2, 0.5);
   p.add(V3(5, 5, 5), V3::Zero(), w, 1.0, c.particles.density, ParticleType::grain);
@@ -324,23 +331,7 @@ vector = [0.0, 0.0, 0.0]
 // that switch the orientation after 2000 steps is the exact rotation exp(w t / 2) to 1e-12.
 TEST_CASE("3D: fast spins either side of the polynomial's range rotate the orientation exactly", "[physics][spheres]") {
   const double h = GENERATE(0.001, 0.0624, 0.0626, 0.2);
-  const Config c = testkit::config(R"(
-[simulation]
-dimension = 3
-integrator = "verlet"
-[particles]
-count = 1
-[box]
-width = 10.0
-depth = 10.0
-bottom = false
-left = false
-right = false
-back = false
-front = false
-[gravity]
-vector = [0.0, 0.0, 0.0]
-)");
+  const Config c = free_sphere_config();
   Particles<3> probe;
   probe.add(V3(5, 5, 5), V3::Zero(), V3::Zero(), 1.0, c.particles.density, ParticleType::grain);
   const double dt = sphere_sim(c, std::move(probe))->derived().dt;
