@@ -69,6 +69,9 @@ def main(argv=None):
                    help="peer: linear (grainflow's default law vs gran/hooke/history: peer.md) or hertz (Hertz-Mindlin vs "
                         "gran/hertz/history and pair granular, with the linear law on the same bed: peer_hertz.md; "
                         "threads default 1,2)")
+    p.add_argument("--integrator", choices=["gear", "verlet"],
+                   help="peer --law hertz: grainflow's integrator (default: grainflow's, Gear); verlet is LAMMPS's "
+                        "(fix nve/sphere), run at the default Gear step so that dt is unchanged")
     p.add_argument("--no-validate", action="store_true", help="peer --law hertz: skip the traced validation runs")
     p.add_argument("--no-timing", action="store_true", help="shaken: only the traced validation runs")
     p.add_argument("--diagnose", action="store_true", help="shaken: also validate with parts of the friction off")
@@ -106,6 +109,11 @@ def main(argv=None):
     ctx.info = machine_info(ctx.grainflow)
     ctx.info["rebuild_every"] = a.rebuild_every
     ctx.info["step_note"] = step_note(ctx.eng)
+    if a.integrator and a.integrator != ctx.eng.integrator:
+        ctx.info["step_note"] = ("integrator: %s (--integrator; grainflow's default is %s) at grainflow's default step "
+                                 "dt = t_c/%g (simulation.dt_fraction = %g), so the same dt as the default's." % (
+                                     a.integrator, ctx.eng.integrator_name, 1.0 / ctx.eng.dt_fraction,
+                                     ctx.eng.dt_fraction))
     if a.command == "profile":
         a.grains = a.grains or join_ints(PROFILE_GRAINS)
         a.steps = a.steps or PROFILE_STEPS

@@ -234,10 +234,13 @@ def cmd_peer_hertz(ctx):
         os.makedirs(d, exist_ok=True)
         cfgs = {}
         for law, material in (("linear", None), ("hertz", hp.toml_lines())):
-            cfgs[law] = os.path.join(d, "bench-hertz-bed-n%d-%s.toml" % (n, law))
+            cfgs[law] = os.path.join(d, "bench-hertz-bed-n%d-%s%s.toml" % (n, law, "-" + a.integrator if a.integrator else ""))
             with open(cfgs[law], "w") as f:
-                f.write(bed_toml(eng, bed["width"], bed["height"], file=bed["csv"], steps=steps, material=material).replace(
-                    "[output]", "[output]\nfinal_state = false"))
+                text = bed_toml(eng, bed["width"], bed["height"], file=bed["csv"], steps=steps, material=material,
+                                integrator=a.integrator).replace("[output]", "[output]\nfinal_state = false")
+                if a.integrator and a.integrator != eng.integrator:  # the default integrator's step
+                    text = text.replace("[simulation]\n", "[simulation]\ndt_fraction = %r\n" % eng.dt_fraction, 1)
+                f.write(text)
         gf = {}
         for law in ("linear", "hertz"):
             for t in threads:
@@ -314,8 +317,8 @@ def verdict(x, lo):
 def write_report(ctx, rows, vrows, params):
     a = ctx.args
     eng = ctx.eng
-    extra = [("command", "`tools/bench.py peer --law hertz --grains %s --threads %s --steps %d --repeats %d --out %s`" % (
-        a.grains, a.threads, a.steps, a.repeats, a.out)),
+    extra = [("command", "`tools/bench.py peer --law hertz --grains %s --threads %s --steps %d --repeats %d%s --out %s`" % (
+        a.grains, a.threads, a.steps, a.repeats, " --integrator " + a.integrator if a.integrator else "", a.out)),
         ("runs", "per grain count one round = grainflow linear and Hertz at each thread count, then LAMMPS "
                  "gran/hertz/history and LAMMPS granular at each rank count; %d round(s) after %d warm-up run(s) each; "
                  "medians. grainflow: cells, serial at 1 thread, --backend %s (partitioner %s) above; LAMMPS: MPI ranks = "
