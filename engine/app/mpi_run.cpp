@@ -12,10 +12,12 @@
 #include <sstream>
 
 #include "engine/app/run_dir.hpp"
+#include "engine/app/run_outputs.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/version.hpp"
 #include "engine/io/checkpoint.hpp"
+#include "engine/io/frame_output.hpp"
 #include "engine/io/setup.hpp"
 #include "engine/io/text_output.hpp"
 #include "engine/sim/domains.hpp"
@@ -117,20 +119,28 @@ std::unique_ptr<SimulationT<D>> read_newest(const RunRequest& req, std::string& 
   throw CheckpointError("no valid checkpoint in " + req.out_dir + ": " + errors);
 }
 
-// The same state under another configuration that differs only in outputs a decomposed run does
-// not write (a serial run's checkpoint resumed by mpirun): grains, pair list with histories, wall
-// histories, reference positions and counters copied, as read_checkpoint restores them.
+// The same state under another configuration that differs only in outputs (a checkpoint resumed
+// by mpirun): grains, pair list with histories, wall histories, reference positions and
+// counters copied, as read_checkpoint restores them, and with `observers` the accumulators of the
+// convection and strobe observers.
 template <int D>
-std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& from) {
+std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& from, bool observers) {
   auto to = std::make_unique<SimulationT<D>>(cfg, from.particles());
   const auto& f = from.pairs();
   to->restore(f.row, f.partner, f.history_old, from.wall_history(), from.reference_positions(), from.dynamic_state());
+  if (observers) {
+    to->convection_mut() = from.convection();
+    to->strobe_state() = from.strobe_state();
+    to->strobe_field_mut() = from.strobe_field();
+    to->strobe_positions() = from.strobe_positions();
+  }
   return to;
 }
 
 template <int D>
 int run_d(const RunRequest& req, const MpiSession& mpi) {
   MpiTransport t(MPI_COMM_WORLD);
+  const bool root = mpi.rank() == 0;
   std::unique_ptr<SimulationT<D>> restored;
   std::string run_id;
   if (req.resume) {
@@ -141,58 +151,130 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   } else {
     run_id = new_run_id();
   }
-  // The outputs a decomposed run does not write yet are switched off, and said so: none of them
-  // changes the state (the energy budget and the observers only read it). Its checkpoints record
-  // the configuration as run (those outputs off), so that a serial run resumes them as well.
-  Config cfg = restored ? restored->config() : req.config;
+  // The configuration as run (config.toml, the checkpoints, rank 0's view): the outputs a
+  // decomposed run does not write yet are switched off, and said so. None of them changes the
+  // state (the energy budget and the observers only read it).
+  Config as_run = restored ? restored->config() : req.config;
   std::vector<std::string> off;
-  if (cfg.output.vtk) off.push_back("VTK frames (output.vtk)");
-  if (cfg.output.checkpoint_interval > 0) off.push_back("time-based checkpoints (output.checkpoint_interval)");
-  if (cfg.simulation.energy_budget) off.push_back("the energy budget");
-  if (cfg.observe.convection_nx > 0) off.push_back("convection.csv");
-  if (cfg.observe.strobe_phase >= 0 || cfg.output.strobe_phase >= 0) off.push_back("strobe.csv");
-  off.push_back("trace.csv");
-  cfg.output.vtk = false;
-  cfg.output.checkpoint_interval = 0;
-  cfg.simulation.energy_budget = false;
+  if (as_run.output.vtk) off.push_back("VTK frames (output.vtk)");
+  if (as_run.simulation.energy_budget) off.push_back("the energy budget");
+  if (as_run.observe.convection_nx > 0) off.push_back("convection.csv");
+  if (as_run.observe.strobe_phase >= 0) off.push_back("strobe.csv");
+  as_run.output.vtk = false;
+  as_run.simulation.energy_budget = false;
+  as_run.observe.convection_nx = as_run.observe.convection_ny = 0;
+  as_run.observe.strobe_phase = -1;
+  as_run.toml_text = config_to_toml(as_run);
+  // The domains' configuration: without the convection and strobe observers, which run on rank
+  // 0's view of every grain (the output steps gather it there).
+  Config cfg = as_run;
   cfg.observe.convection_nx = cfg.observe.convection_ny = 0;
-  cfg.observe.strobe_phase = cfg.output.strobe_phase = -1;
+  cfg.observe.strobe_phase = -1;
   cfg.toml_text = config_to_toml(cfg);
   std::unique_ptr<Domain<D>> domp;
   if (restored) {
-    // A serial run's checkpoint with those outputs on: the same state under the reduced config.
-    if (restored->config().simulation.energy_budget || restored->config().observe.convection_nx > 0 ||
-        restored->config().observe.strobe_phase >= 0 || restored->config().output.vtk)
-      restored = with_config<D>(cfg, *restored);
-    domp = std::make_unique<Domain<D>>(std::move(restored), t);
+    domp = std::make_unique<Domain<D>>(with_config<D>(cfg, *restored, false), t);
   } else {
     Particles<D> all = make_particles_d<D>(cfg);
     validate_particles(all, cfg);
     domp = std::make_unique<Domain<D>>(cfg, all, t);  // the decomposition's input checks: the same on every rank
   }
   Domain<D>& dom = *domp;
+  check_cadences(dom.sim());
   const std::size_t n_grains = dom.sim().particles().size();
+  const std::string& dir = req.out_dir;
+  const long first = dom.sim().step_count();
+  long target = cfg.simulation.steps;
+  if (req.resume && req.extra_steps >= 0) target = first + req.extra_steps;
+  const double dt = dom.sim().derived().dt;
+  const bool quiet = req.quiet || cfg.simulation.quiet;
+
+  // Rank 0's outputs, as the serial run's (SessionImpl in run.cpp): written from `view`, a
+  // simulation of every grain that the output steps gather (Domain::gather_into) and that keeps
+  // the observers' accumulators. VTK frames are one gathered piece each, written by the serial
+  // FrameOutput, not a parallel .pvtp of one piece per rank: the series and its .pvd are the
+  // serial run's, as ParaView opens them today, and a frame step gathers N grains anyway.
+  std::unique_ptr<SimulationT<D>> view;
+  std::unique_ptr<RunDirectory> rd;
+  std::unique_ptr<io::TraceWriter> trace;
+  std::unique_ptr<io::StrobeWriter> strobe_out;
+  std::unique_ptr<io::FrameOutput> frame_out;
+  long last_frame_step = req.resume ? first : -1, checkpointed = req.resume ? first : -1;
+  auto submit_frame = [&] {
+    frame_out->submit(io::make_frame(*view));
+    last_frame_step = view->step_count();
+  };
+  auto observe = [&] {  // the samplers (each does nothing when not due), as SessionImpl::after_step
+    if (view->convection().nx > 0) view->sample_convection();
+    if (view->measure_bed_if_due() && !quiet) std::cout << bed_message(view->bed()) << std::endl;
+    StrobeRow row;
+    if (view->sample_strobe(row) && strobe_out) strobe_out->write(row);
+  };
+  // A checkpoint is taken only when every frame before it is on disk (SessionImpl::checkpoint).
+  auto checkpoint = [&] {
+    if (frame_out) {
+      frame_out->finish();
+      frame_out = io::make_frame_output(dir, as_run.output, true, view->time());
+    }
+    trace->sync();
+    if (strobe_out) strobe_out->sync();
+    io::write_checkpoint(dir, *view, run_id);
+  };
+  // Runs f on rank 0 and shares its outcome: an error there stops every rank, rank 0 saying it.
+  auto on_root = [&](auto&& f) {
+    double bad = 0.0;
+    std::string err;
+    if (root) try {
+        f();
+      } catch (const Error& e) {
+        bad = static_cast<double>(e.code);
+        err = e.what();
+      }
+    t.allreduce_max(&bad, 1);
+    if (bad > 0) fail_all(mpi, static_cast<int>(bad), err);
+  };
   // The run directory is rank 0's; the others wait for its verdict.
   int status = 0;
   std::string why;
-  std::unique_ptr<RunDirectory> rd;
-  if (mpi.rank() == 0) {
+  if (root) {
     try {
-      rd = std::make_unique<RunDirectory>(req.out_dir);
+      // Before the first cut the domain holds every grain: a new run's view is built as the serial
+      // run's simulation (its start contacts for trace row 0 and frame 0), a resumed one from the
+      // checkpoint with its observers.
+      view = restored ? with_config<D>(as_run, *restored, true)
+                      : std::make_unique<SimulationT<D>>(as_run, dom.sim().particles());
+      rd = std::make_unique<RunDirectory>(dir);
       if (!req.resume) {
         const auto others = rd->run_files();
         if (!others.empty()) {
           if (!req.overwrite)
-            throw InputError("--out " + req.out_dir + " holds the files of another run (" + others.front() +
+            throw InputError("--out " + dir + " holds the files of another run (" + others.front() +
                              "): use --overwrite to replace them, or another --out");
           rd->remove_run_files();
         }
-        write_file_atomically(req.out_dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " +
-                                                                run_id + " (" + std::to_string(mpi.size()) +
-                                                                " ranks): the effective configuration\n" +
-                                                                config_to_toml(cfg));
+        write_file_atomically(dir + "/config.toml", "# grainflow " + std::string(version()) + ", run " + run_id + " (" +
+                                                        std::to_string(mpi.size()) +
+                                                        " ranks): the effective configuration\n" +
+                                                        config_to_toml(as_run));
+      } else {
+        const std::string trace_id = trace_run_id(dir + "/trace.csv");
+        if (!trace_id.empty() && trace_id != run_id)
+          throw InputError(dir + "/trace.csv belongs to run " + trace_id + ", the checkpoint to run " + run_id +
+                           ": two runs are mixed in " + dir + " (start a new run with --overwrite)");
       }
       rd->clean_stray();
+      trace = std::make_unique<io::TraceWriter>(dir + "/trace.csv", req.resume, first, run_id, D);
+      if (as_run.observe.strobe_phase >= 0 && view->derived().omega > 0)
+        strobe_out = std::make_unique<io::StrobeWriter>(dir + "/strobe.csv", req.resume, first, run_id);
+      const auto& o = as_run.output;
+      const double keep_frames_to =
+          req.resume && !cadence_frame_at(o, view->box().shaking, first, dt) ? view->time() - 0.5 * dt : view->time();
+      frame_out = o.vtk ? io::make_frame_output(dir, o, req.resume, keep_frames_to) : nullptr;
+      if (!req.resume) {
+        observe();
+        trace->write(view->observe());
+        if (frame_out) submit_frame();
+      }
     } catch (const Error& e) {
       status = e.code;
       why = e.what();
@@ -200,44 +282,45 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   }
   MPI_Bcast(&status, 1, MPI_INT, 0, MPI_COMM_WORLD);
   if (status) fail_all(mpi, status, why);
+  restored.reset();
 
-  const bool quiet = req.quiet || cfg.simulation.quiet;
   std::string not_written;
   for (const auto& o : off) not_written += (not_written.empty() ? "" : ", ") + o;
-  if (mpi.rank() == 0 && !quiet) {  // (before the first cut, while every rank holds every grain)
+  if (root && !quiet) {
     std::cout << dom.sim().describe() << ", ranks=" << mpi.size() << " (one domain each), run " << run_id << "\n";
-    if (req.resume) std::cout << "grainflow: resuming " << req.out_dir << " at step " << dom.sim().step_count() << "\n";
-    std::cout << "grainflow: a decomposed run writes summary.json, final_state.csv and checkpoints; not written: "
-              << not_written << std::endl;
+    if (req.resume) std::cout << "grainflow: resuming " << dir << " at step " << first << "\n";
+    std::cout << "grainflow: a decomposed run writes its outputs from every grain gathered on rank 0 at the output "
+                 "steps"
+              << (not_written.empty() ? "" : "; not written: " + not_written) << std::endl;
   }
-  const long first = dom.sim().step_count();
-  long target = cfg.simulation.steps;
-  if (req.resume && req.extra_steps >= 0) target = first + req.extra_steps;
-  const long every = cfg.output.checkpoint_every;
-  // A checkpoint: gathered on rank 0, written there, its outcome shared (an I/O error stops all).
-  long checkpointed = -1;
-  auto checkpoint = [&] {
-    const auto view = dom.gather_view();
-    double bad = 0.0;
-    std::string err;
-    if (view) try {
-        io::write_checkpoint(req.out_dir, *view, run_id);
-      } catch (const Error& e) {
-        bad = static_cast<double>(e.code);
-        err = e.what();
-      }
-    t.allreduce_max(&bad, 1);
-    if (bad > 0) fail_all(mpi, static_cast<int>(bad), err);
-    checkpointed = dom.sim().step_count();
+  // Whether the outputs read the state after step s (SessionImpl::reads_state_after, asked of
+  // copies of the clocks): then step s runs unfused and is gathered. Every rank decides alike
+  // from the step number and time, and from `sample`, rank 0's samplers' answer for step s.
+  const OutputConfig& oc = as_run.output;
+  FrameClock frames(oc, dom.sim().box().shaking, dom.sim().time());
+  CheckpointClock checkpoints(oc, dom.sim().time());
+  const long trace_every = as_run.simulation.trace_every;
+  auto reads_state_after = [&](long s, bool sample) {
+    if (s == target || s % trace_every == 0 || sample) return true;
+    const double ts = static_cast<double>(s) * dt;  // as Simulation::step sets it
+    if (oc.vtk && FrameClock(frames).due(s, ts)) return true;
+    return checkpoints.enabled() && CheckpointClock(checkpoints).due(s, ts);
   };
+  // Whether rank 0's samplers read the state after step s (SimulationT::samples_at), asked
+  // before they have sampled step s - 1: their state then is at most behind, which can only add
+  // a step (convection_due reads no state; strobe_due and bed_due are true for a state behind
+  // whenever they are for the current one). Shared with the guards' reduction.
+  auto samples_at = [&](long s) { return root && view->samples_at(s, static_cast<double>(s) * dt) ? 1.0 : 0.0; };
+  double sample_flag = samples_at(first + 1);
+  t.allreduce_max(&sample_flag, 1);
+  bool sample = sample_flag > 0;
   dom.start();
   const auto t0 = std::chrono::steady_clock::now();
   auto t_progress = t0;
   for (long s = first; s < target; ++s) {
     const long next = s + 1;
-    const bool due = every > 0 && next % every == 0;
-    dom.sim().step(next < target && !due);
-    if (mpi.rank() == 0 && !quiet && (next & 63) == 0) {  // progress, as the serial run's
+    dom.sim().step(next < target && !reads_state_after(next, sample));
+    if (root && !quiet && (next & 63) == 0) {  // progress, as the serial run's
       const auto now = std::chrono::steady_clock::now();
       if (now - t_progress > std::chrono::seconds(5)) {
         t_progress = now;
@@ -249,20 +332,42 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     }
     // A guard on any rank stops them all; rank 0 reports the first failing rank's message.
     const std::string g = dom.sim().check_guards();
-    double failing = g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank());
-    t.allreduce_max(&failing, 1);
-    if (failing > 0) {
-      const int first_bad = mpi.size() - static_cast<int>(failing);
+    double red[2] = {g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank()), samples_at(next + 1)};
+    t.allreduce_max(red, 2);
+    if (red[0] > 0) {
+      const int first_bad = mpi.size() - static_cast<int>(red[0]);
       int from = -1;
       const std::string msg = to_rank0(t, mpi.rank() == first_bad ? g : std::string(), from);
       fail_all(mpi, exit_runtime, "rank " + std::to_string(from) + ": " + msg);
     }
-    if (due) checkpoint();
+    // The outputs of this step, in SessionImpl::after_step's order (the clocks asked once a step).
+    const double tn = dom.sim().time();
+    const bool sampled = sample;
+    sample = red[1] > 0;
+    const bool trace_due = next % trace_every == 0 || next == target;
+    const bool frame_due = oc.vtk && frames.due(next, tn);
+    const bool checkpoint_due = checkpoints.enabled() && checkpoints.due(next, tn);
+    if (!(sampled || trace_due || frame_due || checkpoint_due)) continue;
+    dom.gather_into(view.get());
+    on_root([&] {
+      observe();
+      if (trace_due) trace->write(view->observe());
+      if (frame_due && frame_out) submit_frame();
+      if (checkpoint_due) checkpoint();
+    });
+    if (checkpoint_due) checkpointed = next;
   }
-  // The end state too (as the serial run), so that resume --steps N goes on from here.
-  if (every > 0 && checkpointed != dom.sim().step_count()) checkpoint();
+  // The end (SessionImpl::finish): the last state as a frame, every frame on disk, the end
+  // checkpoint (so that resume --steps N goes on from here). The view holds the end state: the
+  // last step wrote a trace row (or no step ran).
+  on_root([&] {
+    if (frame_out && last_frame_step != view->step_count()) submit_frame();
+    if (frame_out) frame_out->finish();
+    trace->sync();
+    if (strobe_out) strobe_out->sync();
+    if (checkpoints.enabled() && checkpointed != view->step_count()) io::write_checkpoint(dir, *view, run_id);
+  });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const Particles<D> gathered = dom.gather();
   // Per-rank statistics to rank 0.
   std::vector<std::vector<double>> out(static_cast<std::size_t>(mpi.size()));
   const DomainStats& st = dom.stats();
@@ -277,26 +382,25 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
             static_cast<double>(dom.owned_contacts().second)};
   std::vector<std::vector<double>> per_rank;
   t.alltoallv(out, per_rank);
-  if (mpi.rank() != 0) return exit_ok;
+  if (!root) return exit_ok;
 
-  const std::uint64_t hash = particle_state_hash(gathered);
-  SimulationT<D> view(cfg, gathered);  // the end state, for final_state.csv and its observables
-  view.dynamic_state() = dom.sim().dynamic_state();
-  if (cfg.output.final_state) io::write_final_state(req.out_dir + "/final_state.csv", view);
+  const std::uint64_t hash = view->state_hash();
+  if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *view);
+  if (view->convection().nx > 0) io::write_convection(dir, *view);
+  if (view->strobe_field().nx > 0) io::write_strobe_field(dir, *view);
   nlohmann::json j;
   j["grainflow_version"] = version();
   j["status"] = "ok";
   j["run_id"] = run_id;
   j["config"] = cfg.source;
   j["dimension"] = D;
-  j["particles"] = gathered.size();
+  j["particles"] = n_grains;
   j["steps"] = target;
   j["steps_this_run"] = target - first;
   j["dt"] = dom.sim().derived().dt;
   j["simulated_time"] = dom.sim().time();
   j["wall_seconds"] = wall;
-  j["particle_steps_per_second"] =
-      wall > 0 ? static_cast<double>(gathered.size()) * static_cast<double>(target) / wall : 0.0;
+  j["particle_steps_per_second"] = wall > 0 ? static_cast<double>(n_grains) * static_cast<double>(target) / wall : 0.0;
   j["ranks"] = mpi.size();
   j["backend"] = to_string(cfg.parallel.backend);
   j["threads_per_rank"] = cfg.parallel.threads;
@@ -306,7 +410,7 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   // Rank 0's stage seconds (its neighbours stage includes the ghost exchange and the migrations).
   j["stages"] = nlohmann::json::object();
   for (const auto& [name, seconds] : paper_stages(dom.sim().stage_seconds())) j["stages"][name] = seconds;
-  j["kinetic_energy"] = view.observe().kinetic;
+  j["kinetic_energy"] = view->observe().kinetic;
   j["collision_time"] = dom.sim().derived().collision_time;
   long contacts = 0, wall_contacts = 0;
   for (const auto& r : per_rank) {

@@ -14,6 +14,7 @@
 #include <sstream>
 
 #include "engine/app/run_dir.hpp"
+#include "engine/app/run_outputs.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/stop.hpp"
@@ -120,15 +121,6 @@ void check_memory(double grains, int dimension, std::uint64_t max_memory, const 
                      " (a smaller run, or --max-memory to set the limit)");
 }
 
-// The first line of a trace.csv names its run: "# grainflow run_id <16 hex digits>".
-std::string trace_run_id(const std::string& path) {
-  std::ifstream in(path);
-  std::string line;
-  if (!std::getline(in, line)) return "";
-  const std::string tag = "# grainflow run_id ";
-  return line.rfind(tag, 0) == 0 ? line.substr(tag.size()) : "";
-}
-
 // The last step of a trace (for the message of a run that never checkpointed).
 long trace_last_step(const std::string& path) {
   std::ifstream in(path);
@@ -138,77 +130,6 @@ long trace_last_step(const std::string& path) {
     if (!line.empty() && line[0] >= '0' && line[0] <= '9') last = std::strtol(line.c_str(), nullptr, 10);
   return last;
 }
-
-// Output cadences in simulated time compare times with this slack, so that a cadence of k dt
-// fires on the step it lands on despite rounding (times are step * dt).
-constexpr double time_epsilon = 1e-12;
-
-// When to take VTK frames: every N steps, every T of simulated time, or once per shaking
-// cycle at a fixed phase (stroboscopic).
-class FrameClock {
- public:
-  // A clock that last looked at time t0: on resume it advances through the same sequence of
-  // sums as an uninterrupted run, so the frames come at the same steps.
-  FrameClock(const OutputConfig& o, const Shaking& sh, double t0) : o_(o), sh_(sh), next_time_(o.interval) {
-    if (o.interval > 0)
-      while (next_time_ <= t0 + time_epsilon) next_time_ += o.interval;
-    last_cycles_ = cycles(t0);
-  }
-  bool enabled() const { return o_.vtk && (o_.every > 0 || o_.interval > 0 || o_.strobe_phase >= 0); }
-  bool due(long s, double t) {
-    if (!enabled()) return false;
-    bool take = false;
-    if (o_.every > 0 && s % o_.every == 0) take = true;
-    if (o_.interval > 0 && t + time_epsilon >= next_time_) {
-      take = true;
-      while (next_time_ <= t + time_epsilon) next_time_ += o_.interval;
-    }
-    if (o_.strobe_phase >= 0) {
-      const double c = cycles(t);
-      if (c >= 0 && std::floor(c - o_.strobe_phase) != std::floor(last_cycles_ - o_.strobe_phase) && last_cycles_ >= 0)
-        take = true;
-      last_cycles_ = c;
-    }
-    return take;
-  }
-
- private:
-  // In cycles of the sine, so strobe_phase means the same as trace.csv's phase column.
-  double cycles(double t) const { return sh_.cycles(t); }
-  const OutputConfig& o_;
-  const Shaking& sh_;
-  double next_time_;
-  double last_cycles_ = -1.0;
-};
-
-// Whether the cadence (not the first/last-state rule) took a frame at this step: a resumed run
-// drops a last-state frame at its checkpoint so that its series equals an uninterrupted run's.
-bool cadence_frame_at(const OutputConfig& o, const Shaking& sh, long step, double dt) {
-  if (step == 0) return true;
-  FrameClock clock(o, sh, static_cast<double>(step - 1) * dt);
-  return clock.due(step, static_cast<double>(step) * dt);
-}
-
-class CheckpointClock {
- public:
-  CheckpointClock(const OutputConfig& o, double t0) : o_(o), next_time_(o.checkpoint_interval) {
-    if (o.checkpoint_interval > 0)
-      while (next_time_ <= t0 + time_epsilon) next_time_ += o.checkpoint_interval;
-  }
-  bool due(long step, double t) {
-    if (o_.checkpoint_every > 0 && step % o_.checkpoint_every == 0) return true;
-    if (o_.checkpoint_interval > 0 && t + time_epsilon >= next_time_) {
-      while (next_time_ <= t + time_epsilon) next_time_ += o_.checkpoint_interval;
-      return true;
-    }
-    return false;
-  }
-  bool enabled() const { return o_.checkpoint_every > 0 || o_.checkpoint_interval > 0; }
-
- private:
-  const OutputConfig& o_;
-  double next_time_;
-};
 
 // The newest valid checkpoint, falling back to older ones with a warning naming what is wrong.
 template <int D>
@@ -243,24 +164,6 @@ Resumed<D> load_for_resume(const std::string& dir, const RunRequest& req, Log& l
     return r;
   }
   throw CheckpointError("no valid checkpoint in " + dir + ": " + errors);
-}
-
-// Time cadences below the step would fire every step and make the catch-up loops spin: refused.
-template <int D>
-void check_cadences(const SimulationT<D>& sim) {
-  const auto& o = sim.config().output;
-  const double dt = sim.derived().dt;
-  auto check = [&](const char* key, double v, const char* instead) {
-    if (v > 0 && v < dt) {
-      std::ostringstream os;
-      os << sim.config().source << ": key '" << key << "' = " << v << ": shorter than the time step dt = " << dt << " ("
-         << instead << ")";
-      throw InputError(os.str());
-    }
-  };
-  check("output.interval", o.interval, "for a frame every step use output.every = 1");
-  check("output.checkpoint_interval", o.checkpoint_interval,
-        "for a checkpoint every step use output.checkpoint_every = 1");
 }
 
 // Sets up the simulation of a request (new, or resumed from DIR's newest valid checkpoint)
@@ -363,16 +266,7 @@ struct SessionImpl final : RunSession::Impl {
   }
   // The settled bed (printed once, as the shaking starts) and the strobe rows.
   void observe_strobe() {
-    if (sim.measure_bed_if_due()) {
-      const BedStats& b = sim.bed();
-      char buf[320];
-      std::snprintf(buf, sizeof buf,
-                    "grainflow: bed at step %ld (t = %.6g), as the shaking starts: packing fraction %.4f (between 2 d "
-                    "above the floor and 2 d below the surface), coordination %.3f, surface %.2f d, kinetic energy "
-                    "%.3g",
-                    b.step, b.time, b.packing_fraction, b.coordination, b.surface_height, b.kinetic_energy);
-      out_log.line(buf);
-    }
+    if (sim.measure_bed_if_due()) out_log.line(bed_message(sim.bed()));
     StrobeRow row;
     if (sim.sample_strobe(row) && strobe_out) strobe_out->write(row);
   }

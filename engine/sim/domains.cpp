@@ -536,14 +536,39 @@ Particles<D> Domain<D>::gather() {
 }
 
 template <int D>
-std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
+struct Domain<D>::Gathered {
+  Particles<D> all;
+  std::vector<Vec<D>> x_ref;
+  std::vector<double> wall_history;
+  std::vector<std::uint32_t> row, partner;
+  std::vector<double> history;
+  // The step's results (gather_state with results): per grain, per slot.
+  std::vector<std::uint8_t> wall_active;
+  std::vector<double> wall_force;
+  std::vector<std::uint8_t> active, sliding;
+  std::vector<double> fn, ft2;
+  std::vector<Vec<D>> force;  // empty when the lists keep no slot forces
+};
+
+// Per owned grain: id, particle, reference position, wall histories, [wall contact bits, wall
+// forces], the number of its pairs (its row of the half list: partners of higher id), and per
+// pair: the partner's id, the history, [active, sliding, fn, ft2, force].
+template <int D>
+bool Domain<D>::gather_state(bool results, Gathered& g) {
   SimulationT<D>& s = *sim_;
+  s.require_current("a decomposed run's gather");
   const auto& p = s.particles();
   const auto& ref = s.reference_positions();
   const auto& wh = s.wall_history();
+  const auto& wa = s.wall_contacts();
+  const auto& wf = s.wall_contact_forces();
   const PairListT<D>& l = s.pairs();
   const std::size_t hs = l.history_stride;
   const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
+  const std::size_t wfs = static_cast<std::size_t>(D) * SimulationT<D>::walls;
+  const bool forces = results && l.force.size() == l.slots();  // the same on every domain (one config)
+  const std::size_t per_pair = 1 + hs + (results ? 4 + (forces ? D : 0) : 0);
+  const std::size_t per_grain = 1 + particle_doubles<D> + D + whs + (results ? 1 + wfs : 0);
   std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size())), in;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!owned_[i]) continue;
@@ -552,46 +577,94 @@ std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
     put_particle(b, p, i);
     put(b, ref[i]);
     b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+    if (results) {
+      b.push_back(static_cast<double>(wa[i]));
+      b.insert(b.end(), wf.begin() + static_cast<long>(wfs * i), wf.begin() + static_cast<long>(wfs * (i + 1)));
+    }
     b.push_back(static_cast<double>(l.row[i + 1] - l.row[i]));
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       b.push_back(static_cast<double>(id_[l.partner[k]]));
       b.insert(b.end(), l.history_old.begin() + static_cast<long>(hs * k),
                l.history_old.begin() + static_cast<long>(hs * (k + 1)));
+      if (!results) continue;
+      b.push_back(static_cast<double>(l.active[k]));
+      b.push_back(static_cast<double>(l.sliding[k]));
+      b.push_back(l.fn[k]);
+      b.push_back(l.ft2[k]);
+      if (forces) put(b, l.force[k]);
     }
   }
   t_.alltoallv(out, in);
-  if (t_.rank() != 0) return nullptr;
+  if (t_.rank() != 0) return false;
   std::vector<const double*> at(n_, nullptr);
   for (const auto& m : in)
     for (const double* a = m.data(); a < m.data() + m.size();) {
       at[static_cast<std::size_t>(a[0])] = a + 1;
-      const double* b = a + 1 + particle_doubles<D> + D + whs;
+      const double* b = a + per_grain;
       const auto m_pairs = static_cast<std::size_t>(*b++);
-      a = b + m_pairs * (1 + hs);
+      a = b + m_pairs * per_pair;
     }
-  Particles<D> all;
-  std::vector<Vec<D>> x_ref(n_);
-  std::vector<double> wall_h;
-  std::vector<std::uint32_t> row(n_ + 1, 0), partner;
-  std::vector<double> hist;
-  for (std::size_t g = 0; g < n_; ++g) {
-    if (!at[g]) throw std::logic_error("decomposed run: grain " + std::to_string(g) + " has no owner");
-    const double* b = at[g];
-    get_particle(b, all);
-    get(b, x_ref[g]);
-    wall_h.insert(wall_h.end(), b, b + whs);
+  g.x_ref.resize(n_);
+  g.row.assign(n_ + 1, 0);
+  for (std::size_t i = 0; i < n_; ++i) {
+    if (!at[i]) throw std::logic_error("decomposed run: grain " + std::to_string(i) + " has no owner");
+    const double* b = at[i];
+    get_particle(b, g.all);
+    get(b, g.x_ref[i]);
+    g.wall_history.insert(g.wall_history.end(), b, b + whs);
     b += whs;
-    const auto m_pairs = static_cast<std::size_t>(*b++);
-    for (std::size_t k = 0; k < m_pairs; ++k, b += 1 + hs) {
-      partner.push_back(static_cast<std::uint32_t>(b[0]));
-      hist.insert(hist.end(), b + 1, b + 1 + hs);
+    if (results) {
+      g.wall_active.push_back(static_cast<std::uint8_t>(*b++));
+      g.wall_force.insert(g.wall_force.end(), b, b + wfs);
+      b += wfs;
     }
-    row[g + 1] = static_cast<std::uint32_t>(partner.size());
+    const auto m_pairs = static_cast<std::size_t>(*b++);
+    for (std::size_t k = 0; k < m_pairs; ++k) {
+      g.partner.push_back(static_cast<std::uint32_t>(*b++));
+      g.history.insert(g.history.end(), b, b + hs);
+      b += hs;
+      if (!results) continue;
+      g.active.push_back(static_cast<std::uint8_t>(*b++));
+      g.sliding.push_back(static_cast<std::uint8_t>(*b++));
+      g.fn.push_back(*b++);
+      g.ft2.push_back(*b++);
+      if (forces) {
+        g.force.emplace_back();
+        get(b, g.force.back());
+      }
+    }
+    g.row[i + 1] = static_cast<std::uint32_t>(g.partner.size());
   }
-  auto view = std::make_unique<SimulationT<D>>(s.config(), std::move(all));
-  view->restore(std::move(row), std::move(partner), std::move(hist), std::move(wall_h), std::move(x_ref),
-                s.dynamic_state());
+  return true;
+}
+
+template <int D>
+std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
+  Gathered g;
+  if (!gather_state(false, g)) return nullptr;
+  auto view = std::make_unique<SimulationT<D>>(sim_->config(), std::move(g.all));
+  view->restore(std::move(g.row), std::move(g.partner), std::move(g.history), std::move(g.wall_history),
+                std::move(g.x_ref), sim_->dynamic_state());
   return view;
+}
+
+template <int D>
+void Domain<D>::gather_into(SimulationT<D>* view) {
+  Gathered g;
+  if (!gather_state(true, g)) return;
+  view->particles_mut() = std::move(g.all);
+  view->restore(std::move(g.row), std::move(g.partner), std::move(g.history), std::move(g.wall_history),
+                std::move(g.x_ref), sim_->dynamic_state());
+  PairListT<D>& l = view->pair_list_mut();
+  l.active = std::move(g.active);
+  l.sliding = std::move(g.sliding);
+  l.fn = std::move(g.fn);
+  l.ft2 = std::move(g.ft2);
+  if (l.force.size() != g.force.size() && !l.force.empty())
+    throw std::logic_error("decomposed run: the view keeps slot forces, the domains do not");
+  l.force = std::move(g.force);
+  view->wall_contacts_mut() = std::move(g.wall_active);
+  view->wall_contact_forces_mut() = std::move(g.wall_force);
 }
 
 template <int D>

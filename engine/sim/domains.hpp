@@ -18,9 +18,10 @@
 //
 // A domain talks to the others only through a Transport (all-to-all messages of doubles and a
 // max-reduction): DomainRun runs R domains as threads of one process over an in-memory
-// transport; the MPI backend (engine/app) runs one domain per rank over MPI. Not yet supported
-// in a decomposed run: the energy budget, the convection and strobe observers, all-pairs
-// detection.
+// transport; the MPI backend (engine/app) runs one domain per rank over MPI, its outputs read
+// from every grain gathered on rank 0 (gather_into). Not supported in a domain's simulation:
+// the energy budget (its sums run over every grain in id order, each step), the convection and
+// strobe observers (rank 0's gathered view runs them), all-pairs detection.
 #pragma once
 
 #include <atomic>
@@ -79,6 +80,12 @@ class Domain final : DomainHooks<D> {
   // histories, wall histories, reference positions, counters), for a checkpoint that any number
   // of ranks, or a serial run, resumes; nullptr elsewhere.
   std::unique_ptr<SimulationT<D>> gather_view();
+  // Collective: the same state into `view` on rank 0 (a simulation of every grain, built once:
+  // its observers' accumulators stay), with this step's contact results that the observers,
+  // the trace and the frames read: each pair's contact and sliding flags, normal and squared
+  // tangential force (and force, when kept), each grain's wall contact bits and wall forces.
+  // `view` is ignored elsewhere. A view of a fused step's predicted state is refused.
+  void gather_into(SimulationT<D>* view);
   const DomainStats& stats() const { return stats_; }
   // This step's grain-grain contacts whose lower id this domain owns, and its owned grains' wall
   // contacts (summed over the domains: the serial counts).
@@ -88,6 +95,8 @@ class Domain final : DomainHooks<D> {
  private:
   void exchange(SimulationT<D>& s, double* box, bool& bad) override;
   void redistribute(SimulationT<D>& s) override;
+  struct Gathered;                               // every grain's state (and the step's results) in id order, on rank 0
+  bool gather_state(bool results, Gathered& g);  // false on the ranks other than 0
 
   Transport& t_;
   std::unique_ptr<SimulationT<D>> sim_;

@@ -187,6 +187,9 @@ class SimulationT {
   std::int32_t intruder() const { return intruder_; }
   // The force of each (grain, wall) contact of the step (D doubles per grain and wall id).
   const std::vector<double>& wall_contact_forces() const { return wall_force_; }
+  // The two above, set by a decomposed run's gathered view (Domain::gather_into) to the step's.
+  std::vector<std::uint8_t>& wall_contacts_mut() { return wall_active_; }
+  std::vector<double>& wall_contact_forces_mut() { return wall_force_; }
   // Whether the pair list keeps each slot's force (slots mode, or frames in pair-twice mode).
   bool keeps_slot_forces() const;
 

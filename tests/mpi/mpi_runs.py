@@ -1,10 +1,13 @@
 """`mpirun -np R grainflow run` (issue 19): one state_hash across rank counts and against the serial
 run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) and on the 3D one;
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
-once, by rank 0, with the serial run's exit code; the outputs a decomposed run does not write yet
-are named in its summary. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77
-(skipped) without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume
-on 1 (a serial run) and on 3 ranks to the straight serial run's state, and 2 ranks resume a
+once, by rank 0, with the serial run's exit code. trace.csv, gathered on rank 0, is the serial
+run's byte for byte but its run id line and the energy budget's columns, which a decomposed run
+does not keep; final_state.csv too; what it does not write is named in its summary's
+not_written. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77 (skipped)
+without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume on 1 (a
+serial run) and on 3 ranks to the straight serial run's state, with the trace of a serial run
+stopped and resumed at the same step (rows appended under the same run id), and 2 ranks resume a
 serial run's checkpoint (the full sample, its energy budget and observers on)."""
 import json
 import os
@@ -29,6 +32,56 @@ def mpirun(ranks, args, timeout=240):
     cmd = ["mpirun", "--oversubscribe", "-np", str(ranks)] + args
     p = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=timeout)
     return p.returncode, p.stdout, p.stderr
+
+
+# The trace columns of the energy budget: a decomposed run does not keep it (their values stay
+# those of its start).
+BUDGET = ("wall_work", "dissipated_normal", "dissipated_tangential", "dissipated_sliding", "dissipated_rolling")
+# Files of a run directory that name the run or its ranks (and so differ from the serial run's).
+OWN = ("config.toml", "summary.json")
+
+
+def run_files(d):
+    """Every file under d but the checkpoints, as paths relative to d."""
+    out = []
+    for base, _, files in os.walk(d):
+        for f in files:
+            rel = os.path.relpath(os.path.join(base, f), d)
+            if not (f.startswith("checkpoint-") and f.endswith(".gfc")) and not rel.startswith("failed"):
+                out.append(rel)
+    return sorted(out)
+
+
+def rows_text(path, drop=()):
+    """A trace.csv or strobe.csv without its run id line and without the columns named in drop;
+    and the run id."""
+    text, run_id = gftest.trace_rows_text(path)
+    if not drop:
+        return text, run_id
+    lines = text.split("\n")
+    keep = [k for k, h in enumerate(lines[0].split(",")) if h not in drop]
+    return "\n".join(",".join(l.split(",")[k] for k in keep) if l else l for l in lines), run_id
+
+
+def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: f in ("trace.csv", "final_state.csv")):
+    """got_dir's outputs against want_dir's, byte for byte: the same files, each the same bytes,
+    but trace.csv and strobe.csv past their run id line (trace.csv without the columns of drop).
+    Returns the number of files compared."""
+    want, got = [f for f in run_files(want_dir) if only(f)], [f for f in run_files(got_dir) if only(f)]
+    c.equal(got, want, what + ": the same files")
+    n = 0
+    for f in want:
+        if f in OWN or f not in got:
+            continue
+        a, b = os.path.join(want_dir, f), os.path.join(got_dir, f)
+        if f in ("trace.csv", "strobe.csv"):
+            same = rows_text(a, drop if f == "trace.csv" else ())[0] == rows_text(b, drop if f == "trace.csv" else ())[0]
+        else:
+            with open(a, "rb") as fa, open(b, "rb") as fb:
+                same = fa.read() == fb.read()
+        c.check(same, "%s: %s differs from the serial run's" % (what, f))
+        n += 1
+    return n
 
 
 def main():
@@ -62,8 +115,16 @@ def main():
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
                 c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
-            c.check("trace.csv" in s["not_written"], "%s np %d: the summary names what it did not write" % (tag, r))
-            c.check(os.path.exists(os.path.join(out, "final_state.csv")), "%s np %d: final_state.csv" % (tag, r))
+            c.equal(s["not_written"], ["VTK frames (output.vtk)", "the energy budget"] + (
+                ["convection.csv"] if tag.startswith("2D") else []) + ["strobe.csv"],
+                "%s np %d: the summary names what it did not write" % (tag, r))
+            n = compare_outputs(c, serial, out, "%s np %d" % (tag, r), drop=BUDGET)
+            c.check(n >= 2, "%s np %d: %d output files compared" % (tag, r, n))
+            for f in ("trace.csv", "final_state.csv"):
+                c.check(os.path.exists(os.path.join(out, f)), "%s np %d: %s written" % (tag, r, f))
+            header, rows, _ = gftest.read_trace(os.path.join(out, "trace.csv"))
+            c.check(all(float(row[header.index(b)]) == 0.0 for row in rows for b in BUDGET),
+                    "%s np %d: the energy budget's trace columns are zero" % (tag, r))
     # TBB threads inside the ranks.
     base = gftest.small_bnut(a.source, "verlet", "tbb") + ["--steps", STEPS, "--quiet",
                                                            "--set", "output.checkpoint_every=0"]
@@ -81,6 +142,11 @@ def main():
     straight = os.path.join(a.work, "restart-straight")
     gftest.run(a.grainflow, ["run"] + base + ["--out", straight, "--steps", str(2 * half)])
     want = gftest.summary(straight)["state_hash"]
+    # The serial run stopped at T and resumed: its outputs are what a resumed run writes (the
+    # trace row at T, the last state's frame at T).
+    split = os.path.join(a.work, "restart-serial-split")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", split, "--steps", str(half)])
+    gftest.run(a.grainflow, ["resume", split, "--steps", str(half), "--quiet"])
     first = os.path.join(a.work, "restart-np2")
     rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", first, "--steps", str(half)])
     if c.equal(rc, 0, "restart: np 2 for T: exit code (%s)" % err.strip()[-300:]):
@@ -95,6 +161,18 @@ def main():
                 print("restart: np 2 for %d steps, then %s resume for %d: %s (straight serial %s)" % (
                     half, tag, half, got, want), flush=True)
                 c.equal(got, want, "restart: np 2 then %s resume: state_hash of the straight run" % tag)
+                compare_outputs(c, split, d, "restart: np 2 then %s resume" % tag, drop=BUDGET)
+                c.equal(gftest.trace_rows_text(os.path.join(d, "trace.csv"))[1],
+                        gftest.trace_rows_text(os.path.join(first, "trace.csv"))[1],
+                        "restart: np 2 then %s resume: trace.csv keeps its run id" % tag)
+        # 2 ranks resume the serial run's checkpoint at T.
+        d = os.path.join(a.work, "restart-serial-np2")
+        gftest.run(a.grainflow, ["run"] + base + ["--out", d, "--steps", str(half), "--set",
+                                                  "simulation.energy_budget=false"])
+        rc, _, err = mpirun(2, [a.grainflow, "resume", d, "--steps", str(half), "--quiet"])
+        if c.equal(rc, 0, "restart: serial then np 2 resume: exit code (%s)" % err.strip()[-300:]):
+            c.equal(gftest.summary(d)["state_hash"], want, "restart: serial then np 2 resume: state_hash")
+            compare_outputs(c, split, d, "restart: serial then np 2 resume", drop=BUDGET)
     # A serial run's checkpoint, with the outputs a decomposed run does not write (the sample's
     # energy budget, convection, strobe), resumed by 2 ranks.
     serial_first = os.path.join(a.work, "restart-serial-first")
