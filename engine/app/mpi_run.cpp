@@ -156,11 +156,9 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   // state (the energy budget and the observers only read it).
   Config as_run = restored ? restored->config() : req.config;
   std::vector<std::string> off;
-  if (as_run.output.vtk) off.push_back("VTK frames (output.vtk)");
   if (as_run.simulation.energy_budget) off.push_back("the energy budget");
   if (as_run.observe.convection_nx > 0) off.push_back("convection.csv");
   if (as_run.observe.strobe_phase >= 0) off.push_back("strobe.csv");
-  as_run.output.vtk = false;
   as_run.simulation.energy_budget = false;
   as_run.observe.convection_nx = as_run.observe.convection_ny = 0;
   as_run.observe.strobe_phase = -1;

@@ -1,14 +1,15 @@
 """`mpirun -np R grainflow run` (issue 19): one state_hash across rank counts and against the serial
 run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) and on the 3D one;
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
-once, by rank 0, with the serial run's exit code. trace.csv, gathered on rank 0, is the serial
-run's byte for byte but its run id line and the energy budget's columns, which a decomposed run
-does not keep; final_state.csv too; what it does not write is named in its summary's
-not_written. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77 (skipped)
-without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume on 1 (a
-serial run) and on 3 ranks to the straight serial run's state, with the trace of a serial run
-stopped and resumed at the same step (rows appended under the same run id), and 2 ranks resume a
-serial run's checkpoint (the full sample, its energy budget and observers on)."""
+once, by rank 0, with the serial run's exit code. The outputs, gathered on rank 0, are the serial
+run's byte for byte: trace.csv (but its run id line and the energy budget's columns, which a
+decomposed run does not keep), the VTK frames (.vtp) and their .pvd series, final_state.csv; what it
+does not write is named in its summary's not_written. Run by ctest with --grainflow BIN --source SRC
+--work DIR; exits 77 (skipped) without mpirun. And restart across rank counts: checkpoints written
+by 2 ranks resume on 1 (a serial run) and on 3 ranks to the straight serial run's state, with the
+trace and frames of a serial run stopped and resumed at the same step (trace rows appended under the
+same run id), and 2 ranks resume a serial run's checkpoint (the full sample, its energy budget and
+observers on)."""
 import json
 import os
 import shutil
@@ -63,7 +64,7 @@ def rows_text(path, drop=()):
     return "\n".join(",".join(l.split(",")[k] for k in keep) if l else l for l in lines), run_id
 
 
-def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: f in ("trace.csv", "final_state.csv")):
+def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: f in ("trace.csv", "final_state.csv") or f.endswith((".vtp", ".pvd"))):
     """got_dir's outputs against want_dir's, byte for byte: the same files, each the same bytes,
     but trace.csv and strobe.csv past their run id line (trace.csv without the columns of drop).
     Returns the number of files compared."""
@@ -115,12 +116,12 @@ def main():
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
                 c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
-            c.equal(s["not_written"], ["VTK frames (output.vtk)", "the energy budget"] + (
+            c.equal(s["not_written"], ["the energy budget"] + (
                 ["convection.csv"] if tag.startswith("2D") else []) + ["strobe.csv"],
                 "%s np %d: the summary names what it did not write" % (tag, r))
             n = compare_outputs(c, serial, out, "%s np %d" % (tag, r), drop=BUDGET)
-            c.check(n >= 2, "%s np %d: %d output files compared" % (tag, r, n))
-            for f in ("trace.csv", "final_state.csv"):
+            c.check(n >= 20, "%s np %d: %d output files compared" % (tag, r, n))
+            for f in ("trace.csv", "final_state.csv", "grains.pvd", "contacts.pvd", "wall_contacts.pvd", "box.pvd"):
                 c.check(os.path.exists(os.path.join(out, f)), "%s np %d: %s written" % (tag, r, f))
             header, rows, _ = gftest.read_trace(os.path.join(out, "trace.csv"))
             c.check(all(float(row[header.index(b)]) == 0.0 for row in rows for b in BUDGET),
