@@ -142,26 +142,24 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   MpiTransport t(MPI_COMM_WORLD);
   const bool root = mpi.rank() == 0;
   std::unique_ptr<SimulationT<D>> restored;
-  std::string run_id;
+  std::string run_id, checkpoint_run_id;
   if (req.resume) {
     if (!std::filesystem::is_directory(req.out_dir))
       throw CheckpointError(req.out_dir + ": no such run directory (nothing to resume)");
     restored = read_newest<D>(req, run_id);  // the same file on every rank
+    checkpoint_run_id = run_id;
     if (run_id.empty() || run_id.find('-') != std::string::npos) run_id = new_run_id();
   } else {
     run_id = new_run_id();
   }
-  // The configuration as run (config.toml, the checkpoints, rank 0's view): the outputs a
-  // decomposed run does not write yet are switched off, and said so. None of them changes the
-  // state (the energy budget and the observers only read it).
+  // The configuration as run (config.toml, the checkpoints, rank 0's view): the energy budget
+  // is switched off, and said so. Its sums run over every grain in id order each step, so that a
+  // decomposed run could reproduce its bits only by gathering every step (docs/scale-out.md); it
+  // never changes the state.
   Config as_run = restored ? restored->config() : req.config;
   std::vector<std::string> off;
   if (as_run.simulation.energy_budget) off.push_back("the energy budget");
-  if (as_run.observe.convection_nx > 0) off.push_back("convection.csv");
-  if (as_run.observe.strobe_phase >= 0) off.push_back("strobe.csv");
   as_run.simulation.energy_budget = false;
-  as_run.observe.convection_nx = as_run.observe.convection_ny = 0;
-  as_run.observe.strobe_phase = -1;
   as_run.toml_text = config_to_toml(as_run);
   // The domains' configuration: without the convection and strobe observers, which run on rank
   // 0's view of every grain (the output steps gather it there).
@@ -227,10 +225,22 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
       } catch (const Error& e) {
         bad = static_cast<double>(e.code);
         err = e.what();
+      } catch (const std::exception& e) {  // (a bug, or out of memory: still one message, every rank stopped)
+        bad = 1.0;
+        err = std::string("internal error on rank 0: ") + e.what();
       }
     t.allreduce_max(&bad, 1);
     if (bad > 0) fail_all(mpi, static_cast<int>(bad), err);
   };
+  std::string not_written;
+  for (const auto& o : off) not_written += (not_written.empty() ? "" : ", ") + o;
+  if (root && !quiet) {
+    std::cout << dom.sim().describe() << ", ranks=" << mpi.size() << " (one domain each), run " << run_id << "\n";
+    if (req.resume) std::cout << "grainflow: resuming " << dir << " at step " << first << "\n";
+    std::cout << "grainflow: a decomposed run writes its outputs from every grain gathered on rank 0 at the output "
+                 "steps"
+              << (not_written.empty() ? "" : "; not written: " + not_written) << std::endl;
+  }
   // The run directory is rank 0's; the others wait for its verdict.
   int status = 0;
   std::string why;
@@ -256,9 +266,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
                                                         config_to_toml(as_run));
       } else {
         const std::string trace_id = trace_run_id(dir + "/trace.csv");
-        if (!trace_id.empty() && trace_id != run_id)
-          throw InputError(dir + "/trace.csv belongs to run " + trace_id + ", the checkpoint to run " + run_id +
-                           ": two runs are mixed in " + dir + " (start a new run with --overwrite)");
+        if (!trace_id.empty() && !checkpoint_run_id.empty() && trace_id != checkpoint_run_id)
+          throw InputError(dir + "/trace.csv belongs to run " + trace_id + ", the checkpoint to run " +
+                           checkpoint_run_id + ": two runs are mixed in " + dir +
+                           " (start a new run with --overwrite)");
       }
       rd->clean_stray();
       trace = std::make_unique<io::TraceWriter>(dir + "/trace.csv", req.resume, first, run_id, D);
@@ -276,21 +287,15 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     } catch (const Error& e) {
       status = e.code;
       why = e.what();
+    } catch (const std::exception& e) {
+      status = 1;
+      why = std::string("internal error on rank 0: ") + e.what();
     }
   }
   MPI_Bcast(&status, 1, MPI_INT, 0, MPI_COMM_WORLD);
   if (status) fail_all(mpi, status, why);
   restored.reset();
 
-  std::string not_written;
-  for (const auto& o : off) not_written += (not_written.empty() ? "" : ", ") + o;
-  if (root && !quiet) {
-    std::cout << dom.sim().describe() << ", ranks=" << mpi.size() << " (one domain each), run " << run_id << "\n";
-    if (req.resume) std::cout << "grainflow: resuming " << dir << " at step " << first << "\n";
-    std::cout << "grainflow: a decomposed run writes its outputs from every grain gathered on rank 0 at the output "
-                 "steps"
-              << (not_written.empty() ? "" : "; not written: " + not_written) << std::endl;
-  }
   // Whether the outputs read the state after step s (SessionImpl::reads_state_after, asked of
   // copies of the clocks): then step s runs unfused and is gathered. Every rank decides alike
   // from the step number and time, and from `sample`, rank 0's samplers' answer for step s.

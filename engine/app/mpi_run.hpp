@@ -24,9 +24,11 @@ class MpiSession {
 };
 
 // The decomposed run: every rank reads the input (an input error is the same everywhere and
-// printed by rank 0 only); rank 0 owns the run directory (config.toml, summary.json with the
-// ranks and threads per rank, final_state.csv); a run-time guard on any rank stops every rank,
-// rank 0 naming the first failing rank. Returns the exit code (the serial run's codes).
+// printed by rank 0 only); rank 0 owns the run directory and writes the serial run's outputs
+// from every grain gathered there at the output steps (trace.csv, VTK frames, strobe.csv,
+// convection and strobe fields, checkpoints, final_state.csv, summary.json with the ranks and
+// threads per rank), all but the energy budget; an I/O error there, or a run-time guard on any
+// rank, stops every rank with one message. Returns the exit code (the serial run's codes).
 int run_decomposed(const RunRequest& req, const MpiSession& mpi);
 
 }  // namespace grainflow

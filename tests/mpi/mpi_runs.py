@@ -3,13 +3,14 @@ run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) a
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
 once, by rank 0, with the serial run's exit code. The outputs, gathered on rank 0, are the serial
 run's byte for byte: trace.csv (but its run id line and the energy budget's columns, which a
-decomposed run does not keep), the VTK frames (.vtp) and their .pvd series, final_state.csv; what it
-does not write is named in its summary's not_written. Run by ctest with --grainflow BIN --source SRC
---work DIR; exits 77 (skipped) without mpirun. And restart across rank counts: checkpoints written
-by 2 ranks resume on 1 (a serial run) and on 3 ranks to the straight serial run's state, with the
-trace and frames of a serial run stopped and resumed at the same step (trace rows appended under the
-same run id), and 2 ranks resume a serial run's checkpoint (the full sample, its energy budget and
-observers on)."""
+decomposed run does not keep), the VTK frames (.vtp) and their .pvd series, strobe.csv,
+convection.csv/.vti, strobe_field.csv/.vti, final_state.csv; what it does not write is named in its
+summary's not_written; its checkpoints every T of simulated time come at the serial run's steps. Run
+by ctest with --grainflow BIN --source SRC --work DIR; exits 77 (skipped) without mpirun. And
+restart across rank counts: checkpoints written by 2 ranks resume on 1 (a serial run) and on 3 ranks
+to the straight serial run's state, with the outputs of a serial run stopped and resumed at the same
+step (trace rows appended under the same run id), and 2 ranks resume a serial run's checkpoint (the
+full sample, its energy budget and observers on)."""
 import json
 import os
 import shutil
@@ -64,7 +65,7 @@ def rows_text(path, drop=()):
     return "\n".join(",".join(l.split(",")[k] for k in keep) if l else l for l in lines), run_id
 
 
-def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: f in ("trace.csv", "final_state.csv") or f.endswith((".vtp", ".pvd"))):
+def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: True):
     """got_dir's outputs against want_dir's, byte for byte: the same files, each the same bytes,
     but trace.csv and strobe.csv past their run id line (trace.csv without the columns of drop).
     Returns the number of files compared."""
@@ -116,16 +117,29 @@ def main():
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
                 c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
-            c.equal(s["not_written"], ["the energy budget"] + (
-                ["convection.csv"] if tag.startswith("2D") else []) + ["strobe.csv"],
-                "%s np %d: the summary names what it did not write" % (tag, r))
+            c.equal(s["not_written"], ["the energy budget"], "%s np %d: the summary names what it did not write" % (
+                tag, r))
             n = compare_outputs(c, serial, out, "%s np %d" % (tag, r), drop=BUDGET)
             c.check(n >= 20, "%s np %d: %d output files compared" % (tag, r, n))
-            for f in ("trace.csv", "final_state.csv", "grains.pvd", "contacts.pvd", "wall_contacts.pvd", "box.pvd"):
+            for f in ("trace.csv", "final_state.csv", "grains.pvd", "contacts.pvd", "wall_contacts.pvd", "box.pvd",
+                      "strobe.csv") + (("convection.csv", "convection.vti", "strobe_field.csv") if tag.startswith("2D") else ()):
                 c.check(os.path.exists(os.path.join(out, f)), "%s np %d: %s written" % (tag, r, f))
             header, rows, _ = gftest.read_trace(os.path.join(out, "trace.csv"))
             c.check(all(float(row[header.index(b)]) == 0.0 for row in rows for b in BUDGET),
                     "%s np %d: the energy budget's trace columns are zero" % (tag, r))
+    # Checkpoints every T of simulated time (T = 333.5 dt: at steps 334, 667, ...), as the serial run's.
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--steps", "1000", "--quiet", "--set",
+                                                              "output.checkpoint_every=0"]
+    dt = gftest.summary(os.path.join(a.work, "2D-verlet-serial"))["dt"]
+    base += ["--set", "output.checkpoint_interval=%.17g" % (333.5 * dt)]
+    serial = os.path.join(a.work, "interval-serial")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", serial])
+    out = os.path.join(a.work, "interval-np2")
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", out])
+    if c.equal(rc, 0, "checkpoint_interval np 2: exit code (%s)" % err.strip()[-300:]):
+        want = gftest.checkpoints(serial)
+        c.check(len(want) >= 2, "checkpoint_interval: the serial run wrote %r" % want)
+        c.equal(gftest.checkpoints(out), want, "checkpoint_interval np 2: the serial run's checkpoint steps")
     # TBB threads inside the ranks.
     base = gftest.small_bnut(a.source, "verlet", "tbb") + ["--steps", STEPS, "--quiet",
                                                            "--set", "output.checkpoint_every=0"]
@@ -187,6 +201,22 @@ def main():
         if c.equal(rc, 0, "np 2 resumes a serial checkpoint: exit code (%s)" % err.strip()[-300:]):
             c.equal(gftest.summary(serial_first)["state_hash"], gftest.summary(full)["state_hash"],
                     "np 2 resumes a serial checkpoint: the straight serial run's state_hash")
+            # The observers go on from the checkpoint's accumulators.
+            for f in ("convection.csv", "convection.vti", "strobe_field.csv", "strobe_field.vti"):
+                with open(os.path.join(serial_first, f), "rb") as fa, open(os.path.join(full, f), "rb") as fb:
+                    c.check(fa.read() == fb.read(), "np 2 resumes a serial checkpoint: %s is the straight run's" % f)
+    # An I/O error on rank 0 (a frame's file name taken by a directory) stops every rank: one
+    # line, the serial run's exit code (4).
+    ioerr = os.path.join(a.work, "io-error")
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--quiet"]
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", ioerr, "--steps", "400"])
+    if c.equal(rc, 0, "I/O error: the first 400 steps (%s)" % err.strip()[-300:]):
+        os.mkdir(os.path.join(ioerr, "grains", "grains_000500.vtp"))
+        rc, _, err = mpirun(3, [a.grainflow, "resume", ioerr, "--steps", "400", "--quiet"])
+        lines = [l for l in err.splitlines() if l.startswith("grainflow:")]
+        c.equal(rc, 4, "I/O error on rank 0 under mpirun: exit code")
+        c.equal(len(lines), 1, "I/O error on rank 0 under mpirun: one message (got %r)" % lines)
+        c.check(lines and "grains_000500.vtp" in lines[0], "the I/O error names the file")
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
