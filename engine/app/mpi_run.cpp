@@ -216,21 +216,23 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     if (strobe_out) strobe_out->sync();
     io::write_checkpoint(dir, *view, run_id);
   };
-  // Runs f on rank 0 and shares its outcome: an error there stops every rank, rank 0 saying it.
+  // Runs f on rank 0 and shares its outcome: an error there stops every rank, rank 0 saying it;
+  // else every rank returns what f returned.
   auto on_root = [&](auto&& f) {
-    double bad = 0.0;
+    double red[2] = {0.0, 0.0};  // the error's exit code, f's value
     std::string err;
     if (root) try {
-        f();
+        red[1] = f();
       } catch (const Error& e) {
-        bad = static_cast<double>(e.code);
+        red[0] = static_cast<double>(e.code);
         err = e.what();
       } catch (const std::exception& e) {  // (a bug, or out of memory: still one message, every rank stopped)
-        bad = 1.0;
+        red[0] = 1.0;
         err = std::string("internal error on rank 0: ") + e.what();
       }
-    t.allreduce_max(&bad, 1);
-    if (bad > 0) fail_all(mpi, static_cast<int>(bad), err);
+    t.allreduce_max(red, 2);
+    if (red[0] > 0) fail_all(mpi, static_cast<int>(red[0]), err);
+    return red[1];
   };
   std::string not_written;
   for (const auto& o : off) not_written += (not_written.empty() ? "" : ", ") + o;
@@ -309,10 +311,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     if (oc.vtk && FrameClock(frames).due(s, ts)) return true;
     return checkpoints.enabled() && CheckpointClock(checkpoints).due(s, ts);
   };
-  // Whether rank 0's samplers read the state after step s (SimulationT::samples_at), asked
-  // before they have sampled step s - 1: their state then is at most behind, which can only add
-  // a step (convection_due reads no state; strobe_due and bed_due are true for a state behind
-  // whenever they are for the current one). Shared with the guards' reduction.
+  // Whether rank 0's samplers read the state after step s (SimulationT::samples_at: it depends
+  // on their state, which changes only when they sample, at a gathered step), shared with the
+  // reduction that follows step s - 1 on every rank: the guards', or at a gathered step the one
+  // of its outputs, asked after the samplers ran.
   auto samples_at = [&](long s) { return root && view->samples_at(s, static_cast<double>(s) * dt) ? 1.0 : 0.0; };
   double sample_flag = samples_at(first + 1);
   t.allreduce_max(&sample_flag, 1);
@@ -352,12 +354,13 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     const bool checkpoint_due = checkpoints.enabled() && checkpoints.due(next, tn);
     if (!(sampled || trace_due || frame_due || checkpoint_due)) continue;
     dom.gather_into(view.get());
-    on_root([&] {
-      observe();
-      if (trace_due) trace->write(view->observe());
-      if (frame_due && frame_out) submit_frame();
-      if (checkpoint_due) checkpoint();
-    });
+    sample = on_root([&] {
+               observe();
+               if (trace_due) trace->write(view->observe());
+               if (frame_due && frame_out) submit_frame();
+               if (checkpoint_due) checkpoint();
+               return samples_at(next + 1);
+             }) > 0;
     if (checkpoint_due) checkpointed = next;
   }
   // The end (SessionImpl::finish): the last state as a frame, every frame on disk, the end
@@ -369,6 +372,7 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     trace->sync();
     if (strobe_out) strobe_out->sync();
     if (checkpoints.enabled() && checkpointed != view->step_count()) io::write_checkpoint(dir, *view, run_id);
+    return 0.0;
   });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // Per-rank statistics to rank 0.
@@ -410,6 +414,7 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["detector"] = to_string(cfg.simulation.detector);
   j["integrator"] = to_string(cfg.simulation.integrator);
   j["neighbour_rebuilds"] = dom.sim().rebuilds();
+  j["fused_steps"] = dom.sim().fused_steps();  // (every rank fuses the same steps)
   // Rank 0's stage seconds (its neighbours stage includes the ghost exchange and the migrations).
   j["stages"] = nlohmann::json::object();
   for (const auto& [name, seconds] : paper_stages(dom.sim().stage_seconds())) j["stages"][name] = seconds;

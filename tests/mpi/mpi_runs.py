@@ -113,6 +113,8 @@ def main():
             print("%-10s np %d: %s (serial %s), halo %.3f, %d migrated, %d cuts" % (
                 tag, r, s["state_hash"], want, d["halo_fraction"], d["migrated"], d["cuts"]), flush=True)
             c.equal(s["state_hash"], want, "%s np %d: state_hash" % (tag, r))
+            # Fused at the serial run's steps: unfused (and gathered) only where an output reads the state.
+            c.equal(s["fused_steps"], gftest.summary(serial)["fused_steps"], "%s np %d: fused steps" % (tag, r))
             c.equal(s["ranks"], r, "%s np %d: summary ranks" % (tag, r))
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
@@ -150,6 +152,7 @@ def main():
     if c.equal(rc, 0, "np 2 x TBB 2: exit code (%s)" % err.strip()[-300:]):
         c.equal(gftest.summary(out)["state_hash"], gftest.summary(serial)["state_hash"], "np 2 x TBB 2: state_hash")
         c.equal(gftest.summary(out)["threads_per_rank"], 2, "np 2 x TBB 2: threads per rank")
+        compare_outputs(c, serial, out, "np 2 x TBB 2", drop=BUDGET)
     # Restart across rank counts: 2 ranks write checkpoints for T steps; a serial `resume` and a
     # 3-rank one go on for T more; both end in the straight serial 2T run's state.
     half = 750
