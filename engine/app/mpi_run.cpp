@@ -184,6 +184,12 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   if (req.resume && req.extra_steps >= 0) target = first + req.extra_steps;
   const double dt = dom.sim().derived().dt;
   const bool quiet = req.quiet || cfg.simulation.quiet;
+  if (req.resume && first >= target) {  // as the serial run: the directory left as it is
+    if (root && !quiet)
+      std::cout << "grainflow: " << dir << " is at step " << first << " (target " << target
+                << "): nothing to run; to go on: grainflow resume " << dir << " --steps N" << std::endl;
+    return exit_ok;
+  }
 
   // Rank 0's outputs, as the serial run's (SessionImpl in run.cpp): written from `view`, a
   // simulation of every grain that the output steps gather (Domain::gather_into) and that keeps

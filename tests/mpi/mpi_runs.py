@@ -169,6 +169,14 @@ def main():
     rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", first, "--steps", str(half)])
     if c.equal(rc, 0, "restart: np 2 for T: exit code (%s)" % err.strip()[-300:]):
         c.check(("checkpoint-%012d.gfc" % half) in gftest.checkpoints(first), "restart: np 2 wrote its end checkpoint")
+        # At its target: nothing to run, the directory left as it is (as a serial resume).
+        with open(os.path.join(first, "summary.json")) as f:
+            before = f.read()
+        rc, out, err = mpirun(2, [a.grainflow, "resume", first])
+        c.equal(rc, 0, "restart: np 2 resume at the target: exit code (%s)" % err.strip()[-300:])
+        c.check("nothing to run" in out, "restart: np 2 resume at the target says so (%r)" % out[-200:])
+        with open(os.path.join(first, "summary.json")) as f:
+            c.check(f.read() == before, "restart: np 2 resume at the target leaves summary.json alone")
         for tag, cmd in (("serial", None), ("np 3", 3)):
             d = first + "-" + tag.replace(" ", "")
             shutil.copytree(first, d)
