@@ -1,11 +1,16 @@
 """`mpirun -np R grainflow run` (issue 19): one state_hash across rank counts and against the serial
 run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) and on the 3D one;
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
-once, by rank 0, with the serial run's exit code; the outputs a decomposed run does not write yet
-are named in its summary. Run by ctest with --grainflow BIN --source SRC --work DIR; exits 77
-(skipped) without mpirun. And restart across rank counts: checkpoints written by 2 ranks resume
-on 1 (a serial run) and on 3 ranks to the straight serial run's state, and 2 ranks resume a
-serial run's checkpoint (the full sample, its energy budget and observers on)."""
+once, by rank 0, with the serial run's exit code. The outputs, gathered on rank 0, are the serial
+run's byte for byte: trace.csv (but its run id line and the energy budget's columns, which a
+decomposed run does not keep), the VTK frames (.vtp) and their .pvd series, strobe.csv,
+convection.csv/.vti, strobe_field.csv/.vti, final_state.csv; what it does not write is named in its
+summary's not_written; its checkpoints every T of simulated time come at the serial run's steps. Run
+by ctest with --grainflow BIN --source SRC --work DIR; exits 77 (skipped) without mpirun. And
+restart across rank counts: checkpoints written by 2 ranks resume on 1 (a serial run) and on 3 ranks
+to the straight serial run's state, with the outputs of a serial run stopped and resumed at the same
+step (trace rows appended under the same run id), and 2 ranks resume a serial run's checkpoint (the
+full sample, its energy budget and observers on)."""
 import json
 import os
 import shutil
@@ -29,6 +34,56 @@ def mpirun(ranks, args, timeout=240):
     cmd = ["mpirun", "--oversubscribe", "-np", str(ranks)] + args
     p = subprocess.run(cmd, capture_output=True, text=True, env=env(), timeout=timeout)
     return p.returncode, p.stdout, p.stderr
+
+
+# The trace columns of the energy budget: a decomposed run does not keep it (their values stay
+# those of its start).
+BUDGET = ("wall_work", "dissipated_normal", "dissipated_tangential", "dissipated_sliding", "dissipated_rolling")
+# Files of a run directory that name the run or its ranks (and so differ from the serial run's).
+OWN = ("config.toml", "summary.json")
+
+
+def run_files(d):
+    """Every file under d but the checkpoints, as paths relative to d."""
+    out = []
+    for base, _, files in os.walk(d):
+        for f in files:
+            rel = os.path.relpath(os.path.join(base, f), d)
+            if not (f.startswith("checkpoint-") and f.endswith(".gfc")) and not rel.startswith("failed"):
+                out.append(rel)
+    return sorted(out)
+
+
+def rows_text(path, drop=()):
+    """A trace.csv or strobe.csv without its run id line and without the columns named in drop;
+    and the run id."""
+    text, run_id = gftest.trace_rows_text(path)
+    if not drop:
+        return text, run_id
+    lines = text.split("\n")
+    keep = [k for k, h in enumerate(lines[0].split(",")) if h not in drop]
+    return "\n".join(",".join(l.split(",")[k] for k in keep) if l else l for l in lines), run_id
+
+
+def compare_outputs(c, want_dir, got_dir, what, drop=(), only=lambda f: True):
+    """got_dir's outputs against want_dir's, byte for byte: the same files, each the same bytes,
+    but trace.csv and strobe.csv past their run id line (trace.csv without the columns of drop).
+    Returns the number of files compared."""
+    want, got = [f for f in run_files(want_dir) if only(f)], [f for f in run_files(got_dir) if only(f)]
+    c.equal(got, want, what + ": the same files")
+    n = 0
+    for f in want:
+        if f in OWN or f not in got:
+            continue
+        a, b = os.path.join(want_dir, f), os.path.join(got_dir, f)
+        if f in ("trace.csv", "strobe.csv"):
+            same = rows_text(a, drop if f == "trace.csv" else ())[0] == rows_text(b, drop if f == "trace.csv" else ())[0]
+        else:
+            with open(a, "rb") as fa, open(b, "rb") as fb:
+                same = fa.read() == fb.read()
+        c.check(same, "%s: %s differs from the serial run's" % (what, f))
+        n += 1
+    return n
 
 
 def main():
@@ -58,12 +113,35 @@ def main():
             print("%-10s np %d: %s (serial %s), halo %.3f, %d migrated, %d cuts" % (
                 tag, r, s["state_hash"], want, d["halo_fraction"], d["migrated"], d["cuts"]), flush=True)
             c.equal(s["state_hash"], want, "%s np %d: state_hash" % (tag, r))
+            # Fused at the serial run's steps: unfused (and gathered) only where an output reads the state.
+            c.equal(s["fused_steps"], gftest.summary(serial)["fused_steps"], "%s np %d: fused steps" % (tag, r))
             c.equal(s["ranks"], r, "%s np %d: summary ranks" % (tag, r))
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
                 c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
-            c.check("trace.csv" in s["not_written"], "%s np %d: the summary names what it did not write" % (tag, r))
-            c.check(os.path.exists(os.path.join(out, "final_state.csv")), "%s np %d: final_state.csv" % (tag, r))
+            c.equal(s["not_written"], ["the energy budget"], "%s np %d: the summary names what it did not write" % (
+                tag, r))
+            n = compare_outputs(c, serial, out, "%s np %d" % (tag, r), drop=BUDGET)
+            c.check(n >= 20, "%s np %d: %d output files compared" % (tag, r, n))
+            for f in ("trace.csv", "final_state.csv", "grains.pvd", "contacts.pvd", "wall_contacts.pvd", "box.pvd",
+                      "strobe.csv") + (("convection.csv", "convection.vti", "strobe_field.csv") if tag.startswith("2D") else ()):
+                c.check(os.path.exists(os.path.join(out, f)), "%s np %d: %s written" % (tag, r, f))
+            header, rows, _ = gftest.read_trace(os.path.join(out, "trace.csv"))
+            c.check(all(float(row[header.index(b)]) == 0.0 for row in rows for b in BUDGET),
+                    "%s np %d: the energy budget's trace columns are zero" % (tag, r))
+    # Checkpoints every T of simulated time (T = 333.5 dt: at steps 334, 667, ...), as the serial run's.
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--steps", "1000", "--quiet", "--set",
+                                                              "output.checkpoint_every=0"]
+    dt = gftest.summary(os.path.join(a.work, "2D-verlet-serial"))["dt"]
+    base += ["--set", "output.checkpoint_interval=%.17g" % (333.5 * dt)]
+    serial = os.path.join(a.work, "interval-serial")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", serial])
+    out = os.path.join(a.work, "interval-np2")
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", out])
+    if c.equal(rc, 0, "checkpoint_interval np 2: exit code (%s)" % err.strip()[-300:]):
+        want = gftest.checkpoints(serial)
+        c.check(len(want) >= 2, "checkpoint_interval: the serial run wrote %r" % want)
+        c.equal(gftest.checkpoints(out), want, "checkpoint_interval np 2: the serial run's checkpoint steps")
     # TBB threads inside the ranks.
     base = gftest.small_bnut(a.source, "verlet", "tbb") + ["--steps", STEPS, "--quiet",
                                                            "--set", "output.checkpoint_every=0"]
@@ -74,6 +152,7 @@ def main():
     if c.equal(rc, 0, "np 2 x TBB 2: exit code (%s)" % err.strip()[-300:]):
         c.equal(gftest.summary(out)["state_hash"], gftest.summary(serial)["state_hash"], "np 2 x TBB 2: state_hash")
         c.equal(gftest.summary(out)["threads_per_rank"], 2, "np 2 x TBB 2: threads per rank")
+        compare_outputs(c, serial, out, "np 2 x TBB 2", drop=BUDGET)
     # Restart across rank counts: 2 ranks write checkpoints for T steps; a serial `resume` and a
     # 3-rank one go on for T more; both end in the straight serial 2T run's state.
     half = 750
@@ -81,10 +160,23 @@ def main():
     straight = os.path.join(a.work, "restart-straight")
     gftest.run(a.grainflow, ["run"] + base + ["--out", straight, "--steps", str(2 * half)])
     want = gftest.summary(straight)["state_hash"]
+    # The serial run stopped at T and resumed: its outputs are what a resumed run writes (the
+    # trace row at T, the last state's frame at T).
+    split = os.path.join(a.work, "restart-serial-split")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", split, "--steps", str(half)])
+    gftest.run(a.grainflow, ["resume", split, "--steps", str(half), "--quiet"])
     first = os.path.join(a.work, "restart-np2")
     rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", first, "--steps", str(half)])
     if c.equal(rc, 0, "restart: np 2 for T: exit code (%s)" % err.strip()[-300:]):
         c.check(("checkpoint-%012d.gfc" % half) in gftest.checkpoints(first), "restart: np 2 wrote its end checkpoint")
+        # At its target: nothing to run, the directory left as it is (as a serial resume).
+        with open(os.path.join(first, "summary.json")) as f:
+            before = f.read()
+        rc, out, err = mpirun(2, [a.grainflow, "resume", first])
+        c.equal(rc, 0, "restart: np 2 resume at the target: exit code (%s)" % err.strip()[-300:])
+        c.check("nothing to run" in out, "restart: np 2 resume at the target says so (%r)" % out[-200:])
+        with open(os.path.join(first, "summary.json")) as f:
+            c.check(f.read() == before, "restart: np 2 resume at the target leaves summary.json alone")
         for tag, cmd in (("serial", None), ("np 3", 3)):
             d = first + "-" + tag.replace(" ", "")
             shutil.copytree(first, d)
@@ -95,6 +187,18 @@ def main():
                 print("restart: np 2 for %d steps, then %s resume for %d: %s (straight serial %s)" % (
                     half, tag, half, got, want), flush=True)
                 c.equal(got, want, "restart: np 2 then %s resume: state_hash of the straight run" % tag)
+                compare_outputs(c, split, d, "restart: np 2 then %s resume" % tag, drop=BUDGET)
+                c.equal(gftest.trace_rows_text(os.path.join(d, "trace.csv"))[1],
+                        gftest.trace_rows_text(os.path.join(first, "trace.csv"))[1],
+                        "restart: np 2 then %s resume: trace.csv keeps its run id" % tag)
+        # 2 ranks resume the serial run's checkpoint at T.
+        d = os.path.join(a.work, "restart-serial-np2")
+        gftest.run(a.grainflow, ["run"] + base + ["--out", d, "--steps", str(half), "--set",
+                                                  "simulation.energy_budget=false"])
+        rc, _, err = mpirun(2, [a.grainflow, "resume", d, "--steps", str(half), "--quiet"])
+        if c.equal(rc, 0, "restart: serial then np 2 resume: exit code (%s)" % err.strip()[-300:]):
+            c.equal(gftest.summary(d)["state_hash"], want, "restart: serial then np 2 resume: state_hash")
+            compare_outputs(c, split, d, "restart: serial then np 2 resume", drop=BUDGET)
     # A serial run's checkpoint, with the outputs a decomposed run does not write (the sample's
     # energy budget, convection, strobe), resumed by 2 ranks.
     serial_first = os.path.join(a.work, "restart-serial-first")
@@ -108,6 +212,22 @@ def main():
         if c.equal(rc, 0, "np 2 resumes a serial checkpoint: exit code (%s)" % err.strip()[-300:]):
             c.equal(gftest.summary(serial_first)["state_hash"], gftest.summary(full)["state_hash"],
                     "np 2 resumes a serial checkpoint: the straight serial run's state_hash")
+            # The observers go on from the checkpoint's accumulators.
+            for f in ("convection.csv", "convection.vti", "strobe_field.csv", "strobe_field.vti"):
+                with open(os.path.join(serial_first, f), "rb") as fa, open(os.path.join(full, f), "rb") as fb:
+                    c.check(fa.read() == fb.read(), "np 2 resumes a serial checkpoint: %s is the straight run's" % f)
+    # An I/O error on rank 0 (a frame's file name taken by a directory) stops every rank: one
+    # line, the serial run's exit code (4).
+    ioerr = os.path.join(a.work, "io-error")
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--quiet"]
+    rc, _, err = mpirun(2, [a.grainflow, "run"] + base + ["--out", ioerr, "--steps", "400"])
+    if c.equal(rc, 0, "I/O error: the first 400 steps (%s)" % err.strip()[-300:]):
+        os.mkdir(os.path.join(ioerr, "grains", "grains_000500.vtp"))
+        rc, _, err = mpirun(3, [a.grainflow, "resume", ioerr, "--steps", "400", "--quiet"])
+        lines = [l for l in err.splitlines() if l.startswith("grainflow:")]
+        c.equal(rc, 4, "I/O error on rank 0 under mpirun: exit code")
+        c.equal(len(lines), 1, "I/O error on rank 0 under mpirun: one message (got %r)" % lines)
+        c.check(lines and "grains_000500.vtp" in lines[0], "the I/O error names the file")
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
