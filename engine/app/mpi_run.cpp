@@ -13,6 +13,7 @@
 
 #include "engine/app/run_dir.hpp"
 #include "engine/app/run_outputs.hpp"
+#include "engine/app/stop_signals.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/version.hpp"
@@ -139,6 +140,7 @@ std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& f
 
 template <int D>
 int run_d(const RunRequest& req, const MpiSession& mpi) {
+  StopSignals signals;
   MpiTransport t(MPI_COMM_WORLD);
   const bool root = mpi.rank() == 0;
   std::unique_ptr<SimulationT<D>> restored;
@@ -328,9 +330,15 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   dom.start();
   const auto t0 = std::chrono::steady_clock::now();
   auto t_progress = t0;
+  // A stop signal (SIGINT, SIGTERM, SIGHUP, SIGPIPE) on any rank, from mpirun forwarding it or
+  // from a batch system signalling the ranks, rides on the step's reduction: every rank stops
+  // after the same step, with the serial run's checkpoint of it (after a fused step one more
+  // step, unfused, as the serial run).
+  int stopping = 0;
+  long gathered = -1;  // the step the view holds
   for (long s = first; s < target; ++s) {
     const long next = s + 1;
-    dom.sim().step(next < target && !reads_state_after(next, sample));
+    dom.sim().step(next < target && !stopping && !reads_state_after(next, sample));
     if (root && !quiet && (next & 63) == 0) {  // progress, as the serial run's
       const auto now = std::chrono::steady_clock::now();
       if (now - t_progress > std::chrono::seconds(5)) {
@@ -343,8 +351,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     }
     // A guard on any rank stops them all; rank 0 reports the first failing rank's message.
     const std::string g = dom.sim().check_guards();
-    double red[2] = {g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank()), samples_at(next + 1)};
-    t.allreduce_max(red, 2);
+    double red[3] = {g.empty() ? -1.0 : static_cast<double>(mpi.size() - mpi.rank()), samples_at(next + 1),
+                     static_cast<double>(stop_requested())};
+    t.allreduce_max(red, 3);
+    if (red[2] > 0 && !stopping) stopping = static_cast<int>(red[2]);
     if (red[0] > 0) {
       const int first_bad = mpi.size() - static_cast<int>(red[0]);
       int from = -1;
@@ -358,26 +368,33 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     const bool trace_due = next % trace_every == 0 || next == target;
     const bool frame_due = oc.vtk && frames.due(next, tn);
     const bool checkpoint_due = checkpoints.enabled() && checkpoints.due(next, tn);
-    if (!(sampled || trace_due || frame_due || checkpoint_due)) continue;
-    dom.gather_into(view.get());
-    sample = on_root([&] {
-               observe();
-               if (trace_due) trace->write(view->observe());
-               if (frame_due && frame_out) submit_frame();
-               if (checkpoint_due) checkpoint();
-               return samples_at(next + 1);
-             }) > 0;
-    if (checkpoint_due) checkpointed = next;
+    if (sampled || trace_due || frame_due || checkpoint_due) {
+      dom.gather_into(view.get());
+      gathered = next;
+      sample = on_root([&] {
+                 observe();
+                 if (trace_due) trace->write(view->observe());
+                 if (frame_due && frame_out) submit_frame();
+                 if (checkpoint_due) checkpoint();
+                 return samples_at(next + 1);
+               }) > 0;
+      if (checkpoint_due) checkpointed = next;
+    }
+    if (stopping && !dom.sim().ahead()) break;
   }
+  const long end_step = dom.sim().step_count();
+  if (gathered != end_step && end_step != first) dom.gather_into(view.get());  // (stopped between outputs)
   // The end (SessionImpl::finish): the last state as a frame, every frame on disk, the end
-  // checkpoint (so that resume --steps N goes on from here). The view holds the end state: the
-  // last step wrote a trace row (or no step ran).
+  // checkpoint (so that resume --steps N goes on from here; after a stop signal always, to go on
+  // from). The view holds the end state: the last step wrote a trace row, or it was gathered
+  // after a stop (or no step ran).
   on_root([&] {
-    if (frame_out && last_frame_step != view->step_count()) submit_frame();
+    if (frame_out && !stopping && last_frame_step != view->step_count()) submit_frame();
     if (frame_out) frame_out->finish();
     trace->sync();
     if (strobe_out) strobe_out->sync();
-    if (checkpoints.enabled() && checkpointed != view->step_count()) io::write_checkpoint(dir, *view, run_id);
+    if ((checkpoints.enabled() || stopping) && checkpointed != view->step_count())
+      io::write_checkpoint(dir, *view, run_id);
     return 0.0;
   });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -395,7 +412,12 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
             static_cast<double>(dom.owned_contacts().second)};
   std::vector<std::vector<double>> per_rank;
   t.alltoallv(out, per_rank);
-  if (!root) return exit_ok;
+  const std::string stopped = stopping ? std::string("stopped by signal ") + signal_name(stopping) + " at step " +
+                                             std::to_string(end_step) +
+                                             "; a checkpoint was written, continue with: mpirun -np " +
+                                             std::to_string(mpi.size()) + " grainflow resume " + dir
+                                       : std::string();
+  if (!root) return stopping ? exit_interrupted : exit_ok;
 
   const std::uint64_t hash = view->state_hash();
   if (cfg.output.final_state) io::write_final_state(dir + "/final_state.csv", *view);
@@ -403,17 +425,18 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   if (view->strobe_field().nx > 0) io::write_strobe_field(dir, *view);
   nlohmann::json j;
   j["grainflow_version"] = version();
-  j["status"] = "ok";
+  j["status"] = stopping ? "interrupted" : "ok";
   j["run_id"] = run_id;
   j["config"] = cfg.source;
   j["dimension"] = D;
   j["particles"] = n_grains;
-  j["steps"] = target;
-  j["steps_this_run"] = target - first;
+  j["steps"] = end_step;
+  j["steps_this_run"] = end_step - first;
   j["dt"] = dom.sim().derived().dt;
   j["simulated_time"] = dom.sim().time();
   j["wall_seconds"] = wall;
-  j["particle_steps_per_second"] = wall > 0 ? static_cast<double>(n_grains) * static_cast<double>(target) / wall : 0.0;
+  j["particle_steps_per_second"] =
+      wall > 0 ? static_cast<double>(n_grains) * static_cast<double>(end_step - first) / wall : 0.0;
   j["ranks"] = mpi.size();
   j["backend"] = to_string(cfg.parallel.backend);
   j["threads_per_rank"] = cfg.parallel.threads;
@@ -453,6 +476,7 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   j["not_written"] = off;
   j["state_hash"] = io::hex64(hash);
   write_file_atomically(req.out_dir + "/summary.json", j.dump(1) + "\n");
+  if (stopping) throw Error(exit_interrupted, stopped);
   if (!quiet)
     std::cout << "grainflow: done on " << mpi.size() << " ranks, state_hash " << io::hex64(hash) << ", summary in "
               << req.out_dir << "/summary.json" << std::endl;

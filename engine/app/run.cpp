@@ -15,6 +15,7 @@
 
 #include "engine/app/run_dir.hpp"
 #include "engine/app/run_outputs.hpp"
+#include "engine/app/stop_signals.hpp"
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
 #include "engine/core/stop.hpp"
@@ -30,40 +31,6 @@ namespace {
 namespace fs = std::filesystem;
 
 volatile std::sig_atomic_t& g_stop_signal = stop_signal_flag();  // engine/core/stop.hpp
-extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
-
-// The signals that stop a run with a checkpoint: Ctrl-C, kill, a closed terminal, a closed
-// pipe on stderr (`grainflow run ... 2>&1 | head -1`).
-constexpr int stop_signals[] = {SIGINT, SIGTERM, SIGHUP, SIGPIPE};
-const char* signal_name(int sig) {
-  switch (sig) {
-    case SIGINT:
-      return "SIGINT";
-    case SIGTERM:
-      return "SIGTERM";
-    case SIGHUP:
-      return "SIGHUP";
-    case SIGPIPE:
-      return "SIGPIPE";
-    default:
-      return "a signal";
-  }
-}
-
-// Installs on_stop_signal for stop_signals and restores the old handlers on destruction.
-class StopSignals {
- public:
-  StopSignals() {
-    g_stop_signal = 0;
-    for (std::size_t k = 0; k < std::size(stop_signals); ++k) old_[k] = std::signal(stop_signals[k], on_stop_signal);
-  }
-  ~StopSignals() {
-    for (std::size_t k = 0; k < std::size(stop_signals); ++k) std::signal(stop_signals[k], old_[k]);
-  }
-
- private:
-  void (*old_[std::size(stop_signals)])(int);
-};
 
 // Progress and notes on stderr; stops quietly once stderr is gone (a closed pipe).
 class Log {

@@ -14,8 +14,10 @@ full sample, its energy budget and observers on)."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "reliability"))
 import gftest  # noqa: E402
@@ -228,6 +230,46 @@ def main():
         c.equal(rc, 4, "I/O error on rank 0 under mpirun: exit code")
         c.equal(len(lines), 1, "I/O error on rank 0 under mpirun: one message (got %r)" % lines)
         c.check(lines and "grains_000500.vtp" in lines[0], "the I/O error names the file")
+    # A stop signal to one rank (as a batch system signals the ranks; mpirun forwards SIGTERM
+    # and SIGINT the same way): every rank stops after the same step with its checkpoint, exit
+    # 6, summary.json "interrupted", one message; resumed by 3 ranks for 300 more steps, the
+    # state of the straight serial run to that step.
+    sig = os.path.join(a.work, "signal")
+    base = gftest.small_bnut(a.source, "verlet", "serial") + ["--quiet", "--set", "output.checkpoint_every=0",
+                                                              "--set", "output.vtk=false"]
+    p = subprocess.Popen(["mpirun", "--oversubscribe", "-np", "2", a.grainflow, "run"] + base +
+                         ["--out", sig, "--steps", "100000000"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env())
+    try:
+        trace = os.path.join(sig, "trace.csv")  # (rank 0 writes row 0 as the stepping starts)
+        deadline = time.time() + 60
+        while time.time() < deadline and not os.path.exists(trace):
+            time.sleep(0.1)
+        time.sleep(1.0)
+        ranks = [int(x) for x in subprocess.run(["pgrep", "-f", "out " + sig + " "], capture_output=True,
+                                                text=True).stdout.split() if int(x) != p.pid]
+        if c.check(len(ranks) >= 2, "signal: the ranks are running (%r)" % ranks):
+            os.kill(max(ranks), signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    lines = [l for l in err.splitlines() if l.startswith("grainflow:")]
+    c.equal(p.returncode, 6, "signal to one rank: mpirun's exit code")
+    c.equal(len(lines), 1, "signal to one rank: one message (got %r)" % lines)
+    s = gftest.summary(sig)
+    stop = s["steps"]
+    c.equal(s["status"], "interrupted", "signal: summary.json status")
+    c.check(lines and ("at step %d" % stop) in lines[0] and "resume" in lines[0], "signal: the message says where")
+    c.check(("checkpoint-%012d.gfc" % stop) in gftest.checkpoints(sig), "signal: the checkpoint of the stop step")
+    rc, _, err = mpirun(3, [a.grainflow, "resume", sig, "--steps", "300", "--quiet"])
+    straight = os.path.join(a.work, "signal-straight")
+    gftest.run(a.grainflow, ["run"] + base + ["--out", straight, "--steps", str(stop + 300)])
+    if c.equal(rc, 0, "signal: np 3 resume: exit code (%s)" % err.strip()[-300:]):
+        got, want = gftest.summary(sig)["state_hash"], gftest.summary(straight)["state_hash"]
+        print("signal: stopped at step %d, resumed by 3 ranks for 300: %s (straight serial %s)" % (stop, got, want),
+              flush=True)
+        c.equal(got, want, "signal: stopped, resumed: the straight run's state_hash")
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
