@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <limits>
 #include <mutex>
@@ -207,10 +208,6 @@ Domain<D>::Domain(std::unique_ptr<SimulationT<D>> sim, Transport& t)
   const Config& cfg = sim_->config();
   const Particles<D>& all = sim_->particles();
   const int ranks = t.size();
-  if (cfg.simulation.energy_budget)
-    throw InputError(cfg.source +
-                     ": key 'simulation.energy_budget' = true: not yet supported in a decomposed run "
-                     "(set it to false)");
   if (cfg.observe.convection_nx > 0 || cfg.observe.strobe_phase >= 0)
     throw InputError(cfg.source +
                      ": the convection and strobe observers ([observe] convection_nx, strobe_phase) are "
@@ -311,6 +308,60 @@ void Domain<D>::exchange(SimulationT<D>& s, double* box, bool& bad) {
       get(at, pm.x[i]);
       get(at, pm.v[i]);
       get(at, pm.w[i]);
+    }
+  }
+}
+
+// The energy budget's exact sums (SimulationT::accumulate_budget): count - 1 words are pairs
+// (high, low) of __int128 fixed-point sums, the last a count; every domain's, added in domain
+// order (exactly: the order does not matter), the same total on every domain. The words travel
+// as the bits of doubles.
+template <int D>
+void Domain<D>::sum_exact(std::int64_t* words, int count) {
+  const auto ur = static_cast<std::size_t>(t_.size());
+  const auto n = static_cast<std::size_t>(count);
+  std::vector<std::vector<double>> out(ur, std::vector<double>(n)), in;
+  for (auto& o : out) std::memcpy(o.data(), words, n * sizeof(double));
+  t_.alltoallv(out, in);
+  const std::size_t pairs = (n - 1) / 2;
+  std::vector<unsigned __int128> sum(pairs, 0);
+  std::int64_t tally = 0;
+  for (const auto& m : in) {
+    std::vector<std::int64_t> w(n);
+    std::memcpy(w.data(), m.data(), n * sizeof(double));
+    for (std::size_t q = 0; q < pairs; ++q)
+      sum[q] += (static_cast<unsigned __int128>(static_cast<std::uint64_t>(w[2 * q])) << 64) |
+                static_cast<std::uint64_t>(w[2 * q + 1]);
+    tally += w[n - 1];
+  }
+  for (std::size_t q = 0; q < pairs; ++q) {
+    words[2 * q] = static_cast<std::int64_t>(static_cast<std::uint64_t>(sum[q] >> 64));
+    words[2 * q + 1] = static_cast<std::int64_t>(static_cast<std::uint64_t>(sum[q]));
+  }
+  words[n - 1] = tally;
+}
+
+template <int D>
+void Domain<D>::share_velocities(double* v, double* w) {
+  constexpr int RD = rot_dofs<D>;
+  const std::size_t ranks = send_.size();
+  out_.resize(ranks);
+  for (std::size_t q = 0; q < ranks; ++q) {
+    out_[q].clear();
+    for (std::uint32_t i : send_[q]) {
+      out_[q].insert(out_[q].end(), v + D * i, v + D * (i + 1));
+      out_[q].insert(out_[q].end(), w + RD * i, w + RD * (i + 1));
+    }
+  }
+  in_.resize(ranks);
+  for (std::size_t q = 0; q < ranks; ++q) in_[q].resize(recv_[q].size() * static_cast<std::size_t>(D + RD));
+  t_.exchange_sized(out_, in_);
+  for (std::size_t q = 0; q < ranks; ++q) {
+    const double* at = in_[q].data();
+    for (std::uint32_t i : recv_[q]) {
+      std::copy(at, at + D, v + D * i);
+      std::copy(at + D, at + D + RD, w + RD * i);
+      at += D + RD;
     }
   }
 }

@@ -99,6 +99,9 @@ class Domain final : DomainHooks<D> {
  private:
   void exchange(SimulationT<D>& s, double* box, bool& bad) override;
   void redistribute(SimulationT<D>& s) override;
+  const std::uint8_t* owned() const override { return owned_.data(); }
+  void sum_exact(std::int64_t* words, int count) override;
+  void share_velocities(double* v, double* w) override;
   struct Gathered;                               // every grain's state (and the step's results) in id order, on rank 0
   bool gather_state(bool results, Gathered& g);  // false on the ranks other than 0
 
@@ -162,6 +165,8 @@ class DomainRun {
   std::uint64_t state_hash();
   int ranks() const { return static_cast<int>(dom_.size()); }
   const DomainStats& stats(int r) const { return dom_[static_cast<std::size_t>(r)]->stats(); }
+  // Domain r's energy budget (every domain holds the same totals: DomainHooks::sum_exact).
+  const EnergyBudget& energy(int r) const { return dom_[static_cast<std::size_t>(r)]->sim().dynamic_state().energy; }
 
  private:
   class Memory;  // the in-memory transport

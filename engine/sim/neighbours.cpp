@@ -61,7 +61,7 @@ void SimulationT<D>::replace_particles(Particles<D>& p, std::vector<double>& wal
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
   wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
-  budget_partial_.assign(4 * ((n + budget_chunk - 1) / budget_chunk), 0.0);
+  budget_partial_.assign(5 * ((n + budget_chunk - 1) / budget_chunk), 0);
   intruder_ = -1;
   for (std::size_t i = 0; i < n && intruder_ < 0; ++i)
     if (p_.type[i] == ParticleType::intruder) intruder_ = static_cast<std::int32_t>(i);

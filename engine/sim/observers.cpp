@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <limits>
 #include <sstream>
 
 #include "engine/core/hash.hpp"
@@ -91,9 +93,38 @@ inline void budget_row(std::size_t i, std::uint32_t k0, std::uint32_t k1, const 
 
 }  // namespace
 
+// The energy budget's per-step sums are exact: each grain's terms (its own row's pairs in slot
+// order, then its walls in wall order, in doubles, as before) are converted to fixed point,
+// 2^-64 units in an __int128, and those are added exactly. So the step's totals do not depend on
+// the order of the grains' additions: the same bits on every backend and thread count, and for a
+// decomposed run, whose domains each add their own grains' terms (DomainHooks::sum_exact). A
+// grain's term below 2^-64 (5e-20) in magnitude is dropped (truncated toward zero, the same way
+// everywhere); the range is +-2^62 (4.6e18) per grain and step. A non-finite term makes the total
+// NaN (the run's guards stop it at that step).
+namespace {
+constexpr double fixed_scale = 0x1p64;
+inline __int128 to_fixed(double x, bool& bad) {
+  if (!(std::abs(x) < 0x1p62)) {
+    bad = true;
+    return 0;
+  }
+  // |x| 2^64 = hi 2^64 + lo with hi = floor(|x|) and lo = (|x| - hi) 2^64 in [0, 2^64): |x| - hi is
+  // exact (the bits of |x| below the point) and below 1, the scaling exact; lo truncated. Then the
+  // sign (truncation toward zero either way).
+  const double a = std::abs(x);
+  const double hi = std::floor(a);
+  const auto h = static_cast<std::uint64_t>(hi);
+  const auto l = static_cast<std::uint64_t>((a - hi) * fixed_scale);
+  const auto v = static_cast<__int128>((static_cast<unsigned __int128>(h) << 64) | l);
+  return x < 0 ? -v : v;
+}
+inline double from_fixed(__int128 v) { return static_cast<double>(v) / fixed_scale; }
+}  // namespace
+
 template <int D>
 void SimulationT<D>::accumulate_budget() {
   constexpr int RD = rot_dofs<D>;
+  constexpr int terms = 5;  // normal, tangential, sliding, rolling, wall work
   const double dt = d_.dt;
   const auto& l = *list_;
   const std::uint32_t* __restrict row = l.row.data();
@@ -106,40 +137,21 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict bds = l.bud_ds.data();
   const double* __restrict bdl = l.bud_delta.data();
   // After a fused step the corrector's pass kept the corrected velocities before predicting on.
+  // (A decomposed run's ghosts get their owners' first; nothing else reads a ghost's velocity.)
+  if (hooks_) hooks_->share_velocities(ahead_ ? flat(v_seen_) : flat(p_.v), ahead_ ? flat(w_seen_) : flat(p_.w));
   const double* __restrict v = ahead_ ? flat(v_seen_) : flat(p_.v);
   const double* __restrict w = ahead_ ? flat(w_seen_) : flat(p_.w);
   const double* __restrict r = p_.radius.data();
-  double pn = 0, pt = 0, es = 0, pw = 0, er = 0;
   const double* __restrict bdr = l.rolling_budget ? l.bud_dr.data() : nullptr;
-  // The pair terms in parallel, over fixed chunks of budget_chunk particles whose sums are
-  // added in chunk order: the same bits on every backend and thread count. (A serial loop
-  // here was a fifth of the shaken sample's instructions, and all of it on one thread.)
+  const std::uint8_t* own = hooks_ ? hooks_->owned() : nullptr;
+  // Which grains have wall terms: the wall candidates (the others' are zero, update_wall_list).
   const std::size_t np = p_.size();
-  const std::size_t chunks = (np + budget_chunk - 1) / budget_chunk;
-  double* __restrict partial = budget_partial_.data();
-  exec_->execute([&] {
-    exec_->for_blocks(chunks, 1, site_reduce, [&](std::size_t cb, std::size_t ce) {
-      for (std::size_t ch = cb; ch < ce; ++ch) {
-        double sums[4] = {0, 0, 0, 0};  // normal, tangential, sliding, rolling
-        const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
-        for (std::size_t i = ch * budget_chunk; i < i1; ++i)
-          budget_row<D>(i, row[i], row[i + 1], partner, active, sliding, bn, bft, bdn, bds, bdl, bdr, v, w, r, dt,
-                        sums);
-        for (int q = 0; q < 4; ++q) partial[4 * ch + q] = sums[q];
-      }
-    });
-  });
-  for (std::size_t ch = 0; ch < chunks; ++ch) {
-    pn += partial[4 * ch];
-    pt += partial[4 * ch + 1];
-    es += partial[4 * ch + 2];
-    er += partial[4 * ch + 3];
-  }
-  // Wall terms: only candidates can have any (the others' terms are zero, update_wall_list).
-  const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
-  for (std::size_t c = 0; c < count; ++c) {
-    const std::size_t i = wall_list_all_ ? c : wall_list_[c];
-    pw += wall_power_[i] * dt;
+  wall_term_.assign(np, 0);
+  const std::size_t count = wall_list_all_ ? np : wall_list_.size();
+  for (std::size_t c = 0; c < count; ++c) wall_term_[wall_list_all_ ? c : wall_list_[c]] = 1;
+  // One grain's wall terms, added to sums (normal, tangential, sliding, rolling, wall work).
+  auto wall_terms = [&](std::size_t i, double* sums) {
+    sums[4] += wall_power_[i] * dt;
     for (int wi = 0; wi < walls; ++wi) {
       if (!box_.enabled[static_cast<std::size_t>(wi)]) continue;
       const std::size_t a = walls * i + static_cast<std::size_t>(wi);
@@ -153,17 +165,60 @@ void SimulationT<D>::accumulate_budget() {
       const double arm = r[i] - wall_bud_delta_[a];  // centre to the contact point on the wall
       for (int k = 0; k < RD; ++k) spin[k] = w[RD * i + k] * arm;
       budget_rel_velocity<D>(n, dv, spin, vr);
-      pn += wall_bud_dn_[a] * (-budget_dot<D>(vr, n)) * dt;
+      sums[0] += wall_bud_dn_[a] * (-budget_dot<D>(vr, n)) * dt;
       const double t = -budget_dot<D>(ft, vr) * dt - wall_bud_ds_[a];
-      ((wall_sliding_[i] >> wi & 1) ? es : pt) += t;
-      if (!wall_bud_dr_.empty()) er += wall_bud_dr_[a];
+      sums[(wall_sliding_[i] >> wi & 1) ? 2 : 1] += t;
+      if (!wall_bud_dr_.empty()) sums[3] += wall_bud_dr_[a];
     }
+  };
+  // In parallel over fixed chunks of budget_chunk grains, each an exact sum.
+  const std::size_t chunks = (np + budget_chunk - 1) / budget_chunk;
+  __int128* __restrict partial = budget_partial_.data();
+  std::atomic<bool> bad{false};
+  exec_->execute([&] {
+    exec_->for_blocks(chunks, 1, site_reduce, [&](std::size_t cb, std::size_t ce) {
+      bool chunk_bad = false;
+      for (std::size_t ch = cb; ch < ce; ++ch) {
+        __int128 acc[terms] = {0, 0, 0, 0, 0};
+        const std::size_t i1 = std::min(np, (ch + 1) * budget_chunk);
+        for (std::size_t i = ch * budget_chunk; i < i1; ++i) {
+          if (own && !own[i]) continue;
+          double sums[terms] = {0, 0, 0, 0, 0};
+          budget_row<D>(i, row[i], row[i + 1], partner, active, sliding, bn, bft, bdn, bds, bdl, bdr, v, w, r, dt,
+                        sums);
+          if (wall_term_[i]) wall_terms(i, sums);
+          for (int q = 0; q < terms; ++q) acc[q] += to_fixed(sums[q], chunk_bad);
+        }
+        for (int q = 0; q < terms; ++q) partial[terms * ch + q] = acc[q];
+      }
+      if (chunk_bad) bad.store(true, std::memory_order_relaxed);
+    });
+  });
+  __int128 total[terms] = {0, 0, 0, 0, 0};
+  for (std::size_t ch = 0; ch < chunks; ++ch)
+    for (int q = 0; q < terms; ++q) total[q] += partial[terms * ch + q];
+  if (hooks_) {  // every domain's sums, added exactly (and the non-finite flag, as a count)
+    std::int64_t words[2 * terms + 1];
+    for (int q = 0; q < terms; ++q) {
+      const auto u = static_cast<unsigned __int128>(total[q]);
+      words[2 * q] = static_cast<std::int64_t>(static_cast<std::uint64_t>(u >> 64));
+      words[2 * q + 1] = static_cast<std::int64_t>(static_cast<std::uint64_t>(u));
+    }
+    words[2 * terms] = bad.load() ? 1 : 0;
+    hooks_->sum_exact(words, 2 * terms + 1);
+    for (int q = 0; q < terms; ++q)
+      total[q] =
+          static_cast<__int128>((static_cast<unsigned __int128>(static_cast<std::uint64_t>(words[2 * q])) << 64) |
+                                static_cast<std::uint64_t>(words[2 * q + 1]));
+    if (words[2 * terms] > 0) bad.store(true);
   }
-  st_.energy.normal_damping += pn;
-  st_.energy.tangential_damping += pt;
-  st_.energy.sliding += es;
-  st_.energy.rolling += er;
-  st_.energy.wall_work += pw;
+  double add[terms];
+  for (int q = 0; q < terms; ++q) add[q] = bad.load() ? std::numeric_limits<double>::quiet_NaN() : from_fixed(total[q]);
+  st_.energy.normal_damping += add[0];
+  st_.energy.tangential_damping += add[1];
+  st_.energy.sliding += add[2];
+  st_.energy.rolling += add[3];
+  st_.energy.wall_work += add[4];
 }
 
 template <int D>

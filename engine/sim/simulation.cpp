@@ -243,7 +243,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     small_diameter_ = grains ? sum / static_cast<double>(grains) : d_.mean_diameter;
     scratch_.reserve(grains);
   }
-  budget_partial_.assign(4 * ((n + budget_chunk - 1) / budget_chunk), 0.0);
+  budget_partial_.assign(5 * ((n + budget_chunk - 1) / budget_chunk), 0);
 
   exec_ = make_executor(cfg_.parallel.executor());
   runner_ = make_step_runner([this](Stage s) { run_stage(s); }, *exec_);

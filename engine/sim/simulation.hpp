@@ -130,11 +130,22 @@ class SimulationT;
 // owners and returns the displacement box of every domain's owned grains (the rebuild check's
 // input, the same on every domain); when that check asks for a rebuild, redistribute() gives
 // the domain its new grains (owned and ghosts) through replace_particles, before the rebuild.
+// With the energy budget on, after each step: owned() flags the grains whose terms this domain
+// adds (its own, not the ghosts; every pair is in its lower id's row, which that grain's owner
+// holds whole), share_velocities() gives the ghosts their owners' corrected velocities, and
+// sum_exact() adds every domain's exact fixed-point sums, in place (the total is then the same
+// on every domain, and a serial run's).
 template <int D>
 struct DomainHooks {
   virtual ~DomainHooks() = default;
   virtual void exchange(SimulationT<D>& sim, double* box, bool& bad) = 0;
   virtual void redistribute(SimulationT<D>& sim) = 0;
+  virtual const std::uint8_t* owned() const = 0;
+  virtual void sum_exact(std::int64_t* words, int count) = 0;
+  // The ghosts' corrected velocities and spins from their owners (flat arrays, D and
+  // rot_dofs<D> per grain): a ghost is corrected with an incomplete force, and the budget's
+  // pair terms read both sides' velocities.
+  virtual void share_velocities(double* v, double* w) = 0;
 };
 
 template <int D>
@@ -282,6 +293,7 @@ class SimulationT {
   std::vector<V> f_wall_;
   std::vector<Spin<D>> tau_wall_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
+  std::vector<std::uint8_t> wall_term_;    // accumulate_budget: the grains with wall terms
   std::vector<double> wall_force_;         // D per (grain, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   // Wall candidates (ascending id): every grain that may touch a wall before the list is
@@ -313,7 +325,7 @@ class SimulationT {
   std::atomic<int> guard_flag_{0};                   // set (relaxed) by kernels on NaN / overlap / escape
   std::uint64_t guard_escaped_ = ~std::uint64_t{0};  // (particle << 8 | wall) escaped (atomic_ref)
   std::int32_t intruder_ = -1;
-  std::vector<double> budget_partial_;  // accumulate_budget: 4 sums per chunk of particles
+  std::vector<__int128> budget_partial_;  // accumulate_budget: 5 exact sums per chunk of particles
   static constexpr std::size_t budget_chunk = 256;
   Field strobe_field_;
   StrobeState strobe_;

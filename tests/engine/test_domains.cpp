@@ -57,6 +57,17 @@ void check_domains(const Config& c, long steps, std::initializer_list<int> ranks
     INFO(r << " domains: " << rebuilds << " rebuilds, " << cuts << " cuts, " << migrated << " migrations, " << ghosts
            << " ghosts");
     CHECK(run.state_hash() == want);
+    if (c.simulation.energy_budget)  // the budget's exact sums: the serial run's bits on every domain
+      for (int k = 0; k < r; ++k) {
+        const EnergyBudget& e = run.energy(k);
+        const EnergyBudget& s = serial.dynamic_state().energy;
+        CAPTURE(k, e.wall_work, s.wall_work, e.normal_damping, s.normal_damping, e.sliding, s.sliding);
+        CHECK(e.wall_work == s.wall_work);
+        CHECK(e.normal_damping == s.normal_damping);
+        CHECK(e.tangential_damping == s.tangential_damping);
+        CHECK(e.sliding == s.sliding);
+        CHECK(e.rolling == s.rolling);
+      }
     CHECK(owned == p.size());
     if (r > 1) CHECK(ghosts > 0);
     if (r > 1 && migrates) {
@@ -129,14 +140,29 @@ TEST_CASE("a large grain among migrating small ones keeps the halo small and the
                    true);
 }
 
+// The energy budget is summed exactly (fixed point, engine/sim/observers.cpp): each domain adds
+// its own grains' terms and the domains' sums are added exactly, so every domain's totals are the
+// serial run's, bit for bit, whatever the cut and the migrations (the shaken sample cut down, its
+// gas phase included, a frictional gas whose grains migrate all the time, the 3D sample cut down).
+TEST_CASE("the energy budget of a decomposed run is the serial run's, bit for bit", "[domains]") {
+  check_domains<2>(sample_config<2>("brazil_nut.toml", {"simulation.energy_budget=true"}), 1500, {2, 3});
+  Config gas = granular_gas("seed = 11", "width = 60.0\nheight = 40.0");
+  gas.simulation.energy_budget = true;
+  check_domains<2>(gas, 3000, {2, 3, 4}, true);
+  check_domains<3>(
+      sample_config<3>("brazil_nut_3d.toml",
+                       {"particles.count=600", "box.width=16", "box.depth=12", "particles.intruder_factor=2.5",
+                        "particles.velocity_spread=0.5", "simulation.energy_budget=true"}),
+      600, {2, 3});
+}
+
 TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
   check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000, {2});
 }
 
 TEST_CASE("a decomposed run refuses what it does not support yet, naming the key", "[domains]") {
-  const Config c = sample_config<2>("brazil_nut.toml", {"simulation.energy_budget=true"});
+  const Config c = sample_config<2>("brazil_nut.toml", {});
   Particles<2> p = make_particles_d<2>(c);
-  CHECK_THROWS_WITH(DomainRun<2>(c, p, 2), Catch::Contains("simulation.energy_budget"));
   const Config one = sample_config<2>("brazil_nut.toml", {});
   CHECK_THROWS_WITH(DomainRun<2>(one, p, 400), Catch::Contains("at least one grain"));
 }
