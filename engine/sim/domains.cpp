@@ -595,26 +595,11 @@ Particles<D> Domain<D>::gather() {
   return all;
 }
 
+// Per owned grain: id, particle, reference position, wall histories, wall contact bits, wall
+// forces, the number of its pairs (its row of the half list: partners of higher id), and per
+// pair: the partner's id, the history, active, sliding, fn, ft2 [, force].
 template <int D>
-struct Domain<D>::Gathered {
-  Particles<D> all;
-  std::vector<Vec<D>> x_ref;
-  std::vector<double> wall_history;
-  std::vector<std::uint32_t> row, partner;
-  std::vector<double> history;
-  // The step's results (gather_state with results): per grain, per slot.
-  std::vector<std::uint8_t> wall_active;
-  std::vector<double> wall_force;
-  std::vector<std::uint8_t> active, sliding;
-  std::vector<double> fn, ft2;
-  std::vector<Vec<D>> force;  // empty when the lists keep no slot forces
-};
-
-// Per owned grain: id, particle, reference position, wall histories, [wall contact bits, wall
-// forces], the number of its pairs (its row of the half list: partners of higher id), and per
-// pair: the partner's id, the history, [active, sliding, fn, ft2, force].
-template <int D>
-bool Domain<D>::gather_state(bool results, Gathered& g) {
+void Domain<D>::gather_into(SimulationT<D>* view) {
   SimulationT<D>& s = *sim_;
   s.require_current("a decomposed run's gather");
   const auto& p = s.particles();
@@ -626,9 +611,9 @@ bool Domain<D>::gather_state(bool results, Gathered& g) {
   const std::size_t hs = l.history_stride;
   const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
   const std::size_t wfs = static_cast<std::size_t>(D) * SimulationT<D>::walls;
-  const bool forces = results && l.force.size() == l.slots();  // the same on every domain (one config)
-  const std::size_t per_pair = 1 + hs + (results ? 4 + (forces ? D : 0) : 0);
-  const std::size_t per_grain = 1 + particle_doubles<D> + D + whs + (results ? 1 + wfs : 0);
+  const bool forces = l.force.size() == l.slots();  // the same on every domain (one config)
+  const std::size_t per_pair = 1 + hs + 4 + (forces ? D : 0);
+  const std::size_t per_grain = 1 + particle_doubles<D> + D + whs + 1 + wfs;
   std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size())), in;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if (!owned_[i]) continue;
@@ -637,16 +622,13 @@ bool Domain<D>::gather_state(bool results, Gathered& g) {
     put_particle(b, p, i);
     put(b, ref[i]);
     b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
-    if (results) {
-      b.push_back(static_cast<double>(wa[i]));
-      b.insert(b.end(), wf.begin() + static_cast<long>(wfs * i), wf.begin() + static_cast<long>(wfs * (i + 1)));
-    }
+    b.push_back(static_cast<double>(wa[i]));
+    b.insert(b.end(), wf.begin() + static_cast<long>(wfs * i), wf.begin() + static_cast<long>(wfs * (i + 1)));
     b.push_back(static_cast<double>(l.row[i + 1] - l.row[i]));
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       b.push_back(static_cast<double>(id_[l.partner[k]]));
       b.insert(b.end(), l.history_old.begin() + static_cast<long>(hs * k),
                l.history_old.begin() + static_cast<long>(hs * (k + 1)));
-      if (!results) continue;
       b.push_back(static_cast<double>(l.active[k]));
       b.push_back(static_cast<double>(l.sliding[k]));
       b.push_back(l.fn[k]);
@@ -655,7 +637,7 @@ bool Domain<D>::gather_state(bool results, Gathered& g) {
     }
   }
   t_.alltoallv(out, in);
-  if (t_.rank() != 0) return false;
+  if (t_.rank() != 0) return;
   std::vector<const double*> at(n_, nullptr);
   for (const auto& m : in)
     for (const double* a = m.data(); a < m.data() + m.size();) {
@@ -664,67 +646,51 @@ bool Domain<D>::gather_state(bool results, Gathered& g) {
       const auto m_pairs = static_cast<std::size_t>(*b++);
       a = b + m_pairs * per_pair;
     }
-  g.x_ref.resize(n_);
-  g.row.assign(n_ + 1, 0);
-  for (std::size_t i = 0; i < n_; ++i) {
-    if (!at[i]) throw std::logic_error("decomposed run: grain " + std::to_string(i) + " has no owner");
-    const double* b = at[i];
-    get_particle(b, g.all);
-    get(b, g.x_ref[i]);
-    g.wall_history.insert(g.wall_history.end(), b, b + whs);
+  Particles<D> all;
+  std::vector<Vec<D>> x_ref(n_);
+  std::vector<double> wall_h, wall_f, hist, fn, ft2;
+  std::vector<std::uint32_t> row(n_ + 1, 0), partner;
+  std::vector<std::uint8_t> wall_a, active, sliding;
+  std::vector<Vec<D>> force;
+  for (std::size_t g = 0; g < n_; ++g) {
+    if (!at[g]) throw std::logic_error("decomposed run: grain " + std::to_string(g) + " has no owner");
+    const double* b = at[g];
+    get_particle(b, all);
+    get(b, x_ref[g]);
+    wall_h.insert(wall_h.end(), b, b + whs);
     b += whs;
-    if (results) {
-      g.wall_active.push_back(static_cast<std::uint8_t>(*b++));
-      g.wall_force.insert(g.wall_force.end(), b, b + wfs);
-      b += wfs;
-    }
+    wall_a.push_back(static_cast<std::uint8_t>(*b++));
+    wall_f.insert(wall_f.end(), b, b + wfs);
+    b += wfs;
     const auto m_pairs = static_cast<std::size_t>(*b++);
     for (std::size_t k = 0; k < m_pairs; ++k) {
-      g.partner.push_back(static_cast<std::uint32_t>(*b++));
-      g.history.insert(g.history.end(), b, b + hs);
+      partner.push_back(static_cast<std::uint32_t>(*b++));
+      hist.insert(hist.end(), b, b + hs);
       b += hs;
-      if (!results) continue;
-      g.active.push_back(static_cast<std::uint8_t>(*b++));
-      g.sliding.push_back(static_cast<std::uint8_t>(*b++));
-      g.fn.push_back(*b++);
-      g.ft2.push_back(*b++);
+      active.push_back(static_cast<std::uint8_t>(*b++));
+      sliding.push_back(static_cast<std::uint8_t>(*b++));
+      fn.push_back(*b++);
+      ft2.push_back(*b++);
       if (forces) {
-        g.force.emplace_back();
-        get(b, g.force.back());
+        force.emplace_back();
+        get(b, force.back());
       }
     }
-    g.row[i + 1] = static_cast<std::uint32_t>(g.partner.size());
+    row[g + 1] = static_cast<std::uint32_t>(partner.size());
   }
-  return true;
-}
-
-template <int D>
-std::unique_ptr<SimulationT<D>> Domain<D>::gather_view() {
-  Gathered g;
-  if (!gather_state(false, g)) return nullptr;
-  auto view = std::make_unique<SimulationT<D>>(sim_->config(), std::move(g.all));
-  view->restore(std::move(g.row), std::move(g.partner), std::move(g.history), std::move(g.wall_history),
-                std::move(g.x_ref), sim_->dynamic_state());
-  return view;
-}
-
-template <int D>
-void Domain<D>::gather_into(SimulationT<D>* view) {
-  Gathered g;
-  if (!gather_state(true, g)) return;
-  view->particles_mut() = std::move(g.all);
-  view->restore(std::move(g.row), std::move(g.partner), std::move(g.history), std::move(g.wall_history),
-                std::move(g.x_ref), sim_->dynamic_state());
-  PairListT<D>& l = view->pair_list_mut();
-  l.active = std::move(g.active);
-  l.sliding = std::move(g.sliding);
-  l.fn = std::move(g.fn);
-  l.ft2 = std::move(g.ft2);
-  if (l.force.size() != g.force.size() && !l.force.empty())
+  view->particles_mut() = std::move(all);
+  view->restore(std::move(row), std::move(partner), std::move(hist), std::move(wall_h), std::move(x_ref),
+                s.dynamic_state());
+  PairListT<D>& vl = view->pair_list_mut();
+  vl.active = std::move(active);
+  vl.sliding = std::move(sliding);
+  vl.fn = std::move(fn);
+  vl.ft2 = std::move(ft2);
+  if (vl.force.size() != force.size() && !vl.force.empty())
     throw std::logic_error("decomposed run: the view keeps slot forces, the domains do not");
-  l.force = std::move(g.force);
-  view->wall_contacts_mut() = std::move(g.wall_active);
-  view->wall_contact_forces_mut() = std::move(g.wall_force);
+  vl.force = std::move(force);
+  view->wall_contacts_mut() = std::move(wall_a);
+  view->wall_contact_forces_mut() = std::move(wall_f);
 }
 
 template <int D>

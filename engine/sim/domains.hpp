@@ -80,15 +80,13 @@ class Domain final : DomainHooks<D> {
   void run(long steps);        // `steps` steps, fused but for the last (collective)
   Particles<D> gather();       // collective: every domain's owned grains in id order on rank 0
   std::uint64_t state_hash();  // collective: the serial run's hash, on rank 0 (0 elsewhere)
-  // Collective: on rank 0 the serial run's simulation at this step (grains, pair list with its
-  // histories, wall histories, reference positions, counters), for a checkpoint that any number
-  // of ranks, or a serial run, resumes; nullptr elsewhere.
-  std::unique_ptr<SimulationT<D>> gather_view();
-  // Collective: the same state into `view` on rank 0 (a simulation of every grain, built once:
-  // its observers' accumulators stay), with this step's contact results that the observers,
-  // the trace and the frames read: each pair's contact and sliding flags, normal and squared
-  // tangential force (and force, when kept), each grain's wall contact bits and wall forces.
-  // `view` is ignored elsewhere. A view of a fused step's predicted state is refused.
+  // Collective: on rank 0 the serial run's simulation at this step, put into `view` (a
+  // simulation of every grain, built once: its observers' accumulators stay): the grains, the
+  // pair list with its histories, wall histories, reference positions and counters (what a
+  // checkpoint that any number of ranks, or a serial run, resumes holds), and this step's contact
+  // results that the observers, the trace and the frames read: each pair's contact and sliding
+  // flags, normal and squared tangential force (and force, when kept), each grain's wall contact
+  // bits and wall forces. `view` is ignored elsewhere. A fused step's predicted state is refused.
   void gather_into(SimulationT<D>* view);
   const DomainStats& stats() const { return stats_; }
   // This step's grain-grain contacts whose lower id this domain owns, and its owned grains' wall
@@ -99,8 +97,6 @@ class Domain final : DomainHooks<D> {
  private:
   void exchange(SimulationT<D>& s, double* box, bool& bad) override;
   void redistribute(SimulationT<D>& s) override;
-  struct Gathered;                               // every grain's state (and the step's results) in id order, on rank 0
-  bool gather_state(bool results, Gathered& g);  // false on the ranks other than 0
 
   Transport& t_;
   std::unique_ptr<SimulationT<D>> sim_;
