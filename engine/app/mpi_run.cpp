@@ -319,14 +319,19 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     if (oc.vtk && FrameClock(frames).due(s, ts)) return true;
     return checkpoints.enabled() && CheckpointClock(checkpoints).due(s, ts);
   };
-  // Whether rank 0's samplers read the state after step s (SimulationT::samples_at: it depends
-  // on their state, which changes only when they sample, at a gathered step), shared with the
-  // reduction that follows step s - 1 on every rank: the guards', or at a gathered step the one
-  // of its outputs, asked after the samplers ran.
-  auto samples_at = [&](long s) { return root && view->samples_at(s, static_cast<double>(s) * dt) ? 1.0 : 0.0; };
-  double sample_flag = samples_at(first + 1);
-  t.allreduce_max(&sample_flag, 1);
-  bool sample = sample_flag > 0;
+  // What rank 0's samplers read after step s (SimulationT::samples_at, which depends on their
+  // state, changed only when they sample, at a gathered step): 0 nothing, 1 positions and
+  // velocities (the convection grid alone: a light gather), 2 the contacts too (the strobe, the
+  // bed measure). Shared with the reduction that follows step s - 1 on every rank: the guards',
+  // or at a gathered step the one of its outputs, asked after the samplers ran.
+  auto samples_at = [&](long s) {
+    if (!root) return 0.0;
+    const double ts = static_cast<double>(s) * dt;
+    if (view->strobe_due(ts) || view->bed_due(ts)) return 2.0;
+    return view->convection_due(s, ts) ? 1.0 : 0.0;
+  };
+  double sample = samples_at(first + 1);
+  t.allreduce_max(&sample, 1);
   dom.start();
   const auto t0 = std::chrono::steady_clock::now();
   auto t_progress = t0;
@@ -335,10 +340,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   // after the same step, with the serial run's checkpoint of it (after a fused step one more
   // step, unfused, as the serial run).
   int stopping = 0;
-  long gathered = -1;  // the step the view holds
+  long gathered = -1;  // the step the view holds whole (a light gather updates its motion only)
   for (long s = first; s < target; ++s) {
     const long next = s + 1;
-    dom.sim().step(next < target && !stopping && !reads_state_after(next, sample));
+    dom.sim().step(next < target && !stopping && !reads_state_after(next, sample > 0));
     if (root && !quiet && (next & 63) == 0) {  // progress, as the serial run's
       const auto now = std::chrono::steady_clock::now();
       if (now - t_progress > std::chrono::seconds(5)) {
@@ -363,21 +368,26 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     }
     // The outputs of this step, in SessionImpl::after_step's order (the clocks asked once a step).
     const double tn = dom.sim().time();
-    const bool sampled = sample;
-    sample = red[1] > 0;
+    const double sampled = sample;
+    sample = red[1];
     const bool trace_due = next % trace_every == 0 || next == target;
     const bool frame_due = oc.vtk && frames.due(next, tn);
     const bool checkpoint_due = checkpoints.enabled() && checkpoints.due(next, tn);
-    if (sampled || trace_due || frame_due || checkpoint_due) {
-      dom.gather_into(view.get());
-      gathered = next;
+    const bool full = sampled > 1 || trace_due || frame_due || checkpoint_due;
+    if (full || sampled > 0) {
+      if (full) {
+        dom.gather_into(view.get());
+        gathered = next;
+      } else {
+        dom.gather_motion_into(view.get());
+      }
       sample = on_root([&] {
-                 observe();
-                 if (trace_due) trace->write(view->observe());
-                 if (frame_due && frame_out) submit_frame();
-                 if (checkpoint_due) checkpoint();
-                 return samples_at(next + 1);
-               }) > 0;
+        observe();
+        if (trace_due) trace->write(view->observe());
+        if (frame_due && frame_out) submit_frame();
+        if (checkpoint_due) checkpoint();
+        return samples_at(next + 1);
+      });
       if (checkpoint_due) checkpointed = next;
     }
     if (stopping && !dom.sim().ahead()) break;

@@ -694,6 +694,33 @@ void Domain<D>::gather_into(SimulationT<D>* view) {
 }
 
 template <int D>
+void Domain<D>::gather_motion_into(SimulationT<D>* view) {
+  SimulationT<D>& s = *sim_;
+  s.require_current("a decomposed run's gather");
+  const auto& p = s.particles();
+  std::vector<std::vector<double>> out(static_cast<std::size_t>(t_.size())), in;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (owned_[i]) {
+      out[0].push_back(static_cast<double>(id_[i]));
+      put(out[0], p.x[i]);
+      put(out[0], p.v[i]);
+    }
+  t_.alltoallv(out, in);
+  if (t_.rank() != 0) return;
+  auto& all = view->particles_mut();
+  std::size_t seen = 0;
+  for (const auto& m : in)
+    for (const double* a = m.data(); a < m.data() + m.size(); ++seen) {
+      const auto g = static_cast<std::size_t>(*a++);
+      get(a, all.x[g]);
+      get(a, all.v[g]);
+    }
+  if (seen != n_)
+    throw std::logic_error("decomposed run: " + std::to_string(seen) + " grains owned, not " + std::to_string(n_));
+  view->dynamic_state() = s.dynamic_state();
+}
+
+template <int D>
 std::pair<std::size_t, std::size_t> Domain<D>::owned_contacts() const {
   const PairListT<D>& l = sim_->pairs();
   const auto& wa = sim_->wall_contacts();

@@ -88,6 +88,9 @@ class Domain final : DomainHooks<D> {
   // flags, normal and squared tangential force (and force, when kept), each grain's wall contact
   // bits and wall forces. `view` is ignored elsewhere. A fused step's predicted state is refused.
   void gather_into(SimulationT<D>* view);
+  // Collective: on rank 0 only every grain's position and velocity and the counters into `view`
+  // (what the convection sampler reads), the rest of it left as it was.
+  void gather_motion_into(SimulationT<D>* view);
   const DomainStats& stats() const { return stats_; }
   // This step's grain-grain contacts whose lower id this domain owns, and its owned grains' wall
   // contacts (summed over the domains: the serial counts).

@@ -164,6 +164,11 @@ class SimulationT {
   // Whether the simulation's own samplers (convection grid, strobe, settled-bed measure) read
   // the state after this step at this time: a step that no output reads may be fused.
   bool samples_at(long step, double time) const;
+  // Its three parts: the convection grid (reads positions and velocities only), the strobe and
+  // the settled-bed measure (read the contacts too).
+  bool convection_due(long step, double time) const;
+  bool strobe_due(double time) const;
+  bool bed_due(double time) const;
   // Every reader of the state calls this: reading it after a fused step is a bug (logic_error).
   void require_current(const char* who) const;
 
@@ -256,9 +261,6 @@ class SimulationT {
   PredictArgs predict_args();
   void reset_displacement_box();
   void predict_block(const PredictArgs& a, std::size_t b, std::size_t e);
-  bool convection_due(long step, double time) const;
-  bool strobe_due(double time) const;
-  bool bed_due(double time) const;
   void rebuild(double skin);
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
