@@ -154,15 +154,13 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   } else {
     run_id = new_run_id();
   }
-  // The configuration as run (config.toml, the checkpoints, rank 0's view): the energy budget
-  // is switched off, and said so. Its sums run over every grain in id order each step, so that a
-  // decomposed run could reproduce its bits only by gathering every step (docs/scale-out.md); it
-  // never changes the state.
+  // The configuration as run (config.toml, the checkpoints, rank 0's view). Every output is
+  // written, the energy budget included: its sums are exact (SimulationT::accumulate_budget),
+  // each domain adds its own grains' terms and the domains' sums are added exactly, so the
+  // budget is the serial run's bit for bit. (`off` would name an output a decomposed run does
+  // not write: none now.)
   Config as_run = restored ? restored->config() : req.config;
   std::vector<std::string> off;
-  if (as_run.simulation.energy_budget) off.push_back("the energy budget");
-  as_run.simulation.energy_budget = false;
-  as_run.toml_text = config_to_toml(as_run);
   // The domains' configuration: without the convection and strobe observers, which run on rank
   // 0's view of every grain (the output steps gather it there).
   Config cfg = as_run;

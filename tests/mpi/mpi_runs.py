@@ -2,10 +2,9 @@
 run, on the 2D sample cut down (Verlet and Gear, TBB threads inside the ranks) and on the 3D one;
 grains did migrate and ghosts were exchanged (summary.json decomposition); a bad input is reported
 once, by rank 0, with the serial run's exit code. The outputs, gathered on rank 0, are the serial
-run's byte for byte: trace.csv (but its run id line and the energy budget's columns, which a
-decomposed run does not keep), the VTK frames (.vtp) and their .pvd series, strobe.csv,
-convection.csv/.vti, strobe_field.csv/.vti, final_state.csv; what it does not write is named in its
-summary's not_written; its checkpoints every T of simulated time come at the serial run's steps. Run
+run's byte for byte: trace.csv (but its run id line; the energy budget's columns included: its
+sums are exact), the VTK frames (.vtp) and their .pvd series, strobe.csv, convection.csv/.vti,
+strobe_field.csv/.vti, final_state.csv; summary.json's not_written names nothing; its checkpoints every T of simulated time come at the serial run's steps. Run
 by ctest with --grainflow BIN --source SRC --work DIR; exits 77 (skipped) without mpirun. And
 restart across rank counts: checkpoints written by 2 ranks resume on 1 (a serial run) and on 3 ranks
 to the straight serial run's state, with the outputs of a serial run stopped and resumed at the same
@@ -121,16 +120,16 @@ def main():
             c.equal(sum(d["owned"]), s["particles"], "%s np %d: every grain owned once" % (tag, r))
             if r > 1:
                 c.check(sum(d["ghosts"]) > 0, "%s np %d: ghosts were exchanged" % (tag, r))
-            c.equal(s["not_written"], ["the energy budget"], "%s np %d: the summary names what it did not write" % (
-                tag, r))
-            n = compare_outputs(c, serial, out, "%s np %d" % (tag, r), drop=BUDGET)
+            c.equal(s["not_written"], [], "%s np %d: the summary names no output it did not write" % (tag, r))
+            n = compare_outputs(c, serial, out, "%s np %d" % (tag, r))
             c.check(n >= 20, "%s np %d: %d output files compared" % (tag, r, n))
             for f in ("trace.csv", "final_state.csv", "grains.pvd", "contacts.pvd", "wall_contacts.pvd", "box.pvd",
                       "strobe.csv") + (("convection.csv", "convection.vti", "strobe_field.csv") if tag.startswith("2D") else ()):
                 c.check(os.path.exists(os.path.join(out, f)), "%s np %d: %s written" % (tag, r, f))
+            # The energy budget is on in the sample: its columns, compared above byte for byte, move.
             header, rows, _ = gftest.read_trace(os.path.join(out, "trace.csv"))
-            c.check(all(float(row[header.index(b)]) == 0.0 for row in rows for b in BUDGET),
-                    "%s np %d: the energy budget's trace columns are zero" % (tag, r))
+            c.check(any(float(row[header.index(b)]) != 0.0 for row in rows for b in BUDGET),
+                    "%s np %d: the energy budget's trace columns are written" % (tag, r))
     # Checkpoints every T of simulated time (T = 333.5 dt: at steps 334, 667, ...), as the serial run's.
     base = gftest.small_bnut(a.source, "verlet", "serial") + ["--steps", "1000", "--quiet", "--set",
                                                               "output.checkpoint_every=0"]
@@ -154,7 +153,7 @@ def main():
     if c.equal(rc, 0, "np 2 x TBB 2: exit code (%s)" % err.strip()[-300:]):
         c.equal(gftest.summary(out)["state_hash"], gftest.summary(serial)["state_hash"], "np 2 x TBB 2: state_hash")
         c.equal(gftest.summary(out)["threads_per_rank"], 2, "np 2 x TBB 2: threads per rank")
-        compare_outputs(c, serial, out, "np 2 x TBB 2", drop=BUDGET)
+        compare_outputs(c, serial, out, "np 2 x TBB 2")
     # Restart across rank counts: 2 ranks write checkpoints for T steps; a serial `resume` and a
     # 3-rank one go on for T more; both end in the straight serial 2T run's state.
     half = 750
@@ -189,7 +188,7 @@ def main():
                 print("restart: np 2 for %d steps, then %s resume for %d: %s (straight serial %s)" % (
                     half, tag, half, got, want), flush=True)
                 c.equal(got, want, "restart: np 2 then %s resume: state_hash of the straight run" % tag)
-                compare_outputs(c, split, d, "restart: np 2 then %s resume" % tag, drop=BUDGET)
+                compare_outputs(c, split, d, "restart: np 2 then %s resume" % tag)
                 c.equal(gftest.trace_rows_text(os.path.join(d, "trace.csv"))[1],
                         gftest.trace_rows_text(os.path.join(first, "trace.csv"))[1],
                         "restart: np 2 then %s resume: trace.csv keeps its run id" % tag)
@@ -200,6 +199,7 @@ def main():
         rc, _, err = mpirun(2, [a.grainflow, "resume", d, "--steps", str(half), "--quiet"])
         if c.equal(rc, 0, "restart: serial then np 2 resume: exit code (%s)" % err.strip()[-300:]):
             c.equal(gftest.summary(d)["state_hash"], want, "restart: serial then np 2 resume: state_hash")
+            # (that serial run had the budget off, the straight one on)
             compare_outputs(c, split, d, "restart: serial then np 2 resume", drop=BUDGET)
     # A serial run's checkpoint, with the outputs a decomposed run does not write (the sample's
     # energy budget, convection, strobe), resumed by 2 ranks.
