@@ -150,6 +150,19 @@ void bisect(const std::vector<Vec<D>>& x, std::vector<std::uint32_t> ids, std::a
 // Whether a grain at x with radius r is within r + halo of a region: its holders are its owner
 // and every domain it is near (the same test at the cut, at each migration and for the ghost
 // lists, so sender and receiver agree).
+// Whether two regions (boxes) share a face: they touch along one axis and overlap with a positive
+// length along every other (a grain crossing from one to the other crossed one cut).
+template <int D>
+bool share_face(const std::array<double, 2 * D>& a, const std::array<double, 2 * D>& b) {
+  int touching = 0;
+  for (std::size_t c = 0; c < static_cast<std::size_t>(D); ++c) {
+    const double lo = std::max(a[2 * c], b[2 * c]), hi = std::min(a[2 * c + 1], b[2 * c + 1]);
+    if (hi < lo) return false;  // apart along c
+    if (hi == lo) ++touching;   // they meet at a plane normal to c
+  }
+  return touching == 1;
+}
+
 // At most this many large grains are held by every domain (more, and they are small grains).
 constexpr std::size_t max_large = 64;
 
@@ -525,7 +538,11 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
       else if (started_)  // (the first cut: every domain holds every grain and serves itself)
         pack(out_[q], i, o);
     }
-    if (started_ && o != me) ++stats_.migrated;
+    if (started_ && o != me) {
+      ++stats_.migrated;
+      if (!full && !share_face<D>(regions_[static_cast<std::size_t>(me)], regions_[static_cast<std::size_t>(o)]))
+        ++stats_.migrated_far;
+    }
   }
   t_.alltoallv(out_, in_);
   // The new grains in ascending id, their pairs' rows in the new indices.

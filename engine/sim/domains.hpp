@@ -62,6 +62,8 @@ struct DomainStats {
   long rebalances = 0;                // cuts made because the owned counts drifted apart
   double imbalance = 1.0;             // largest owned count over the mean, after the last rebuild
   long migrated = 0;                  // grains that changed owner (the first cut not counted)
+  long migrated_far = 0;              // of those (between cuts), into a domain that shares no face
+                                      // with the old one: across two cuts (a corner) in one interval
   long kept = 0;                      // rebuilds at which no grain changed domain or halo
   std::size_t owned = 0, ghosts = 0;  // this domain's, after the last rebuild
   std::size_t ghost_doubles = 0;      // doubles received per step for the ghosts

@@ -156,6 +156,52 @@ TEST_CASE("the energy budget of a decomposed run is the serial run's, bit for bi
       600, {2, 3});
 }
 
+// A grain that crosses two cuts at once: a lattice of 400 grains at rest (no gravity) is cut into
+// 2 x 2 domains meeting at the box's centre (20, 20), and the grain at (19, 19) moves
+// diagonally through that corner, from the lower-left domain straight into the upper-right one,
+// which shares no face with it, between two rebuilds. It migrates with its whole state; the
+// end state and the energy budget are the serial run's.
+TEST_CASE("a grain crossing two cuts in one rebuild interval migrates with the serial state", "[domains]") {
+  const Config c = testkit::config(R"(
+[simulation]
+integrator = "verlet"
+detector = "cells"
+energy_budget = true
+[particles]
+count = 400
+[box]
+width = 40.0
+height = 40.0
+top = true
+[gravity]
+vector = [0.0, 0.0]
+[output]
+vtk = false
+)");
+  Particles<2> p;
+  for (int a = 0; a < 20; ++a)
+    for (int b = 0; b < 20; ++b) {
+      const bool mover = a == 9 && b == 9;
+      p.add(Vec<2>(1.0 + 2.0 * a, 1.0 + 2.0 * b), mover ? Vec<2>(0.5, 0.5) : Vec<2>(0.0, 0.0), 0.0, 0.5,
+            c.particles.density, ParticleType::grain);
+    }
+  SimulationT<2> serial(c, p);
+  const long steps = 1200;  // the corner at about step 570, the grain at (21, 21) hit after it
+  testkit::run(serial, steps);
+  DomainRun<2> run(c, p, 4);
+  run.run(steps);
+  long far = 0, cuts = 0;
+  for (int k = 0; k < 4; ++k) {
+    far += run.stats(k).migrated_far;
+    cuts = std::max(cuts, run.stats(k).cuts);
+  }
+  INFO(far << " migrations across two cuts, " << cuts << " cuts");
+  CHECK(far >= 1);
+  CHECK(cuts == 1);  // the regions stayed
+  CHECK(run.state_hash() == serial.state_hash());
+  CHECK(run.energy(0).normal_damping == serial.dynamic_state().energy.normal_damping);
+}
+
 TEST_CASE("domains with TBB threads inside each domain", "[domains]") {
   check_domains<2>(sample_config<2>("brazil_nut.toml", {"parallel.backend=\"tbb\"", "parallel.threads=2"}), 1000, {2});
 }

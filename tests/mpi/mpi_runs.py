@@ -12,6 +12,7 @@ step (trace rows appended under the same run id), and 2 ranks resume a serial ru
 full sample, its energy budget and observers on)."""
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -270,6 +271,24 @@ def main():
         print("signal: stopped at step %d, resumed by 3 ranks for 300: %s (straight serial %s)" % (stop, got, want),
               flush=True)
         c.equal(got, want, "signal: stopped, resumed: the straight run's state_hash")
+    # A run-time guard on any rank (tests/reliability/runtime_guards.py G3: an overlap beyond
+    # simulation.max_overlap) stops every rank at the serial run's step: exit 3, one line naming
+    # the rank and the cause.
+    gcfg = os.path.join(a.work, "guard.toml")
+    with open(gcfg, "w") as f:
+        f.write("[simulation]\nsteps = 2000\ntrace_every = 1\nallow_large_dt = true\nmax_overlap = 0.001\n"
+                "dt_fraction = 0.02\n[particles]\ncount = 100\nseed = 3\n[box]\nwidth = 20.0\nheight = 40.0\n"
+                "[output]\ncheckpoint_every = 10\nvtk = false\n")
+    rc, _, err = gftest.run(a.grainflow, ["run", gcfg, "--out", os.path.join(a.work, "guard-serial"), "--quiet"])
+    serial_line = [l for l in err.splitlines() if l.startswith("grainflow:")]
+    c.equal(rc, 3, "guard: the serial run's exit code")
+    rc, _, err = mpirun(2, [a.grainflow, "run", gcfg, "--out", os.path.join(a.work, "guard-np2"), "--quiet"])
+    lines = [l for l in err.splitlines() if l.startswith("grainflow:")]
+    c.equal(rc, 3, "guard under mpirun: exit code")
+    c.equal(len(lines), 1, "guard under mpirun: one message (got %r)" % lines)
+    step = re.search(r"step \d+:", serial_line[0]).group(0) if serial_line else "?"
+    c.check(lines and re.match(r"^grainflow: rank \d: " + step + " an overlap exceeds simulation\.max_overlap", lines[0]),
+            "guard under mpirun: the rank, the serial run's %s and the cause (%r)" % (step, lines))
     # A bad input: one line, from rank 0, exit 2, nothing written.
     bad = os.path.join(a.work, "bad")
     rc, _, err = mpirun(3, [a.grainflow, "run", os.path.join(a.source, "samples", "brazil_nut.toml"), "--set",
