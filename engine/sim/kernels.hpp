@@ -24,6 +24,8 @@ struct ContactParams;  // algorithms/laws/linear_spring.hpp: every law's paramet
 template <int D>
 struct SlotOutputs {
   double* h_new;  // history_stride per slot
+  // The contact state (read by the observers, the frames and the energy budget); null when no
+  // one reads it after this step (a fused step without the budget), then not written.
   double* fn;
   double* ft2;
   std::uint8_t* sliding;

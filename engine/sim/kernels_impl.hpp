@@ -147,11 +147,13 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
   store_history<Law, D>(out.h_new + hs * k, next);
   if (out.force)
     for (int c = 0; c < D; ++c) out.force[D * k + c] = e.c.f[c];
-  out.sliding[k] = e.c.sliding;
-  out.fn[k] = e.c.fn;
-  double ft2 = e.c.ft[0] * e.c.ft[0];
-  for (int c = 1; c < D; ++c) ft2 += e.c.ft[c] * e.c.ft[c];
-  out.ft2[k] = ft2;
+  if (out.fn) {  // (null on a fused step without the energy budget: nothing reads them)
+    out.sliding[k] = e.c.sliding;
+    out.fn[k] = e.c.fn;
+    double ft2 = e.c.ft[0] * e.c.ft[0];
+    for (int c = 1; c < D; ++c) ft2 += e.c.ft[c] * e.c.ft[c];
+    out.ft2[k] = ft2;
+  }
   if (out.bud_dn) {
     out.bud_dn[k] = e.c.fn - Law::elastic_normal_force(law, pc, e.delta);
     for (int c = 0; c < D; ++c) {

@@ -371,6 +371,13 @@ bool SimulationT<D>::keeps_slot_forces() const {
 template <int D>
 SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
   SlotOutputs<D> o{l.history_new.data(), l.fn.data(), l.ft2.data(), l.sliding.data()};
+  // A fused step is read by no output (only the energy budget reads the contacts' sliding flags
+  // in the step): its contact state is not written. The next read follows an unfused step,
+  // which writes it (require_current refuses any state reader after a fused step).
+  if (fuse_ && !cfg_.simulation.energy_budget) {
+    o.fn = o.ft2 = nullptr;
+    o.sliding = nullptr;
+  }
   // The slots kernel writes each slot's force itself; in pair-twice mode the lower id books it
   // for the outputs.
   if (cfg_.parallel.force_mode == ForceMode::pair_twice && keeps_slot_forces()) o.force = flat(l.force);
