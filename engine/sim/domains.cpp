@@ -163,6 +163,9 @@ bool share_face(const std::array<double, 2 * D>& a, const std::array<double, 2 *
   return touching == 1;
 }
 
+// The most words Domain::sum_exact adds (the energy budget sends 11).
+constexpr std::size_t max_exact_words = 16;
+
 // At most this many large grains are held by every domain (more, and they are small grains).
 constexpr std::size_t max_large = 64;
 
@@ -333,15 +336,20 @@ template <int D>
 void Domain<D>::sum_exact(std::int64_t* words, int count) {
   const auto ur = static_cast<std::size_t>(t_.size());
   const auto n = static_cast<std::size_t>(count);
-  std::vector<std::vector<double>> out(ur, std::vector<double>(n)), in;
-  for (auto& o : out) std::memcpy(o.data(), words, n * sizeof(double));
-  t_.alltoallv(out, in);
+  if (n > max_exact_words) throw std::logic_error("domain: too many exact sums");
+  // (out_ and in_, the ghost exchange's buffers, are free between exchanges: no allocation.)
+  out_.resize(ur);
+  for (auto& o : out_) {
+    o.resize(n);
+    std::memcpy(o.data(), words, n * sizeof(double));
+  }
+  t_.alltoallv(out_, in_);
   const std::size_t pairs = (n - 1) / 2;
-  std::vector<unsigned __int128> sum(pairs, 0);
+  unsigned __int128 sum[max_exact_words] = {};
   std::int64_t tally = 0;
-  for (const auto& m : in) {
-    std::vector<std::int64_t> w(n);
-    std::memcpy(w.data(), m.data(), n * sizeof(double));
+  for (const auto& m : in_) {
+    std::int64_t w[max_exact_words];
+    std::memcpy(w, m.data(), n * sizeof(double));
     for (std::size_t q = 0; q < pairs; ++q)
       sum[q] += (static_cast<unsigned __int128>(static_cast<std::uint64_t>(w[2 * q])) << 64) |
                 static_cast<std::uint64_t>(w[2 * q + 1]);

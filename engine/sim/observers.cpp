@@ -93,8 +93,8 @@ inline void budget_row(std::size_t i, std::uint32_t k0, std::uint32_t k1, const 
 
 }  // namespace
 
-// The energy budget's per-step sums are exact: each grain's terms (its own row's pairs in slot
-// order, then its walls in wall order, in doubles, as before) are converted to fixed point,
+// The energy budget's per-step sums are exact: each grain's pair terms (its own row's pairs in
+// slot order) and its wall terms (in wall order), in doubles as before, are converted to fixed point,
 // 2^-64 units in an __int128, and those are added exactly. So the step's totals do not depend on
 // the order of the grains' additions: the same bits on every backend and thread count, and for a
 // decomposed run, whose domains each add their own grains' terms (DomainHooks::sum_exact). A
@@ -144,11 +144,7 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict r = p_.radius.data();
   const double* __restrict bdr = l.rolling_budget ? l.bud_dr.data() : nullptr;
   const std::uint8_t* own = hooks_ ? hooks_->owned() : nullptr;
-  // Which grains have wall terms: the wall candidates (the others' are zero, update_wall_list).
   const std::size_t np = p_.size();
-  wall_term_.assign(np, 0);
-  const std::size_t count = wall_list_all_ ? np : wall_list_.size();
-  for (std::size_t c = 0; c < count; ++c) wall_term_[wall_list_all_ ? c : wall_list_[c]] = 1;
   // One grain's wall terms, added to sums (normal, tangential, sliding, rolling, wall work).
   auto wall_terms = [&](std::size_t i, double* sums) {
     sums[4] += wall_power_[i] * dt;
@@ -186,7 +182,6 @@ void SimulationT<D>::accumulate_budget() {
           double sums[terms] = {0, 0, 0, 0, 0};
           budget_row<D>(i, row[i], row[i + 1], partner, active, sliding, bn, bft, bdn, bds, bdl, bdr, v, w, r, dt,
                         sums);
-          if (wall_term_[i]) wall_terms(i, sums);
           for (int q = 0; q < terms; ++q) acc[q] += to_fixed(sums[q], chunk_bad);
         }
         for (int q = 0; q < terms; ++q) partial[terms * ch + q] = acc[q];
@@ -197,6 +192,18 @@ void SimulationT<D>::accumulate_budget() {
   __int128 total[terms] = {0, 0, 0, 0, 0};
   for (std::size_t ch = 0; ch < chunks; ++ch)
     for (int q = 0; q < terms; ++q) total[q] += partial[terms * ch + q];
+  // Wall terms: only candidates can have any (the others' are zero, update_wall_list); each
+  // grain's, in wall order, one more exact addend.
+  bool wall_bad = false;
+  const std::size_t count = wall_list_all_ ? np : wall_list_.size();
+  for (std::size_t c = 0; c < count; ++c) {
+    const std::size_t i = wall_list_all_ ? c : wall_list_[c];
+    if (own && !own[i]) continue;
+    double sums[terms] = {0, 0, 0, 0, 0};
+    wall_terms(i, sums);
+    for (int q = 0; q < terms; ++q) total[q] += to_fixed(sums[q], wall_bad);
+  }
+  if (wall_bad) bad.store(true);
   if (hooks_) {  // every domain's sums, added exactly (and the non-finite flag, as a count)
     std::int64_t words[2 * terms + 1];
     for (int q = 0; q < terms; ++q) {

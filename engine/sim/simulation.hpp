@@ -295,7 +295,6 @@ class SimulationT {
   std::vector<V> f_wall_;
   std::vector<Spin<D>> tau_wall_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
-  std::vector<std::uint8_t> wall_term_;    // accumulate_budget: the grains with wall terms
   std::vector<double> wall_force_;         // D per (grain, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   // Wall candidates (ascending id): every grain that may touch a wall before the list is
