@@ -30,9 +30,12 @@ set(GRAINFLOW_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/grainflow)
 
 # Build flags of grainflow's own code (PRIVATE to every target; the sanitizer and fuzz presets
 # add to them). -fno-math-errno: sqrt becomes one instruction (no errno branch); grainflow
-# never reads errno.
+# never reads errno. -Wno-psabi: the packed kernels' helpers take and return 32-byte vectors
+# (engine/core/lanes.hpp) and are always inlined into AVX2 code; GCC still notes, at link time
+# under LTO where a source's pragmas no longer apply, that such a call would change the ABI.
 add_library(grainflow_flags INTERFACE)
-target_compile_options(grainflow_flags INTERFACE -fno-math-errno -Wall -Wextra)
+target_compile_options(grainflow_flags INTERFACE -fno-math-errno -Wall -Wextra -Wno-psabi)
+target_link_options(grainflow_flags INTERFACE -Wno-psabi)
 if(GRAINFLOW_WITH_NATIVE)
   target_compile_options(grainflow_flags INTERFACE -march=native)
 endif()

@@ -53,17 +53,20 @@ inline double hertz_restitution(double c) {
 struct HertzMindlin {
   static constexpr const char* name = "hertz";
   using Params = ContactParams;
-  template <int D>
+  template <int D, class T = double>
   struct History {
-    double e[D];    // the tangential spring's elastic force (kt times its elongation)
-    double inv_kt;  // 1 / the stiffness it was loaded with (its stored energy e^2 / (2 kt))
+    T e[D];    // the tangential spring's elastic force (kt times its elongation)
+    T inv_kt;  // 1 / the stiffness it was loaded with (its stored energy e^2 / (2 kt))
   };
-  struct PairConstants {
-    double kn_coef;  // K = (4/3) E* sqrt(R*): F_n,el = K delta^(3/2)
-    double cn;       // normal damping: c sqrt(K m*), times delta^(1/4)
-    double kt_coef;  // 8 G* sqrt(R*): k_t = kt_coef sqrt(delta)
-    double ct;       // tangential damping: c sqrt(kt_coef m*), times delta^(1/4)
+  template <class T = double>
+  struct PairConstantsT {
+    T kn_coef;  // K = (4/3) E* sqrt(R*): F_n,el = K delta^(3/2)
+    T cn;       // normal damping: c sqrt(K m*), times delta^(1/4)
+    T kt_coef;  // 8 G* sqrt(R*): k_t = kt_coef sqrt(delta)
+    T ct;       // tangential damping: c sqrt(kt_coef m*), times delta^(1/4)
   };
+  using PairConstants = PairConstantsT<>;
+  static constexpr bool packed = true;  // evaluate is written for any lanes type
 
   static double e_star(const Params& p) { return p.youngs_modulus / (2.0 * (1.0 - p.poisson * p.poisson)); }
   static double g_star(const Params& p) { return p.youngs_modulus / (4.0 * (2.0 - p.poisson) * (1.0 + p.poisson)); }
@@ -146,16 +149,17 @@ struct HertzMindlin {
     return el + tangential_energy(p, h);
   }
 
-  template <int D>
-  __attribute__((always_inline)) static ContactForce<D> evaluate(const Params& p, const PairConstants& pc,
-                                                                 const ContactGeometry<D>& g, const History<D>& old,
-                                                                 History<D>& next, double dt) {
-    ContactForce<D> o;
-    const double vn = normal_velocity(g);
-    const double sd = std::sqrt(g.delta), qd = std::sqrt(sd);  // delta^(1/2), delta^(1/4)
-    const double fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
-    o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
-    const double kt = pc.kt_coef * sd, gt = pc.ct * qd;
+  template <int D, class T = double>
+  __attribute__((always_inline)) static ContactForce<D, T> evaluate(const Params& p, const PairConstantsT<T>& pc,
+                                                                    const ContactGeometry<D, T>& g,
+                                                                    const History<D, T>& old, History<D, T>& next,
+                                                                    double dt) {
+    ContactForce<D, T> o;
+    const T vn = normal_velocity(g);
+    const T sd = lanes::sqrt(g.delta), qd = lanes::sqrt(sd);  // delta^(1/2), delta^(1/4)
+    const T fn_raw = pc.kn_coef * g.delta * sd - pc.cn * qd * vn;
+    o.fn = lanes::select(fn_raw > 0.0, fn_raw, lanes::splat<T>(0.0));
+    const T kt = pc.kt_coef * sd, gt = pc.ct * qd;
     // The stiffness grows and shrinks with the contact radius. The spring is kept as its force:
     // loading (kt above the step before's) keeps the force, unloading scales it with kt
     // (keep = kt / kt_old). The stored E_t = e^2 / (2 kt) then never grows without tangential
@@ -164,8 +168,9 @@ struct HertzMindlin {
     // oscillates at twice the tangential frequency in a suitable phase
     // (tests/physics/laws/test_hertz_mindlin.cpp: the driven cycle). The one division, 1 / kt
     // for the next step, is off the force's path.
-    const double keep = std::min(1.0, kt * old.inv_kt);
-    tangential_spring_force<D>(g, vn, old.e, keep, kt, gt, p.mu, dt, o, next.e);
+    const T kr = kt * old.inv_kt;
+    const T keep = lanes::select(kr < 1.0, kr, lanes::splat<T>(1.0));  // std::min(1.0, kr), bit for bit
+    tangential_spring_force<D, T>(g, vn, old.e, keep, kt, gt, p.mu, dt, o, next.e);
     next.inv_kt = 1.0 / kt;
     return o;
   }

@@ -36,13 +36,16 @@ struct LinearSpringDashpot {
   static constexpr const char* name = "linear";
   using Params = ContactParams;
   // The tangential spring elongation.
-  template <int D>
+  template <int D, class T = double>
   struct History {
-    double s[D];
+    T s[D];
   };
-  struct PairConstants {
-    double gamma_n;  // normal damping coefficient of the pair
+  template <class T = double>
+  struct PairConstantsT {
+    T gamma_n;  // normal damping coefficient of the pair
   };
+  using PairConstants = PairConstantsT<>;
+  static constexpr bool packed = true;  // evaluate is written for any lanes type
 
   // Nothing to derive from the parameters once.
   static void prepare(Params&) {}
@@ -85,15 +88,16 @@ struct LinearSpringDashpot {
     return 0.5 * p.kn * delta * delta + 0.5 * p.kt * s2;
   }
 
-  template <int D>
-  __attribute__((always_inline)) static ContactForce<D> evaluate(const Params& p, const PairConstants& pc,
-                                                                 const ContactGeometry<D>& g, const History<D>& old,
-                                                                 History<D>& next, double dt) {
-    ContactForce<D> o;
-    const double vn = normal_velocity(g);
-    const double fn_raw = p.kn * g.delta - pc.gamma_n * vn;  // delta grows at -vn
-    o.fn = fn_raw > 0.0 ? fn_raw : 0.0;
-    tangential_spring<D>(g, vn, old.s, p.kt, p.gamma_t, p.mu, dt, o, next.s);
+  template <int D, class T = double>
+  __attribute__((always_inline)) static ContactForce<D, T> evaluate(const Params& p, const PairConstantsT<T>& pc,
+                                                                    const ContactGeometry<D, T>& g,
+                                                                    const History<D, T>& old, History<D, T>& next,
+                                                                    double dt) {
+    ContactForce<D, T> o;
+    const T vn = normal_velocity(g);
+    const T fn_raw = p.kn * g.delta - pc.gamma_n * vn;  // delta grows at -vn
+    o.fn = lanes::select(fn_raw > 0.0, fn_raw, lanes::splat<T>(0.0));
+    tangential_spring<D, T>(g, vn, old.s, p.kt, p.gamma_t, p.mu, dt, o, next.s);
     return o;
   }
 };

@@ -17,8 +17,11 @@ template <int D>
 void predict_base(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   kernels::predict_body<D>(a, b, e, box);
 }
+void orient_base(double* q, const double* w, std::size_t b, std::size_t e, double dt) {
+  kernels::orient_body(q, w, b, e, dt);
+}
 template <int D>
-const StateKernels<D> base_kernels{"sse2", correct_base<D>, predict_base<D>};
+const StateKernels<D> base_kernels{"sse2", correct_base<D>, predict_base<D>, D == 3 ? orient_base : nullptr};
 
 #if GRAINFLOW_AVX2_KERNELS
 template <int D>
@@ -29,8 +32,11 @@ template <int D>
 GRAINFLOW_TARGET_AVX2 void predict_avx2(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   kernels::predict_body<D>(a, b, e, box);
 }
+GRAINFLOW_TARGET_AVX2 void orient_avx2(double* q, const double* w, std::size_t b, std::size_t e, double dt) {
+  kernels::orient_packed(q, w, b, e, dt);
+}
 template <int D>
-const StateKernels<D> avx2_kernels{"avx2", correct_avx2<D>, predict_avx2<D>};
+const StateKernels<D> avx2_kernels{"avx2", correct_avx2<D>, predict_avx2<D>, D == 3 ? orient_avx2 : nullptr};
 #endif
 
 }  // namespace

@@ -179,6 +179,9 @@ struct StateKernels {
   const char* name;
   bool (*correct)(const CorrectArgs<D>&, std::size_t b, std::size_t e);  // true: a non-finite state
   void (*predict)(const PredictArgs&, std::size_t b, std::size_t e, double* box);
+  // 3D: the orientations q (4 per particle) of [b, e) turned by the spins w (3 per particle)
+  // over dt (null in 2D, where the angle is integrated with the spin).
+  void (*orient)(double* q, const double* w, std::size_t b, std::size_t e, double dt);
 };
 
 // The law's parameters are a table: grain pairs by (material i, material j), walls by (wall id,

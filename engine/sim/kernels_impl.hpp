@@ -20,6 +20,13 @@
 #endif
 
 #define GRAINFLOW_INLINE __attribute__((always_inline)) inline
+// A lambda of a kernel: inlined, so that it is compiled for the kernel's instruction set.
+#define GRAINFLOW_INLINE_LAMBDA __attribute__((always_inline))
+
+// (The packed kernels' lambdas and helpers pass Pack4 values; they are all inlined into AVX2
+// functions, so no call passes one across the ABI that -Wpsabi warns about.)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace grainflow::kernels {
 
@@ -58,44 +65,57 @@ GRAINFLOW_INLINE typename Law::PairConstants load_constants(const double* c) {
   return load_doubles<typename Law::PairConstants>(c);
 }
 
-// A pair (lo, hi), lo < hi, at separation d = x_lo - x_hi, |d| = dist: the law's result and
-// the torques on both sides. Both force modes call this with the same arguments, so action
-// and reaction are bit-for-bit opposite.
-template <int D>
-struct PairEval {
-  ContactForce<D> c;
-  double n[D];
-  double delta;
-  double w_rel[R<D>];  // a rolling law's relative spin (its energy budget)
-  double tau_lo[R<D>], tau_hi[R<D>];
+// A law's records for lanes type T: for double its own History<D> / PairConstants, for a pack
+// the History<D, T> / PairConstantsT<T> of a law written for any T (law_packs).
+template <class Law, int D, class T>
+struct RecordsOf {
+  using history = typename Law::template History<D, T>;
+  using constants = typename Law::template PairConstantsT<T>;
+};
+template <class Law, int D>
+struct RecordsOf<Law, D, double> {
+  using history = typename Law::template History<D>;
+  using constants = typename Law::PairConstants;
 };
 
-template <class Law, int D>
-GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double* __restrict w,
-                                       const double* __restrict r, const typename Law::Params& law,
-                                       const typename Law::PairConstants& pc, std::size_t lo, std::size_t hi,
-                                       const double d[D], double dist, const History<Law, D>& old,
-                                       History<Law, D>& next, double dt) {
-  PairEval<D> e;
-  ContactGeometry<D> g;
-  const double inv = 1.0 / dist;
+// A pair (lo, hi), lo < hi, at separation d = x_lo - x_hi, |d| = dist: the law's result and
+// the torques on both sides. Both force modes call this with the same arguments, so action
+// and reaction are bit-for-bit opposite; the packed kernel calls pair_core with four pairs in
+// the lanes of T, the others with T = double.
+template <int D, class T = double>
+struct PairEval {
+  ContactForce<D, T> c;
+  T n[D];
+  T delta;
+  T w_rel[R<D>];  // a rolling law's relative spin (its energy budget)
+  T tau_lo[R<D>], tau_hi[R<D>];
+};
+
+template <class Law, int D, class T>
+GRAINFLOW_INLINE PairEval<D, T> pair_core(const typename Law::Params& law,
+                                          const typename RecordsOf<Law, D, T>::constants& pc, const T d[D], T dist,
+                                          T rl, T rh, const T vl[D], const T vh[D], const T wl[R<D>], const T wh[R<D>],
+                                          const typename RecordsOf<Law, D, T>::history& old,
+                                          typename RecordsOf<Law, D, T>::history& next, double dt) {
+  PairEval<D, T> e;
+  ContactGeometry<D, T> g;
+  const T inv = 1.0 / dist;
   for (int c = 0; c < D; ++c) e.n[c] = g.n[c] = d[c] * inv;
-  const double rl = r[lo], rh = r[hi];
   e.delta = g.delta = (rl + rh) - dist;
   // Lever arms from each centre to the contact point, the middle of the overlap: they sum to
   // the centre distance, so the pair's torques about any point cancel and angular momentum is
   // conserved (the full radii, used before, leave a torque delta x F_t per contact).
-  const double al = rl - 0.5 * e.delta, ah = rh - 0.5 * e.delta;
-  for (int c = 0; c < D; ++c) g.dv[c] = v[D * lo + c] - v[D * hi + c];
+  const T al = rl - 0.5 * e.delta, ah = rh - 0.5 * e.delta;
+  for (int c = 0; c < D; ++c) g.dv[c] = vl[c] - vh[c];
   if constexpr (D == 2) {
-    g.spin.s = w[lo] * al + w[hi] * ah;
+    g.spin.s = wl[0] * al + wh[0] * ah;
   } else {
-    for (int c = 0; c < 3; ++c) g.spin.s[c] = w[3 * lo + c] * al + w[3 * hi + c] * ah;
+    for (int c = 0; c < 3; ++c) g.spin.s[c] = wl[c] * al + wh[c] * ah;
   }
   if constexpr (law_rolls<Law>)
-    for (int c = 0; c < R<D>; ++c) e.w_rel[c] = g.w_rel[c] = w[R<D> * lo + c] - w[R<D> * hi + c];
+    for (int c = 0; c < R<D>; ++c) e.w_rel[c] = g.w_rel[c] = wl[c] - wh[c];
   e.c = Law::evaluate(law, pc, g, old, next, dt);
-  const TorqueFactor<D> t = torque_factor<D>(e.n, e.c.ft);
+  const TorqueFactor<D, T> t = torque_factor<D, T>(e.n, e.c.ft);
   if constexpr (D == 2) {
     e.tau_lo[0] = -(al * t.t);
     e.tau_hi[0] = -(ah * t.t);
@@ -111,6 +131,16 @@ GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double*
       e.tau_hi[c] -= e.c.tr[c];
     }
   return e;
+}
+
+template <class Law, int D>
+GRAINFLOW_INLINE PairEval<D> pair_eval(const double* __restrict v, const double* __restrict w,
+                                       const double* __restrict r, const typename Law::Params& law,
+                                       const typename Law::PairConstants& pc, std::size_t lo, std::size_t hi,
+                                       const double d[D], double dist, const History<Law, D>& old,
+                                       History<Law, D>& next, double dt) {
+  return pair_core<Law, D, double>(law, pc, d, dist, r[lo], r[hi], v + D * lo, v + D * hi, w + R<D> * lo, w + R<D> * hi,
+                                   old, next, dt);
 }
 
 // A rolling law's dissipation in one step: the work its couple takes from the relative
@@ -247,6 +277,146 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
   }
   return bad;
 }
+
+#if GRAINFLOW_LANES_PACK4
+// Slots mode, four contacts at once (AVX2; a law written for any lanes type, one material, on a
+// step that writes no contact state and no budget: every fused step of a run without the
+// energy budget). Bit for bit what slot_forces_body does (tests/parallel/test_backends.cpp):
+// - The block's slots are first written open (force +0, torque -0, history 0), as
+//   slot_forces_body writes an open slot; a touching slot is overwritten below.
+// - The candidates are tested one by one without a branch or a root: clearly apart (d2 above
+//   reach^2 (1 + 2^-50), as in slot_forces_body) or clearly touching (below reach^2 (1 - 2^-49):
+//   rounded, that is below reach^2 (1 - 2^-51), so the rounded root is below reach); only the
+//   rare candidate in between takes the root and slot_forces_body's test, root < reach.
+// - The touching ones queue up (slot and row), and the queue is evaluated four lanes at a
+//   time: each lane recomputes the separation and distance with slot_forces_body's operations
+//   and runs the law's own evaluate, so it does what slot_forces_body does for that contact.
+// - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's.
+// Why: one contact is a chain of dependent roots and divisions (about 100 cycles) that the next
+// contact cannot overlap; four in the lanes of one register share the chain.
+template <class Law, int D>
+GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typename Law::Params* table, std::size_t b,
+                                         std::size_t e) {
+  using lanes::Pack4;
+  using H4 = typename RecordsOf<Law, D, Pack4>::history;
+  using C4 = typename RecordsOf<Law, D, Pack4>::constants;
+  constexpr int RD = R<D>;
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  static_assert(sizeof(H4) == hs * sizeof(Pack4) && sizeof(C4) == cs * sizeof(Pack4));
+  const double* __restrict x = a.x;
+  const double* __restrict v = a.v;
+  const double* __restrict w = a.w;
+  const double* __restrict r = a.r;
+  const std::uint32_t* __restrict row = a.row;
+  const std::uint32_t* __restrict partner = a.partner;
+  const double* __restrict constants = a.constants;
+  const double* __restrict h_old = a.h_old;
+  double* __restrict h_new = a.out.h_new;
+  double* __restrict force = a.force;
+  double* __restrict tau_hi = a.tau_hi;
+  std::uint8_t* __restrict active = a.active;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  const typename Law::Params law = table[0];
+  const double h = a.dt, overlap_limit = a.max_overlap;
+  if (b >= e) return false;
+  const std::size_t k0 = row[b], k1 = row[e];
+  std::fill(force + D * k0, force + D * k1, 0.0);
+  std::fill(tau_hi + RD * k0, tau_hi + RD * k1, -0.0);
+  std::fill(h_new + hs * k0, h_new + hs * k1, 0.0);
+  std::fill(pf + D * b, pf + D * e, 0.0);
+  std::fill(pt + RD * b, pt + RD * e, 0.0);
+  lanes::Mask<Pack4> bad4{};
+  // The queue of touching contacts: slot and row; then the force and torque on the row.
+  constexpr int cap = 64;
+  std::uint32_t qk[cap + 1], qi[cap + 1];
+  double qf[D][cap], qt[RD][cap];
+  int n = 0;
+  auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
+    for (int s = 0; s < n; s += 4) {
+      const int m = std::min(4, n - s);
+      std::size_t lo[4], hi[4], k[4];
+      for (int q = 0; q < 4; ++q) {
+        const int l = s + std::min(q, m - 1);  // a short tail repeats its last contact
+        k[q] = qk[l];
+        lo[q] = qi[l];
+        hi[q] = partner[k[q]];
+      }
+      auto at = [&](const double* base, const std::size_t idx[4], std::size_t stride, std::size_t c)
+                    GRAINFLOW_INLINE_LAMBDA {
+                      return Pack4{base[stride * idx[0] + c], base[stride * idx[1] + c], base[stride * idx[2] + c],
+                                   base[stride * idx[3] + c]};
+                    };
+      Pack4 d[D], vl[D], vh[D], wl[RD], wh[RD];
+      for (int c = 0; c < D; ++c) {
+        d[c] = at(x, lo, D, c) - at(x, hi, D, c);
+        vl[c] = at(v, lo, D, c);
+        vh[c] = at(v, hi, D, c);
+      }
+      for (int c = 0; c < RD; ++c) {
+        wl[c] = at(w, lo, RD, c);
+        wh[c] = at(w, hi, RD, c);
+      }
+      Pack4 d2 = d[0] * d[0];
+      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
+      const Pack4 dist = lanes::sqrt(d2), rl = at(r, lo, 1, 0), rh = at(r, hi, 1, 0);
+      bad4 |= (rl + rh) - dist > overlap_limit * lanes::select(rh < rl, rh, rl);
+      H4 old, next;
+      C4 pc;
+      Pack4* oldv = reinterpret_cast<Pack4*>(&old);
+      Pack4* pcv = reinterpret_cast<Pack4*>(&pc);
+      for (std::size_t c = 0; c < hs; ++c) oldv[c] = at(h_old, k, hs, c);
+      for (std::size_t c = 0; c < cs; ++c) pcv[c] = at(constants, k, cs, c);
+      const PairEval<D, Pack4> pe = pair_core<Law, D, Pack4>(law, pc, d, dist, rl, rh, vl, vh, wl, wh, old, next, h);
+      const Pack4* nextv = reinterpret_cast<const Pack4*>(&next);
+      for (int q = 0; q < m; ++q) {
+        const std::size_t kq = k[q];
+        for (int c = 0; c < D; ++c) {
+          force[D * kq + c] = pe.c.f[c][q];
+          qf[c][s + q] = pe.c.f[c][q];
+        }
+        for (int c = 0; c < RD; ++c) {
+          tau_hi[RD * kq + c] = pe.tau_hi[c][q];
+          qt[c][s + q] = pe.tau_lo[c][q];
+        }
+        for (std::size_t c = 0; c < hs; ++c) h_new[hs * kq + c] = nextv[c][q];
+      }
+    }
+    for (int q = 0; q < n; ++q) {  // L, in slot order
+      const std::size_t i = qi[q];
+      for (int c = 0; c < D; ++c) pf[D * i + c] += qf[c][q];
+      for (int c = 0; c < RD; ++c) pt[RD * i + c] += qt[c][q];
+    }
+    n = 0;
+  };
+  for (std::size_t i = b; i < e; ++i) {
+    double xi[D];
+    for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
+    const double ri = r[i];
+    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+      const std::uint32_t j = partner[k];
+      double d[D];
+      for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
+      const double reach = ri + r[j];
+      double d2 = d[0] * d[0];
+      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
+      const double r2 = reach * reach;
+      const bool far = d2 > r2 * (1.0 + 0x1p-50), near = d2 < r2 * (1.0 - 0x1p-49);
+      bool touching = near;
+      if (!(far | near)) [[unlikely]]
+        touching = std::sqrt(d2) < reach;
+      active[k] = touching;
+      qk[n] = k;
+      qi[n] = static_cast<std::uint32_t>(i);
+      n += touching;
+      if (n == cap) flush();
+    }
+  }
+  flush();
+  return lanes::any(bad4);
+}
+#endif
 
 // The paper's way: each particle's loop computes its own action and reaction, so every contact
 // is evaluated twice and no two tasks write the same particle. The lower id owns the history.
@@ -505,6 +675,92 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs<D>& a, std::size_t b, std::
   return bad;
 }
 
+// 3D: q <- dq(w dt) q, the rotation by the angle |w| dt about w (the step's corrected angular
+// velocity), then normalised. Reads w only: the dynamics never see it. dq = (cos h, sin(h)/h *
+// (dt/2) w) with h = |w| dt / 2; for h <= 1/16 (a turn of 1/8 rad per step: every granular run)
+// cos h and sin(h)/h are their Taylor polynomials in h^2 to h^8, exact to the last bit or one
+// ulp (the next terms are below 1e-19), in plain multiplications and additions: no libm call,
+// whose result may depend on the CPU's variant of it (glibc picks __sincos_fma where FMA exists),
+// no root and no division. Larger turns take std::cos and std::sin. T: one particle (double) or
+// four (Pack4, the same operations per lane); a particle at rest keeps its q.
+template <class T>
+struct Turn {
+  T c, sn;  // cos h and sin(h) / |w|
+};
+template <class T>
+GRAINFLOW_INLINE Turn<T> turn_polynomial(T h2, double half_dt) {
+  const T c = 1.0 + h2 * (-1.0 / 2.0 + h2 * (1.0 / 24.0 + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40320.0))));
+  const T sn = (1.0 + h2 * (-1.0 / 6.0 + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362880.0))))) * half_dt;
+  return {c, sn};
+}
+template <class T>
+GRAINFLOW_INLINE void turn_quaternion(const Turn<T>& t, const T w[3], T q[4]) {
+  const T rw = t.c, rx = t.sn * w[0], ry = t.sn * w[1], rz = t.sn * w[2];
+  const T qw = q[0], qx = q[1], qy = q[2], qz = q[3];
+  const T nw = rw * qw - rx * qx - ry * qy - rz * qz;
+  const T nx = rw * qx + rx * qw + ry * qz - rz * qy;
+  const T ny = rw * qy - rx * qz + ry * qw + rz * qx;
+  const T nz = rw * qz + rx * qy - ry * qx + rz * qw;
+  const T inv = 1.0 / lanes::sqrt(nw * nw + nx * nx + ny * ny + nz * nz);
+  q[0] = nw * inv;
+  q[1] = nx * inv;
+  q[2] = ny * inv;
+  q[3] = nz * inv;
+}
+GRAINFLOW_INLINE void orient_one(double* q, const double* w, double dt) {
+  const double half_dt = 0.5 * dt;
+  const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
+  if (!(w2 > 0)) return;
+  const double h2 = half_dt * half_dt * w2;
+  Turn<double> t;
+  if (h2 <= 1.0 / 256.0) {
+    t = turn_polynomial<double>(h2, half_dt);
+  } else {
+    const double wn = std::sqrt(w2), h = half_dt * wn;
+    t = {std::cos(h), std::sin(h) / wn};
+  }
+  turn_quaternion<double>(t, w, q);
+}
+GRAINFLOW_INLINE void orient_body(double* __restrict q, const double* __restrict w, std::size_t b, std::size_t e,
+                                  double dt) {
+  for (std::size_t i = b; i < e; ++i) orient_one(q + 4 * i, w + 3 * i, dt);
+}
+#if GRAINFLOW_LANES_PACK4
+// Four particles at once; a group with a fast turn (h^2 > 1/256 in some lane) goes one by one.
+GRAINFLOW_INLINE void orient_packed(double* __restrict q, const double* __restrict w, std::size_t b, std::size_t e,
+                                    double dt) {
+  using lanes::Pack4;
+  const double half_dt = 0.5 * dt;
+  std::size_t i = b;
+  for (; i + 4 <= e; i += 4) {
+    // (A 4 x 4 transpose through memory: built lane by lane, GCC 12 under LTO warns, wrongly,
+    // that the packs may be used uninitialized.)
+    alignas(32) double tw[3][4], tq[4][4];
+    for (int l = 0; l < 4; ++l) {
+      for (int c = 0; c < 3; ++c) tw[c][l] = w[3 * (i + static_cast<std::size_t>(l)) + static_cast<std::size_t>(c)];
+      for (int c = 0; c < 4; ++c) tq[c][l] = q[4 * (i + static_cast<std::size_t>(l)) + static_cast<std::size_t>(c)];
+    }
+    Pack4 wl[3], ql[4];
+    __builtin_memcpy(wl, tw, sizeof wl);
+    __builtin_memcpy(ql, tq, sizeof ql);
+    const Pack4 w2 = wl[0] * wl[0] + wl[1] * wl[1] + wl[2] * wl[2];
+    const Pack4 h2 = half_dt * half_dt * w2;
+    if (lanes::any(h2 > 1.0 / 256.0)) {  // (NaN spins: the comparison is false, as in orient_one)
+      for (std::size_t l = i; l < i + 4; ++l) orient_one(q + 4 * l, w + 3 * l, dt);
+      continue;
+    }
+    Pack4 qn[4] = {ql[0], ql[1], ql[2], ql[3]};
+    turn_quaternion<Pack4>(turn_polynomial<Pack4>(h2, half_dt), wl, qn);
+    const lanes::Mask<Pack4> turns = w2 > 0.0;  // the others keep their q, as in orient_one
+    for (int c = 0; c < 4; ++c) {
+      const Pack4 out = lanes::select(turns, qn[c], ql[c]);
+      for (int l = 0; l < 4; ++l) q[4 * (i + static_cast<std::size_t>(l)) + static_cast<std::size_t>(c)] = out[l];
+    }
+  }
+  for (; i < e; ++i) orient_one(q + 4 * i, w + 3 * i, dt);
+}
+#endif
+
 template <int D>
 GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   constexpr int RD = R<D>;
@@ -547,3 +803,5 @@ GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::siz
 }
 
 }  // namespace grainflow::kernels
+
+#pragma GCC diagnostic pop

@@ -21,42 +21,6 @@ void atomic_max(std::atomic<double>& a, double v) {
   }
 }
 
-// 3D: q <- dq(w dt) q, the rotation by the angle |w| dt about w (the step's corrected angular
-// velocity), then normalised. Reads w only: the dynamics never see it. dq = (cos h, sin(h)/h *
-// (dt/2) w) with h = |w| dt / 2; for h <= 1/16 (a turn of 1/8 rad per step: every granular run)
-// cos h and sin(h)/h are their Taylor polynomials in h^2 to h^8, exact to the last bit or one
-// ulp (the next terms are below 1e-19), in plain multiplications and additions: no libm call,
-// whose result may depend on the CPU's variant of it (glibc picks __sincos_fma where FMA exists),
-// no root and no division. Larger turns take std::cos and std::sin.
-template <int D>
-void advance_orientation(Particles<D>& p, std::size_t b, std::size_t e, double dt) {
-  const double half_dt = 0.5 * dt;
-  for (std::size_t i = b; i < e; ++i) {
-    const auto& w = p.w[i];
-    const double w2 = w[0] * w[0] + w[1] * w[1] + w[2] * w[2];
-    if (!(w2 > 0)) continue;
-    const double h2 = half_dt * half_dt * w2;
-    double c, sn;
-    if (h2 <= 1.0 / 256.0) {
-      c = 1.0 + h2 * (-1.0 / 2.0 + h2 * (1.0 / 24.0 + h2 * (-1.0 / 720.0 + h2 * (1.0 / 40320.0))));
-      sn = (1.0 + h2 * (-1.0 / 6.0 + h2 * (1.0 / 120.0 + h2 * (-1.0 / 5040.0 + h2 * (1.0 / 362880.0))))) * half_dt;
-    } else {
-      const double wn = std::sqrt(w2), h = half_dt * wn;
-      c = std::cos(h);
-      sn = std::sin(h) / wn;
-    }
-    const double rw = c, rx = sn * w[0], ry = sn * w[1], rz = sn * w[2];
-    auto& q = p.orientation[i];
-    const double qw = q[0], qx = q[1], qy = q[2], qz = q[3];
-    double nw = rw * qw - rx * qx - ry * qy - rz * qz;
-    double nx = rw * qx + rx * qw + ry * qz - rz * qy;
-    double ny = rw * qy - rx * qz + ry * qw + rz * qx;
-    double nz = rw * qz + rx * qy - ry * qx + rz * qw;
-    const double inv = 1.0 / std::sqrt(nw * nw + nx * nx + ny * ny + nz * nz);
-    q = {nw * inv, nx * inv, ny * inv, nz * inv};
-  }
-}
-
 template <int D>
 StateArrays state_arrays(Particles<D>& p) {
   return {flat(p.x), flat(p.v), flat(p.d2), flat(p.d3), flat(p.d4), flat(p.d5),
@@ -490,7 +454,8 @@ void SimulationT<D>::stage_correct() {
   }
   exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
     if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
-    if constexpr (D == 3) advance_orientation(p_, b, e, d_.dt);
+    if constexpr (D == 3)
+      state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
     if (!fuse) return;
     if (budget) {  // accumulate_budget reads the corrected velocities
       std::copy(p_.v.begin() + static_cast<long>(b), p_.v.begin() + static_cast<long>(e),

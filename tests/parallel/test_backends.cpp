@@ -248,3 +248,58 @@ TEST_CASE("3D: two materials and walls of other laws have one state hash on ever
     CHECK(h == ref);
   }
 }
+
+// The packed pair kernel (engine/sim/kernels_impl.hpp, slot_forces_packed: four contacts in the
+// lanes of one AVX2 register) runs on every fused step without the energy budget, for the laws
+// written for any lanes type (linear, hertz). Its lanes must do the scalar kernel's operations
+// in the scalar kernel's order: the same state, bit for bit, as the baseline build's one contact
+// at a time, in 2D and 3D, with contacts that slide (the Coulomb cap's selects) and turn (the 3D
+// tangent-plane rescale).
+TEST_CASE("the packed pair kernel gives the scalar kernel's bits for every packed law", "[parallel][simd]") {
+  if (!cpu_has_avx2()) {
+    WARN("this CPU has no AVX2: only the baseline kernels exist here");
+    return;
+  }
+  const std::string law = GENERATE("linear", "hertz");
+  const int dim = GENERATE(2, 3);
+  // A shaken, polydisperse bed with an intruder, thrown in with random velocities: contacts
+  // open, close, slide and turn from the first steps.
+  const std::string bed = std::string(R"(
+[simulation]
+integrator = "verlet"
+dimension = )") + std::to_string(dim) +
+                          R"(
+[particles]
+count = 400
+polydispersity = 0.1
+layout = "random"
+seed = 5
+intruder_factor = 2.5
+velocity_spread = 0.2
+[box]
+width = 12.0
+height = 60.0
+)" + (dim == 3 ? "depth = 10.0\n" : "") +
+                          R"(
+[shaking]
+gamma = 1.5
+period = 5.0
+)";
+  auto run = [&](const std::string& simd) {
+    const std::vector<std::string> ov = {"material.law=\"" + law + "\"", "walls.law=\"" + law + "\"",
+                                         "simulation.energy_budget=false", "parallel.simd=\"" + simd + "\""};
+    auto go = [&](auto sim) {
+      REQUIRE(std::string(sim->kernels_name()) == simd);
+      testkit::run(*sim, 600);
+      REQUIRE(sim->check_guards().empty());
+      return std::pair{sim->state_hash(), sim->observe().sliding};
+    };
+    const Config c = testkit::config(bed, ov);
+    return dim == 2 ? go(testkit::simulation(c)) : go(testkit::simulation_d<3>(c));
+  };
+  const auto a = run("sse2");
+  const auto b = run("avx2");
+  CAPTURE(law, dim, io::hex64(a.first), io::hex64(b.first), a.second);
+  CHECK(a.second > 0);
+  CHECK(a.first == b.first);
+}
