@@ -282,15 +282,14 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
 // Slots mode, four contacts at once (AVX2; a law written for any lanes type, one material, on a
 // step that writes no contact state and no budget: every fused step of a run without the
 // energy budget). Bit for bit what slot_forces_body does (tests/parallel/test_backends.cpp):
-// - The block's slots are first written open (force +0, torque -0, history 0), as
-//   slot_forces_body writes an open slot; a touching slot is overwritten below.
 // - The candidates are tested one by one without a branch or a root: clearly apart (d2 above
 //   reach^2 (1 + 2^-50), as in slot_forces_body) or clearly touching (below reach^2 (1 - 2^-49):
 //   rounded, that is below reach^2 (1 - 2^-51), so the rounded root is below reach); only the
 //   rare candidate in between takes the root and slot_forces_body's test, root < reach.
-// - The touching ones queue up (slot and row), and the queue is evaluated four lanes at a
-//   time: each lane recomputes the separation and distance with slot_forces_body's operations
-//   and runs the law's own evaluate, so it does what slot_forces_body does for that contact.
+// - The touching ones queue up (slot and row), the open ones too (slot: written as
+//   slot_forces_body writes an open slot), and the queue is evaluated four lanes at a time:
+//   each lane recomputes the separation and distance with slot_forces_body's operations and
+//   runs the law's own evaluate, so it does what slot_forces_body does for that contact.
 // - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's.
 // Why: one contact is a chain of dependent roots and divisions (about 100 cycles) that the next
 // contact cannot overlap; four in the lanes of one register share the chain.
@@ -321,18 +320,15 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
   const typename Law::Params law = table[0];
   const double h = a.dt, overlap_limit = a.max_overlap;
   if (b >= e) return false;
-  const std::size_t k0 = row[b], k1 = row[e];
-  std::fill(force + D * k0, force + D * k1, 0.0);
-  std::fill(tau_hi + RD * k0, tau_hi + RD * k1, -0.0);
-  std::fill(h_new + hs * k0, h_new + hs * k1, 0.0);
   std::fill(pf + D * b, pf + D * e, 0.0);
   std::fill(pt + RD * b, pt + RD * e, 0.0);
   lanes::Mask<Pack4> bad4{};
-  // The queue of touching contacts: slot and row; then the force and torque on the row.
+  // The queue of touching contacts: slot and row; then the force and torque on the row. The
+  // open ones: slot. Together at most cap candidates between two evaluations.
   constexpr int cap = 64;
-  std::uint32_t qk[cap + 1], qi[cap + 1];
+  std::uint32_t qk[cap + 1], qi[cap + 1], qo[cap + 1];
   double qf[D][cap], qt[RD][cap];
-  int n = 0;
+  int n = 0, no = 0;
   auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
     for (int s = 0; s < n; s += 4) {
       const int m = std::min(4, n - s);
@@ -388,13 +384,22 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       for (int c = 0; c < D; ++c) pf[D * i + c] += qf[c][q];
       for (int c = 0; c < RD; ++c) pt[RD * i + c] += qt[c][q];
     }
-    n = 0;
+    for (int q = 0; q < no; ++q) {  // the open slots, as slot_forces_body writes them
+      const std::size_t ko = qo[q];
+      for (int c = 0; c < D; ++c) force[D * ko + c] = 0.0;
+      for (int c = 0; c < RD; ++c) tau_hi[RD * ko + c] = -0.0;
+      for (std::size_t c = 0; c < hs; ++c) h_new[hs * ko + c] = 0.0;
+    }
+    n = no = 0;
   };
-  for (std::size_t i = b; i < e; ++i) {
+  // The candidates of row i from slot ka to kb (the queue has room for all of them): a tight
+  // loop with nothing else inside, so its pointers stay in registers.
+  auto test = [&](std::size_t i, std::uint32_t ka, std::uint32_t kb) GRAINFLOW_INLINE_LAMBDA {
     double xi[D];
     for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
     const double ri = r[i];
-    for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+    int m = n, mo = no;
+    for (std::uint32_t k = ka; k < kb; ++k) {
       const std::uint32_t j = partner[k];
       double d[D];
       for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
@@ -407,13 +412,27 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       if (!(far | near)) [[unlikely]]
         touching = std::sqrt(d2) < reach;
       active[k] = touching;
-      qk[n] = k;
-      qi[n] = static_cast<std::uint32_t>(i);
-      n += touching;
-      if (n == cap) flush();
+      qk[m] = k;
+      qi[m] = static_cast<std::uint32_t>(i);
+      qo[mo] = k;
+      m += touching;
+      mo += !touching;
     }
+    n = m;
+    no = mo;
+  };
+  std::size_t i = b;
+  std::uint32_t k = row[b];
+  while (i < e) {
+    while (i < e && n + no < cap) {  // fill the queue, row by row (a long row in pieces)
+      const std::uint32_t end = row[i + 1];
+      const std::uint32_t stop = std::min<std::uint32_t>(end, k + static_cast<std::uint32_t>(cap - n - no));
+      test(i, k, stop);
+      k = stop;
+      if (k == end) ++i;
+    }
+    flush();
   }
-  flush();
   return lanes::any(bad4);
 }
 #endif
