@@ -3,6 +3,7 @@
 
 #include "engine/core/tsan_annotations.hpp"
 
+#include <algorithm>
 #include <array>
 #include <exception>
 
@@ -19,10 +20,17 @@ namespace {
 // ThreadSanitizer sync addresses of parallel_for's fork and join (engine/tsan_annotations.hpp).
 char tsan_fork = 0, tsan_join = 0;
 
+// The blocks of a parallel backend, in order, on the calling thread: a fused pass (correct then
+// the next predict, the orientation, the budget's copies) then works on one block while it is
+// in cache, as it does on the threads of TBB and OpenMP. (One block of all n, as before,
+// streamed the whole state through memory once per pass: at 10^5 spheres the serial backend
+// was 2.8x slower than TBB on 2 threads.) The bodies give the same bits whatever the blocks,
+// as on TBB, whose blocks vary from run to run.
 class SerialExecutor final : public Executor {
  public:
-  void for_blocks(std::size_t n, std::size_t, LoopSite, Body body) override {
-    if (n) body(0, n);
+  void for_blocks(std::size_t n, std::size_t grain, LoopSite, Body body) override {
+    const std::size_t g = grain ? grain : n;
+    for (std::size_t b = 0; b < n; b += g) body(b, std::min(n, b + g));
   }
   BackendKind kind() const override { return BackendKind::serial; }
   int threads() const override { return 1; }
