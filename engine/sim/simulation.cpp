@@ -216,6 +216,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     if (cfg_.simulation.detector != DetectorKind::all_pairs) rebuild(d_.skin);
   });
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
+  start_accelerations_ = cfg_.simulation.integrator == IntegratorKind::verlet;
   initial_contacts();
 }
 
@@ -224,6 +225,7 @@ SimulationT<D>::~SimulationT() = default;
 
 template <int D>
 void SimulationT<D>::step(bool fuse_next) {
+  if (start_accelerations_) initial_accelerations();
   fuse_ = fuse_next && cfg_.parallel.fuse;
   runner_->run_step();
   if (cfg_.simulation.energy_budget) accumulate_budget();
@@ -417,7 +419,7 @@ void SimulationT<D>::stage_forces() {
 
 // One pass per particle: gather U (slots mode), add walls and gravity, correct, check.
 template <int D>
-void SimulationT<D>::stage_correct() {
+CorrectArgs<D> SimulationT<D>::correct_args(double dt) {
   CorrectArgs<D> a{};
   const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
   a.in_row = list_->in_row.data();
@@ -433,8 +435,23 @@ void SimulationT<D>::stage_correct() {
   a.pt = flat(p_.tau);
   a.s = state_arrays(p_);
   for (int c = 0; c < D; ++c) a.g[c] = cfg_.gravity[static_cast<std::size_t>(c)];
-  a.dt = d_.dt;
+  a.dt = dt;
   a.gear = cfg_.simulation.integrator == IntegratorKind::gear;
+  return a;
+}
+
+template <int D>
+void SimulationT<D>::correct_blocks(double dt) {
+  const CorrectArgs<D> a = correct_args(dt);
+  const auto kernel = state_kernels_->correct;
+  exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+    if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+  });
+}
+
+template <int D>
+void SimulationT<D>::stage_correct() {
+  const CorrectArgs<D> a = correct_args(d_.dt);
   const auto kernel = state_kernels_->correct;
   // step(true): the next step's predict on the same block, unless a force stage of this step
   // tripped a guard (then the run stops here, with this step's corrected state for failed/). A
@@ -471,6 +488,30 @@ void SimulationT<D>::stage_correct() {
   }
 }
 
+// Velocity Verlet's start (LAMMPS computes the same forces in its setup): the forces of the
+// start state, x(0) and v(0), with the walls at t = 0, give a(0) and alpha(0), which the first
+// half kick uses. Before this, the stored accelerations of a fresh run were zero, so the first
+// half kick left out the start forces: a falling grain's velocity lagged by g dt / 2 for the
+// whole flight, and every grain's position by the first step's a(0) dt^2 / 2. The evaluation
+// moves no grain and loads no spring: the pair springs are read from history_old and written to
+// history_new, which step() has not swapped yet, and the wall springs (kept in place) are put
+// back; the energy budget books nothing (it books in step()). The corrector's pass with dt = 0
+// sets a = F/m (with the step's own sums, bit for bit) and adds a * 0 to v.
+template <int D>
+void SimulationT<D>::initial_accelerations() {
+  start_accelerations_ = false;
+  const std::vector<double> wall_springs = wall_history_;  // once per run
+  exec_->execute([&] {
+    for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, st_.time);
+    update_wall_list();
+    stage_detect();
+    stage_forces();
+    stage_wall_forces();
+    correct_blocks(0.0);
+  });
+  wall_history_ = wall_springs;
+}
+
 template <int D>
 void SimulationT<D>::restore(std::vector<std::uint32_t> row, std::vector<std::uint32_t> partner,
                              std::vector<double> history, std::vector<double> wall_history, std::vector<V> x_ref,
@@ -484,6 +525,7 @@ void SimulationT<D>::restore(std::vector<std::uint32_t> row, std::vector<std::ui
   x_ref_ = std::move(x_ref);
   st_ = st;
   after_restore();
+  start_accelerations_ = false;  // the checkpoint carries them
 }
 
 template <int D>

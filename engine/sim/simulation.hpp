@@ -269,6 +269,9 @@ class SimulationT {
   void stage_forces();
   void stage_wall_forces();
   void stage_correct();
+  CorrectArgs<D> correct_args(double dt);
+  void correct_blocks(double dt);  // the corrector's pass over every block (no predict, no orientation)
+  void initial_accelerations();    // velocity Verlet at step 0: a(0) from the start state
   PredictArgs predict_args();
   void reset_displacement_box();
   void predict_block(const PredictArgs& a, std::size_t b, std::size_t e);
@@ -317,6 +320,10 @@ class SimulationT {
   std::atomic<bool> disp_bad_{false};
   // step(true): fuse_ asks stage_correct to predict too; ahead_: it did, the next predict is done.
   bool fuse_ = false, ahead_ = false;
+  // Velocity Verlet's first half kick needs a(0) = F(x(0), v(0)) / m: a fresh run (step 0, not
+  // restored from a checkpoint, which carries its accelerations) computes it before its first
+  // step.
+  bool start_accelerations_ = false;
   DomainHooks<D>* hooks_ = nullptr;
   long fused_steps_ = 0;
   std::vector<V> v_seen_;                            // energy budget of a fused step: the corrected velocities

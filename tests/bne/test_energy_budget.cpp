@@ -146,11 +146,17 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
 TEST_CASE("a grain landing on a resting floor: wall-contact dissipation is in the budget", "[bne][energy]") {
   // One grain (mass 1) thrown sideways from 4 radii above a resting floor with the sample's
   // wall law: it lands, bounces (restitution ~0.14), slides until friction has made it roll,
-  // and then rolls on. Everything it loses is dissipated in the wall contact.
+  // and then rolls on. Everything it loses is dissipated in the wall contact. The tolerances
+  // are the head-on test's below: at t_c / 10 velocity Verlet itself loses about
+  // (omega_0 dt)^2 / 6 = 1.6 % of the impact energy where the force switches on and off, which
+  // no bookkeeping of the dashpot counts (1.13 % here since the first half kick uses the start
+  // forces; 0.56 % before, when the grain met the floor at another phase of the step), hence 3 %
+  // there and 1 % at t_c / 50.
+  const std::string fraction = GENERATE("0.1", "0.02");
+  const double tolerance = fraction == "0.1" ? 0.03 : 0.01;
   Config c = testkit::config(R"(
 [simulation]
 integrator = "verlet"
-dt_fraction = 0.1
 energy_budget = true
 [particles]
 count = 1
@@ -163,12 +169,13 @@ friction = 0.5
 [box]
 width = 20.0
 height = 20.0
-)");
+)",
+                             {"simulation.dt_fraction=" + fraction});
   Particles<2> p;
   p.add(Vec<2>(10.0, 5.0), Vec<2>(0.5, 0.0), 0.0, 1.0, c.particles.density, ParticleType::grain);
   auto sim = testkit::simulation(c, std::move(p));
   const Observables o0 = sim->observe();
-  testkit::run(*sim, 3000);
+  testkit::run(*sim, std::lround(20.0 / sim->derived().dt));  // 3000 steps at t_c / 10
   const Observables o1 = sim->observe();
   const double loss = mechanical(o0) - mechanical(o1);
   const double residual = loss - dissipated(o1);
@@ -177,9 +184,9 @@ height = 20.0
       "sliding %.6g), residual %.4g %%\n",
       loss, dissipated(o1), o1.energy.normal_damping, o1.energy.tangential_damping, o1.energy.sliding,
       100.0 * residual / loss);
-  CAPTURE(loss, o1.energy.normal_damping, o1.energy.sliding, residual);
+  CAPTURE(fraction, loss, o1.energy.normal_damping, o1.energy.sliding, residual);
   REQUIRE(o1.wall_contacts == 1);  // resting on the floor, rolling
-  CHECK(std::fabs(residual) < 0.01 * loss);
+  CHECK(std::fabs(residual) < tolerance * loss);
 }
 
 TEST_CASE("a head-on collision in free space: the counted damping is the energy lost", "[bne][energy]") {

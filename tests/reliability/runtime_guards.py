@@ -36,9 +36,13 @@ THREE_D = ["simulation.dimension=3", "box.depth=20.0", "gravity.vector=[0.0,-1.0
 
 CASES = [
     # id, overrides, pattern of "what" + detail
-    ("G1", ["simulation.dt=10", "gravity.vector=[0.0,-1e200]", "box.bottom=false", "box.left=false", "box.right=false"],
+    # (G1, G2 fail after a few steps, so that the run has good checkpoints to resume from; the
+    # others may fail at step 1, before the first checkpoint: resume then says there is nothing
+    # to resume. Velocity Verlet's first half kick uses the start forces, so a huge gravity
+    # moves the grains in step 1 already.)
+    ("G1", ["simulation.dt=10", "gravity.vector=[0.0,-1e14]", "box.bottom=false", "box.left=false", "box.right=false"],
      r"^particle \d+ has a non-finite state$"),
-    ("G2", ["simulation.dt=5"], r"^particle \d+ escaped the box through wall 0 at \([^)]*\)$"),
+    ("G2", ["simulation.dt=1"], r"^particle \d+ escaped the box through wall 0 at \([^)]*\)$"),
     ("G3", ["simulation.max_overlap=0.001", "output.checkpoint_every=10", "simulation.dt_fraction=0.02"],
      r"^an overlap exceeds simulation\.max_overlap = 0\.001 of a radius: (particles \d+ and \d+ overlap by |particle \d+ "
      r"overlaps wall \d by )[0-9.e-]+$"),
@@ -84,16 +88,19 @@ def one(a, c, cid, overrides, pattern):
     c.equal(int(m.group("fstep")), step, cid + ": the failed state is of the failing step")
     c.check(os.path.isfile(m.group("file")), cid + ": " + m.group("file") + " exists")
     good = gftest.checkpoints(out)
-    c.check(bool(good) and all(gftest.checkpoint_step(n) < step for n in good),
+    c.check((bool(good) or step == 1) and all(gftest.checkpoint_step(n) < step for n in good),
             cid + ": the run directory keeps only good checkpoints, before step %d: %s" % (step, good))
     s = gftest.summary(out)
     c.check(s["status"].startswith("failed: step %d: " % step), cid + ": summary status %r" % s["status"])
     gftest.check_trace(c, os.path.join(out, "trace.csv"), 0, step - 1)
-    # resume takes the last good checkpoint and meets the same failure at the same step.
     rc, _, err2 = gftest.run(a.grainflow, ["resume", out, "--quiet"])
-    c.equal(rc, 3, cid + ": resume after the failure: exit code")
-    m2 = re.match(LINE, err2.strip())
-    c.check(m2 is not None and int(m2.group("step")) == step, cid + ": resume fails at the same step: %r" % err2)
+    if step == 1:  # failed before its first checkpoint: nothing to resume
+        c.equal(rc, 5, cid + ": resume of a run that failed at step 1: exit code")
+        c.check("nothing to resume" in err2, cid + ": resume says there is nothing to resume: %r" % err2)
+    else:  # resume takes the last good checkpoint and meets the same failure at the same step
+        c.equal(rc, 3, cid + ": resume after the failure: exit code")
+        m2 = re.match(LINE, err2.strip())
+        c.check(m2 is not None and int(m2.group("step")) == step, cid + ": resume fails at the same step: %r" % err2)
     if cid in ("G1", "G4", "G7"):
         rc, _, err3 = gftest.run(a.grainflow, ["resume", os.path.join(out, "failed"), "--quiet"])
         c.equal(rc, 5, cid + ": resume of the non-finite failed state is refused")

@@ -26,7 +26,7 @@ std::string hash_of(const std::vector<std::string>& overrides) {
 }  // namespace
 
 TEST_CASE("the sample's reference hashes", "[reference][unit]") {
-  CHECK(hash_of({"output.vtk=false"}) == "9e956ea79938b66f");
+  CHECK(hash_of({"output.vtk=false"}) == "36dbe00cff4c3c06");
   CHECK(hash_of({"output.vtk=false", "simulation.integrator=\"gear\"", "simulation.dt_fraction=0.005"}) ==
         "ad416be50543db74");
 }
