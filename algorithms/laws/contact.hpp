@@ -64,16 +64,21 @@ struct ContactForce {
 };
 
 // A law whose evaluate is written in the lanes vocabulary for any T (`static constexpr bool
-// packed = true`) gets the packed pair kernel on AVX2; the others always run one contact at once.
-template <class Law>
+// packed = true`) gets the packed pair kernel on AVX2 in D dimensions from
+// `packed_from_dimension` on (default 2); the others always run one contact at once.
+template <class Law, int D>
 constexpr bool law_packs_() {
-  if constexpr (requires { Law::packed; })
-    return Law::packed;
-  else
+  if constexpr (requires { Law::packed; }) {
+    if constexpr (requires { Law::packed_from_dimension; })
+      return Law::packed && D >= Law::packed_from_dimension;
+    else
+      return Law::packed;
+  } else {
     return false;
+  }
 }
-template <class Law>
-inline constexpr bool law_packs = law_packs_<Law>();
+template <class Law, int D>
+inline constexpr bool law_packs = law_packs_<Law, D>();
 
 // A law with `static constexpr bool rolling = true` returns a rolling couple in
 // ContactForce::tr and reads ContactGeometry::w_rel; for the others the kernels skip both.

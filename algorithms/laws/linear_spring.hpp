@@ -46,6 +46,10 @@ struct LinearSpringDashpot {
   };
   using PairConstants = PairConstantsT<>;
   static constexpr bool packed = true;  // evaluate is written for any lanes type
+  // ... but packed in 3D only: the 2D one-contact kernel is short enough that gathering and
+  // scattering four lanes costs more than the latency it hides (the shaken sample, 1 thread,
+  // 5 interleaved rounds: forces 0.329 s one contact at a time, 0.374 s packed).
+  static constexpr int packed_from_dimension = 3;
 
   // Nothing to derive from the parameters once.
   static void prepare(Params&) {}

@@ -251,9 +251,10 @@ TEST_CASE("3D: two materials and walls of other laws have one state hash on ever
 
 // The packed pair kernel (engine/sim/kernels_impl.hpp, slot_forces_packed: four contacts in the
 // lanes of one AVX2 register) runs on every fused step without the energy budget, for the laws
-// written for any lanes type (linear, hertz). Its lanes must do the scalar kernel's operations
-// in the scalar kernel's order: the same state, bit for bit, as the baseline build's one contact
-// at a time, in 2D and 3D, with contacts that slide (the Coulomb cap's selects) and turn (the 3D
+// written for any lanes type (hertz in 2D and 3D, linear in 3D; linear 2D stays one contact at
+// a time, and its row checks the AVX2 build of that). Its lanes must do the scalar kernel's
+// operations in the scalar kernel's order: the same state, bit for bit, as the baseline build's
+// one contact at a time, with contacts that slide (the Coulomb cap's selects) and turn (the 3D
 // tangent-plane rescale).
 TEST_CASE("the packed pair kernel gives the scalar kernel's bits for every packed law", "[parallel][simd]") {
   if (!cpu_has_avx2()) {
