@@ -29,6 +29,30 @@ void PairListT<D>::size_slots(bool energy, bool slot_results) {
   }
 }
 
+template <int D>
+void PairListT<D>::take_step_buffers(PairListT& from) {
+  active.swap(from.active);
+  sliding.swap(from.sliding);
+  history_new.swap(from.history_new);
+  constants.swap(from.constants);
+  fn.swap(from.fn);
+  ft2.swap(from.ft2);
+  force.swap(from.force);
+  tau_hi.swap(from.tau_hi);
+  bud_dn.swap(from.bud_dn);
+  bud_ds.swap(from.bud_ds);
+  bud_delta.swap(from.bud_delta);
+  bud_ft.swap(from.bud_ft);
+  bud_n.swap(from.bud_n);
+  bud_dr.swap(from.bud_dr);
+  in_row.swap(from.in_row);
+  in_slot.swap(from.in_slot);
+  adj_row.swap(from.adj_row);
+  adj_partner.swap(from.adj_partner);
+  adj_slot.swap(from.adj_slot);
+  adj_fill_.swap(from.adj_fill_);
+}
+
 namespace {
 
 // The merge with the history length known at compile time (H > 0) or not (H = 0): a runtime

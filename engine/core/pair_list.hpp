@@ -60,6 +60,12 @@ struct PairListT {
   // energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
   void size_slots(bool energy, bool slot_results);
 
+  // At a rebuild: takes the step's buffers (everything but row, partner and history_old, the
+  // merge's input) from the list being replaced, so that their capacity lives in the current
+  // list only and the spare keeps just what the next merge reads. The values are rewritten
+  // before use (size_slots, the constants, the adjacency, the step), so no result changes.
+  void take_step_buffers(PairListT& from);
+
  private:
   std::vector<std::uint32_t> adj_fill_;
 };

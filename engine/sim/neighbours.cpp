@@ -18,6 +18,7 @@ void SimulationT<D>::rebuild(double skin) {
     grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
   else
     build_all_pairs(p_, skin, *exec_, grain_, next);
+  next.take_step_buffers(*list_);  // (memory: one set of step buffers, not two)
   next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces());
   merge_history(*list_, next, *exec_, grain_);
   set_pair_constants(next);
