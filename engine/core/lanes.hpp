@@ -4,7 +4,8 @@
 // scalar code's operations in the scalar code's order: +, -, *, / and sqrt are correctly rounded
 // in both, no FMA is formed (the packed kernels are compiled for AVX2 without FMA), and the
 // branches are selects. So the two give the same bits (tests/parallel/test_backends.cpp, "the
-// AVX2 and the baseline kernels give one hash"; tests/physics/laws/test_lanes.cpp per lane).
+// AVX2 and the baseline kernels give one hash" and "the packed pair kernel ..."; per lane,
+// tests/physics/laws/test_lanes.cpp).
 //
 //   select(m, a, b)  m ? a : b per lane       lanes::sqrt(x)  the correctly rounded root
 //   splat<T>(c)      the constant c in every lane
