@@ -23,9 +23,9 @@ char tsan_fork = 0, tsan_join = 0;
 // The blocks of a parallel backend, in order, on the calling thread: a fused pass (correct then
 // the next predict, the orientation, the budget's copies) then works on one block while it is
 // in cache, as it does on the threads of TBB and OpenMP. (One block of all n, as before,
-// streamed the whole state through memory once per pass: at 10^5 spheres the serial backend
-// was 2.8x slower than TBB on 2 threads.) The bodies give the same bits whatever the blocks,
-// as on TBB, whose blocks vary from run to run.
+// streamed the whole state through memory once per pass: the 3D 10^5-sphere bed ran 7-8 %
+// slower so, 200 steps, 1 thread.) The bodies give the same bits whatever the blocks, as on
+// TBB, whose blocks vary from run to run.
 class SerialExecutor final : public Executor {
  public:
   void for_blocks(std::size_t n, std::size_t grain, LoopSite, Body body) override {
