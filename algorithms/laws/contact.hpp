@@ -19,6 +19,12 @@
 //                                                  const History<D>&);
 //   };
 //
+// Optional: a law written in the lanes vocabulary (engine/core/lanes.hpp) for any T, with
+// `template <int D, class T = double> struct History`, `template <class T = double> struct
+// PairConstantsT` (PairConstants = PairConstantsT<>), evaluate templated on T and
+// `static constexpr bool packed = true`, gets the packed AVX2 pair kernel (four contacts per
+// register, the same bits; see law_packs below and linear_spring.hpp, hertz_mindlin.hpp).
+//
 // The engine's pair and wall loops are templates over the law; nothing outside the law knows
 // its form. Side i is the lower id of a pair, or the grain of a wall contact (side j = wall).
 #pragma once
