@@ -24,7 +24,6 @@ struct Traits;
 template <>
 struct Traits<double> {
   using mask = bool;
-  static constexpr int width = 1;
 };
 template <class T>
 using Mask = typename Traits<T>::mask;
@@ -59,7 +58,6 @@ typedef long long Mask4 __attribute__((vector_size(32)));
 template <>
 struct Traits<Pack4> {
   using mask = Mask4;
-  static constexpr int width = 4;
 };
 GRAINFLOW_LANES_INLINE Pack4 select(Mask4 m, Pack4 a, Pack4 b) { return m ? a : b; }
 GRAINFLOW_LANES_INLINE Pack4 sqrt(Pack4 x) {
