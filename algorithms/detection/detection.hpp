@@ -81,14 +81,18 @@ class CellGrid {
   double h_ = 1.0;
   std::array<double, D> lo_{};
   std::array<int, D> n_{};
-  std::vector<std::uint32_t> cell_of_;     // per particle (small ones)
-  std::vector<std::uint32_t> cell_start_;  // ncells + 1
-  std::vector<std::uint32_t> cell_items_;  // particle ids, ascending within a cell
+  std::vector<std::uint32_t> cell_of_;          // per particle (small ones)
+  std::vector<std::array<int, D>> cell_coord_;  // and its cell's coordinates
+  std::vector<std::uint32_t> cell_start_;       // ncells + 1
+  std::vector<std::uint32_t> cell_items_;       // particle ids, ascending within a cell
   std::vector<std::uint32_t> scratch_;
-  struct ConcurrentCells;  // one tbb::concurrent_vector per cell, kept across rebuilds
+  std::array<std::vector<double>, D> cell_x_;  // small grains' positions in cell_items_ order
+  std::vector<double> cell_r_;                 // and their radii
+  struct ConcurrentCells;                      // one tbb::concurrent_vector per cell, kept across rebuilds
   std::shared_ptr<ConcurrentCells> concurrent_;
   // One pass over the stencil: each thread appends its rows' candidates to its own buffer (kept
   // across rebuilds), each particle remembers where its row is, and a copy builds the list.
+  struct RowBuffer;
   struct RowBuffers;
   std::shared_ptr<RowBuffers> rows_;
   std::vector<const std::vector<std::uint32_t>*> row_src_;  // per particle: the buffer of its row
