@@ -84,6 +84,10 @@ class TbbExecutor final : public Executor {
   }
   BackendKind kind() const override { return BackendKind::tbb; }
   int threads() const override { return threads_; }
+  int thread_index() const override {
+    const int t = tbb::this_task_arena::current_thread_index();
+    return t >= 0 && t < threads_ ? t : 0;
+  }
 
  private:
   enum class Part { automatic, simple, stat, affinity };
@@ -157,6 +161,7 @@ class OpenMpExecutor final : public Executor {
   }
   BackendKind kind() const override { return BackendKind::openmp; }
   int threads() const override { return threads_; }
+  int thread_index() const override { return omp_get_thread_num(); }
 
  private:
   struct Job {

@@ -62,6 +62,9 @@ class Executor {
   virtual void execute(FunctionRef<void()> f) { f(); }
   virtual BackendKind kind() const = 0;
   virtual int threads() const = 0;
+  // The calling thread's index in [0, threads()) while it runs a body (0 outside a loop), for
+  // per-thread partial results.
+  virtual int thread_index() const { return 0; }
 };
 
 std::unique_ptr<Executor> make_executor(const ExecutorOptions& options);

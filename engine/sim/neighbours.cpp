@@ -2,6 +2,7 @@
 // pair constants, the drift-relative rebuild check, the wall candidate list, and detect.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "engine/sim/simulation.hpp"
 
@@ -96,8 +97,12 @@ void SimulationT<D>::stage_neighbours() {
   // same contacts and bit-identical results (only when the list is rebuilt changes; open
   // candidates add nothing).
   double box[displacement_box_size<D>];
-  for (std::size_t c = 0; c < displacement_box_size<D>; ++c) box[c] = disp_box_[c].load();
-  bool bad = disp_bad_.load();
+  bool bad = false;
+  for (std::size_t c = 0; c < displacement_box_size<D>; ++c) box[c] = -std::numeric_limits<double>::infinity();
+  for (const DisplacementBox& t : disp_box_) {
+    for (std::size_t c = 0; c < displacement_box_size<D>; ++c) box[c] = std::max(box[c], t.v[c].load());
+    bad |= t.bad.load();
+  }
   // A domain of a decomposed run: the ghosts' state from their owners, and the box of every
   // domain's owned grains (its own box counts the ghosts' local predictions, which are wrong).
   if (hooks_) hooks_->exchange(*this, box, bad);

@@ -210,6 +210,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   budget_partial_.assign(5 * ((n + budget_chunk - 1) / budget_chunk), 0);
 
   exec_ = make_executor(cfg_.parallel.executor());
+  disp_box_ = std::vector<DisplacementBox>(static_cast<std::size_t>(std::max(1, exec_->threads())));
   runner_ = make_step_runner([this](Stage s) { run_stage(s); }, *exec_);
   if (cfg_.simulation.detector == DetectorKind::cells) grid_ = std::make_unique<CellGrid<D>>(p_);
   exec_->execute([&] {
@@ -294,8 +295,10 @@ PredictArgs SimulationT<D>::predict_args() {
 template <int D>
 void SimulationT<D>::reset_displacement_box() {
   constexpr double none = -std::numeric_limits<double>::infinity();
-  for (auto& d : disp_box_) d.store(none, std::memory_order_relaxed);
-  disp_bad_.store(false, std::memory_order_relaxed);
+  for (DisplacementBox& t : disp_box_) {
+    for (auto& d : t.v) d.store(none, std::memory_order_relaxed);
+    t.bad.store(false, std::memory_order_relaxed);
+  }
 }
 
 // Predicts [b, e) and folds the block's displacement box into disp_box_ (maxima: the same
@@ -313,12 +316,16 @@ void SimulationT<D>::predict_block(const PredictArgs& a, std::size_t b, std::siz
   if (!a.x_ref) return;
   bool finite = true;
   for (int c = 0; c < 2 * D; ++c) finite = finite && std::isfinite(box[c]);
-  if (!finite) disp_bad_.store(true, std::memory_order_relaxed);
+  // (An index outside the backend's threads, which no backend gives, would share box 0: still
+  // correct, the folds are atomic.)
+  const auto t = static_cast<std::size_t>(exec_->thread_index());
+  DisplacementBox& mine = disp_box_[t < disp_box_.size() ? t : 0];
+  if (!finite) mine.bad.store(true, std::memory_order_relaxed);
   for (int c = 0; c < D; ++c) {
-    atomic_max(disp_box_[static_cast<std::size_t>(2 * c)], -box[2 * c]);
-    atomic_max(disp_box_[static_cast<std::size_t>(2 * c + 1)], box[2 * c + 1]);
+    atomic_max(mine.v[static_cast<std::size_t>(2 * c)], -box[2 * c]);
+    atomic_max(mine.v[static_cast<std::size_t>(2 * c + 1)], box[2 * c + 1]);
   }
-  atomic_max(disp_box_[2 * D], box[2 * D]);
+  atomic_max(mine.v[2 * D], box[2 * D]);
 }
 
 template <int D>

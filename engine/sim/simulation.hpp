@@ -315,9 +315,15 @@ class SimulationT {
   DynamicState st_;
   std::size_t grain_ = 256;
   // Bounding box of the displacements from x_ref, as maxima of (-min d_0, max d_0, ...,
-  // |d|^2), filled by predict; disp_bad_: a non-finite displacement.
-  std::array<std::atomic<double>, displacement_box_size<D>> disp_box_{};
-  std::atomic<bool> disp_bad_{false};
+  // |d|^2), filled by predict; bad: a non-finite displacement. One box per thread of the
+  // backend (Executor::thread_index), each on its own cache lines, folded at the check: shared
+  // atomics were written by both threads' blocks at every step (contended compare-exchanges on
+  // one line). A maximum is the same in any order.
+  struct alignas(64) DisplacementBox {
+    std::array<std::atomic<double>, displacement_box_size<D>> v{};
+    std::atomic<bool> bad{false};
+  };
+  std::vector<DisplacementBox> disp_box_;
   // step(true): fuse_ asks stage_correct to predict too; ahead_: it did, the next predict is done.
   bool fuse_ = false, ahead_ = false;
   // Velocity Verlet's first half kick needs a(0) = F(x(0), v(0)) / m: a fresh run (step 0, not
