@@ -255,9 +255,6 @@ void SimulationT<D>::run_stage(Stage s) {
     case Stage::forces:
       stage_forces();
       break;
-    case Stage::wall_forces:
-      stage_wall_forces();
-      break;
     case Stage::correct:
       stage_correct();
       break;
@@ -396,7 +393,11 @@ void SimulationT<D>::stage_forces() {
     a.material = p_.material.data();
     a.materials = law_->materials();
     const ContactModel<D>& law = *law_;
-    exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) { law.pair_twice(a, b, e); });
+    const WallForceArgs<D> wa = wall_force_args();
+    exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
+      law.pair_twice(a, b, e);
+      wall_forces_of(wa, b, e);
+    });
     return;
   }
   SlotForceArgs<D> a{};
@@ -419,8 +420,10 @@ void SimulationT<D>::stage_forces() {
   a.material = p_.material.data();
   a.materials = law_->materials();
   const ContactModel<D>& law = *law_;
+  const WallForceArgs<D> wa = wall_force_args();
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     if (law.slot_forces(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+    wall_forces_of(wa, b, e);
   });
 }
 
@@ -513,7 +516,6 @@ void SimulationT<D>::initial_accelerations() {
     update_wall_list();
     stage_detect();
     stage_forces();
-    stage_wall_forces();
     correct_blocks(0.0);
   });
   wall_history_ = wall_springs;

@@ -266,8 +266,9 @@ class SimulationT {
   void stage_predict();
   void stage_neighbours();
   void stage_detect();
-  void stage_forces();
-  void stage_wall_forces();
+  void stage_forces();  // the pairs' and the walls' (wall_forces_of in each block)
+  WallForceArgs<D> wall_force_args();
+  void wall_forces_of(const WallForceArgs<D>& a, std::size_t b, std::size_t e);
   void stage_correct();
   CorrectArgs<D> correct_args(double dt);
   void correct_blocks(double dt);  // the corrector's pass over every block (no predict, no orientation)

@@ -2,9 +2,13 @@
 // it must follow. The serial and OpenMP runners run the table in order (it is listed in a
 // valid order); the TBB runner builds its flow graph from the same edges:
 //
-//   start -+- predict -- neighbours -- detect -- forces --+- correct
-//          +- walls ------------------- wall_forces ------+
-//             (wall_forces also waits for neighbours, which keeps its candidate list)
+//   start -+- predict -- neighbours -- detect --+- forces -- correct
+//          +- walls ----------------------------+
+//
+// forces computes the pair forces and the wall forces of each block: the wall candidates of a
+// block of grains are a range of the (ascending) wall candidate list, and a grain's wall forces
+// are its own, so they ride in the pair loop's blocks instead of a loop of their own (about
+// 200 candidates on the shaken sample: one serial block while the other threads waited).
 //
 // A fused step (Simulation::step(true), when no output reads the state after it) keeps this
 // graph: its correct node also runs the next step's predictor on each block, and the next
@@ -17,7 +21,7 @@
 
 namespace grainflow {
 
-enum class Stage : int { walls, predict, neighbours, detect, forces, wall_forces, correct, count };
+enum class Stage : int { walls, predict, neighbours, detect, forces, correct, count };
 inline constexpr std::size_t stage_count = static_cast<std::size_t>(Stage::count);
 
 struct StageInfo {
@@ -37,21 +41,24 @@ inline constexpr std::array<StageInfo, stage_count> stage_table{{
      {Stage::predict},
      1},
     {Stage::detect, "detect", "find the touching pairs among the candidates", {Stage::neighbours}, 1},
-    {Stage::forces, "forces", "contact forces and torques of the pairs", {Stage::detect}, 1},
-    {Stage::wall_forces, "wall_forces", "contact forces of the walls", {Stage::walls, Stage::neighbours}, 2},
-    {Stage::correct, "correct", "sum the forces, correct the state at t + dt", {Stage::forces, Stage::wall_forces}, 2},
+    {Stage::forces,
+     "forces",
+     "contact forces and torques of the pairs and the walls",
+     {Stage::detect, Stage::walls},
+     2},
+    {Stage::correct, "correct", "sum the forces, correct the state at t + dt", {Stage::forces}, 1},
 }};
 
 inline constexpr const char* stage_name(Stage s) { return stage_table[static_cast<std::size_t>(s)].name; }
 
 // The paper's five routines from the stage seconds (summary.json "stages"): wall motion counts
-// in predict, wall forces in forces.
+// in predict (wall forces are in forces).
 inline std::array<std::pair<const char*, double>, 5> paper_stages(const std::array<double, stage_count>& st) {
   auto at = [&](Stage s) { return st[static_cast<std::size_t>(s)]; };
   return {{{"predict", at(Stage::predict) + at(Stage::walls)},
            {"neighbours", at(Stage::neighbours)},
            {"detect", at(Stage::detect)},
-           {"forces", at(Stage::forces) + at(Stage::wall_forces)},
+           {"forces", at(Stage::forces)},
            {"correct", at(Stage::correct)}}};
 }
 

@@ -1,4 +1,6 @@
 // Wall motion and wall contacts of a Simulation: the law's wall loop over the wall candidates.
+#include <algorithm>
+
 #include "engine/sim/simulation.hpp"
 
 namespace grainflow {
@@ -20,7 +22,7 @@ void SimulationT<D>::stage_walls() {
 }
 
 template <int D>
-void SimulationT<D>::stage_wall_forces() {
+WallForceArgs<D> SimulationT<D>::wall_force_args() {
   WallForceArgs<D> a{};
   for (int w = 0; w < walls; ++w) {
     if (!box_.enabled[static_cast<std::size_t>(w)]) continue;
@@ -58,16 +60,28 @@ void SimulationT<D>::stage_wall_forces() {
   a.material = p_.material.data();
   a.materials = law_->materials();
   a.contact_force = wall_force_.empty() ? nullptr : wall_force_.data();
-  const std::size_t count = wall_list_all_ ? p_.size() : wall_list_.size();
-  const ContactModel<D>& law = *law_;
-  exec_->for_blocks(count, grain_, site_wall_forces, [&](std::size_t b, std::size_t e) {
-    if (const int flags = law.wall_forces(a, b, e)) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
-  });
+  return a;
 }
 
-#define GRAINFLOW_INSTANTIATE(D)               \
-  template void SimulationT<D>::stage_walls(); \
-  template void SimulationT<D>::stage_wall_forces();
+// The wall forces of the wall candidates among grains [b, e): a range of the wall candidate list
+// (ascending ids; every grain when the list is all of them). Called by the forces stage on each
+// of its blocks.
+template <int D>
+void SimulationT<D>::wall_forces_of(const WallForceArgs<D>& a, std::size_t b, std::size_t e) {
+  std::size_t kb = b, ke = e;
+  if (a.ids) {
+    kb = static_cast<std::size_t>(std::lower_bound(wall_list_.begin(), wall_list_.end(), b) - wall_list_.begin());
+    ke = static_cast<std::size_t>(std::lower_bound(wall_list_.begin() + static_cast<long>(kb), wall_list_.end(), e) -
+                                  wall_list_.begin());
+  }
+  if (kb == ke) return;
+  if (const int flags = law_->wall_forces(a, kb, ke)) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
+}
+
+#define GRAINFLOW_INSTANTIATE(D)                               \
+  template void SimulationT<D>::stage_walls();                 \
+  template WallForceArgs<D> SimulationT<D>::wall_force_args(); \
+  template void SimulationT<D>::wall_forces_of(const WallForceArgs<D>&, std::size_t, std::size_t);
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)
 #undef GRAINFLOW_INSTANTIATE
