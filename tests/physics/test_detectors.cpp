@@ -14,7 +14,8 @@ namespace {
 
 using PairSet = std::set<std::pair<std::uint32_t, std::uint32_t>>;
 
-PairSet as_set(const PairList& l, bool active_only) {
+template <int D>
+PairSet as_set(const PairListT<D>& l, bool active_only) {
   PairSet s;
   for (std::size_t i = 0; i + 1 < l.row.size(); ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k)
@@ -22,7 +23,8 @@ PairSet as_set(const PairList& l, bool active_only) {
   return s;
 }
 
-PairSet brute_force(const Particles<2>& p, double skin) {
+template <int D>
+PairSet brute_force(const Particles<D>& p, double skin) {
   PairSet s;
   for (std::size_t i = 0; i < p.size(); ++i)
     for (std::size_t j = i + 1; j < p.size(); ++j)
@@ -30,38 +32,47 @@ PairSet brute_force(const Particles<2>& p, double skin) {
   return s;
 }
 
-Particles<2> random_cloud(std::size_t n, double box, std::uint64_t seed) {
+template <int D>
+Particles<D> random_cloud(std::size_t n, double box, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  Particles<2> p;
+  Particles<D> p;
+  auto at = [&](double f0, double f1, double f2) {
+    Vec<D> x;
+    x[0] = f0 * box;
+    x[1] = f1 * box;
+    if constexpr (D == 3) x[2] = f2 * box;
+    return x;
+  };
   for (std::size_t i = 0; i < n; ++i)
-    p.add(Vec<2>(box * u(rng), box * u(rng)), Vec<2>(0, 0), 0.0, 0.5 + 0.5 * u(rng), 1.0, ParticleType::grain);
+    p.add(at(u(rng), u(rng), u(rng)), Vec<D>::Zero(), SpinTraits<D>::zero(), 0.5 + 0.5 * u(rng), 1.0,
+          ParticleType::grain);
   // Two intruders, 3x and 5x the largest radius.
-  p.add(Vec<2>(0.5 * box, 0.5 * box), Vec<2>(0, 0), 0.0, 3.0, 1.0, ParticleType::intruder);
-  p.add(Vec<2>(0.1 * box, 0.9 * box), Vec<2>(0, 0), 0.0, 5.0, 1.0, ParticleType::intruder);
+  p.add(at(0.5, 0.5, 0.5), Vec<D>::Zero(), SpinTraits<D>::zero(), 3.0, 1.0, ParticleType::intruder);
+  p.add(at(0.1, 0.9, 0.3), Vec<D>::Zero(), SpinTraits<D>::zero(), 5.0, 1.0, ParticleType::intruder);
   return p;
 }
 
-}  // namespace
-
-TEST_CASE("all-pairs and cell searches give the brute-force candidate set", "[detect]") {
+// The searches against the brute-force set, and the cell lists equal to all-pairs' arrays.
+template <int D>
+void check_searches(std::size_t n, double box) {
   const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   ParallelConfig pc;
   pc.backend = backend == "serial" ? BackendKind::serial : backend == "tbb" ? BackendKind::tbb : BackendKind::openmp;
   pc.threads = 2;
   auto exec = make_executor(pc.executor());
-  const Particles<2> p = random_cloud(1500, 40.0, 11);
+  const Particles<D> p = random_cloud<D>(n, box, 11);
   for (double skin : {0.0, 0.1, 0.5}) {
     const PairSet ref = brute_force(p, skin);
-    PairList a, c1, c2;
+    PairListT<D> a, c1, c2;
     exec->execute([&] {
       build_all_pairs(p, skin, *exec, 64, a);
-      CellGrid<2> grid(p);
+      CellGrid<D> grid(p);
       REQUIRE(grid.large().size() == 2);
       grid.build_pairs(p, skin, CellInsertion::counting, *exec, 64, c1);
       grid.build_pairs(p, skin, CellInsertion::concurrent, *exec, 64, c2);
     });
-    CAPTURE(backend, skin, ref.size());
+    CAPTURE(D, backend, skin, ref.size());
     CHECK(as_set(a, false) == ref);
     CHECK(as_set(c1, false) == ref);
     // Identical arrays, not just sets: rows are ascending and the order is deterministic.
@@ -70,6 +81,17 @@ TEST_CASE("all-pairs and cell searches give the brute-force candidate set", "[de
     CHECK(c2.row == a.row);
     CHECK(c2.partner == a.partner);
   }
+}
+
+}  // namespace
+
+TEST_CASE("all-pairs and cell searches give the brute-force candidate set", "[detect]") {
+  check_searches<2>(1500, 40.0);
+}
+
+// 3D: a small grain's stencil is nine runs of three cells, an intruder's a wide box of them.
+TEST_CASE("D = 3: all-pairs and cell searches give the brute-force candidate set", "[detect]") {
+  check_searches<3>(3000, 14.0);
 }
 
 TEST_CASE("the three detectors give identical contacts and states on a packing with an intruder", "[detect]") {
