@@ -75,6 +75,9 @@ def main(argv=None):
     p.add_argument("--no-validate", action="store_true", help="peer --law hertz: skip the traced validation runs")
     p.add_argument("--no-timing", action="store_true", help="shaken: only the traced validation runs")
     p.add_argument("--diagnose", action="store_true", help="shaken: also validate with parts of the friction off")
+    p.add_argument("--ensemble", type=int, default=0, metavar="K",
+                   help="shaken: also validate from K other pours (particles.seed = 1..K): the second cycle's means "
+                        "with their spread and standard error")
     p.add_argument("--all-pairs-max", type=int, default=10000, help="profile: largest N for all-pairs")
     p.add_argument("--verlet-list-max", type=int, default=100000, help="profile: largest N for verlet-list (O(N^2) build)")
     p.add_argument("--scaling-all-pairs-max", type=int, default=1000)

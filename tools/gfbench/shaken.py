@@ -94,16 +94,18 @@ def write_data(path, bed, rho, width, ylo, yhi, big):
 class Twin:
     """The settled bed, both codes' settings and the LAMMPS variables."""
 
-    def __init__(self, ctx, work, sets=(), bed_from=None):
+    def __init__(self, ctx, work, sets=(), bed_from=None, seed=None):
         self.work = work
         os.makedirs(work, exist_ok=True)
         if bed_from:  # a variant of a twin: its settled bed
             self.settle_summary, self.csv = bed_from.settle_summary, bed_from.csv
         else:
             settle = os.path.join(work, "settle")
-            # As tools/bench_shaken.py: the settling steps with the box at rest.
+            # As tools/bench_shaken.py: the settling steps with the box at rest; another seed is
+            # another pour (an ensemble member), else the sample's.
+            pour = ["particles.seed=%d" % seed] if seed is not None else []
             self.settle_summary = grainflow(ctx, settle, 8000, ["output.vtk=false", "output.checkpoint_every=0",
-                                                                "shaking.gamma=0"], "settle.log")
+                                                                "shaking.gamma=0"] + pour, "settle.log")
             self.csv = os.path.join(settle, "final_state.csv")
         self.sets = ['particles.file="%s"' % self.csv, "shaking.start_steps=0", "output.vtk=false",
                      "output.checkpoint_every=0", "output.final_state=false"] + list(sets)
@@ -317,6 +319,77 @@ def compare(tw, rows):
     return worst, means, cyc, verdict
 
 
+# The ensemble of starts (--ensemble K): after ~1000 steps the two codes' trajectories are chaotic,
+# so one start's second-cycle means are one realisation each; K pours (particles.seed = 1..K),
+# each settled and then shaken in both codes, give the spread of those means and the standard
+# error of their mean difference.
+ENSEMBLE_QUANTITIES = (("kinetic", "kinetic energy"), ("contacts", "grain-grain contacts"),
+                       ("com_height", "grains' COM above the floor"), ("intruder_height", "intruder above the floor"))
+
+
+def ensemble(ctx, work, k, steps):
+    """Per start: (seed, worst, means) of a twin validated from that seed's settled bed."""
+    out = []
+    for seed in range(1, k + 1):
+        tw = Twin(ctx, os.path.join(work, "ensemble-seed%d" % seed), seed=seed)
+        rows = validate(ctx, tw, steps)
+        worst, means, _, _ = compare(tw, rows)
+        log("bench: shaken ensemble seed %d: cycle KE %+.2f %%, contacts %+.2f %%, COM height %+.2f %%" % (
+            seed, 100 * rel(means["kinetic"][1], means["kinetic"][0]),
+            100 * rel(means["contacts"][1], means["contacts"][0]),
+            100 * rel(means["com_height"][1], means["com_height"][0])))
+        out.append((seed, worst, means))
+    return out
+
+
+def ensemble_summary(members):
+    """Per quantity: the codes' ensemble means, the mean relative difference and its standard
+    error over the starts, and the verdict (|mean difference| within CYCLE_TOL)."""
+    res = {}
+    k = len(members)
+    for q, _ in ENSEMBLE_QUANTITIES:
+        g = [m[2][q][0] for m in members]
+        l = [m[2][q][1] for m in members]
+        d = [rel(b, a) for a, b in zip(g, l)]
+        se = statistics.stdev(d) / math.sqrt(k) if k > 1 else float("nan")
+        res[q] = {"gf": statistics.fmean(g), "lmp": statistics.fmean(l), "gf_sd": statistics.stdev(g) if k > 1 else 0.0,
+                  "lmp_sd": statistics.stdev(l) if k > 1 else 0.0, "diff": statistics.fmean(d), "se": se,
+                  "agrees": abs(statistics.fmean(d)) <= CYCLE_TOL}
+    return res
+
+
+def ensemble_lines(members, steps, period_steps):
+    md = ["## Ensemble of starts: %d pours, each settled and shaken %d steps in both codes" % (len(members), steps), ""]
+    md.append("The sample's pour with particles.seed = 1..%d instead of 42, each settled 8000 steps with the box at rest "
+              "and written as both codes' start, then validated as above. Per start, the relative difference "
+              "(LAMMPS - grainflow) / grainflow of the second cycle's means (steps %d..%d), and the largest "
+              "kinetic-energy and contact differences at the traced steps in (100, %d]:" % (
+                  len(members), period_steps, 2 * period_steps, EARLY_STEPS))
+    md.append("")
+    md.append("| seed | " + " | ".join(n for _, n in ENSEMBLE_QUANTITIES) + " | early KE (worst) | early contacts (worst) |")
+    md.append("|---:|" + "---:|" * (len(ENSEMBLE_QUANTITIES) + 2))
+    for seed, worst, means in members:
+        md.append("| %d | " % seed + " | ".join("%+.2f %%" % (100 * rel(means[q][1], means[q][0]))
+                                                 for q, _ in ENSEMBLE_QUANTITIES) +
+                  " | %.2f %% (step %d) | %.2f %% (step %d) |" % (
+                      100 * worst["kinetic_from100"][0], worst["kinetic_from100"][1],
+                      100 * worst["contacts_from100"][0], worst["contacts_from100"][1]))
+    md.append("")
+    summ = ensemble_summary(members)
+    md.append("| quantity | grainflow mean (sd) | LAMMPS mean (sd) | mean difference +- standard error | tolerance |")
+    md.append("|---|---:|---:|---:|---|")
+    for q, name in ENSEMBLE_QUANTITIES:
+        r = summ[q]
+        tol = "%g %%: %s" % (100 * CYCLE_TOL, "agrees" if r["agrees"] else "**disagrees**") if q != "intruder_height" else ""
+        md.append("| %s | %.6g (%.3g) | %.6g (%.3g) | %+.2f %% +- %.2f %% | %s |" % (
+            name, r["gf"], r["gf_sd"], r["lmp"], r["lmp_sd"], 100 * r["diff"], 100 * r["se"], tol))
+    md.append("")
+    md.append("A difference larger than about twice its standard error is a systematic one (the codes' models differ: "
+              "see the last section), a smaller one is within the start-to-start scatter.")
+    md.append("")
+    return md, summ
+
+
 def model_differences(tw):
     d = ["lever arms: grainflow's torque arm and the contact point's velocity use r_i - delta/2 from each centre (the middle "
          "of the overlap; r - delta for a wall), LAMMPS's the full radii, so the tangential slip velocity and the torques "
@@ -393,14 +466,20 @@ def cmd_shaken(ctx):
         lever = lever_arm_check(ctx, tw)
     else:
         lever = []
+    members = ensemble(ctx, work, a.ensemble, steps) if a.ensemble else []
     jobs = [] if a.no_timing else timing(ctx, tw, steps, threads)
-    write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever)
+    summ = write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members)
     for k, v in verdict.items():
         print("shaken twin %s: %s" % (k, "agrees" if v else "DISAGREES"))
+    for q, _ in ENSEMBLE_QUANTITIES[:3]:
+        if summ:
+            r = summ[q]
+            print("shaken twin ensemble cycle_%s: %+.2f %% +- %.2f %% (%s)" % (
+                q, 100 * r["diff"], 100 * r["se"], "agrees" if r["agrees"] else "DISAGREES"))
     return verdict
 
 
-def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever):
+def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members=()):
     fields = ["step", "floor_y", "gf_kinetic", "lmp_kinetic", "gf_contacts", "lmp_contacts", "gf_wall_contacts",
               "lmp_wall_contacts", "gf_com_y", "lmp_com_y", "gf_intruder_y", "lmp_intruder_y"]
     out_rows = [{k: (round(r[k], 6) if isinstance(r[k], float) else r[k]) for k in fields}
@@ -496,6 +575,14 @@ def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnos
                 r["overlap"], r["gf_drop"], r["lmp_drop"], 100 * rel(r["lmp_drop"], r["gf_drop"]), r["gf_kinetic"],
                 r["lmp_kinetic"], 100 * rel(r["lmp_kinetic"], r["gf_kinetic"])))
         md.append("")
+    summ = None
+    if members:
+        lines, summ = ensemble_lines(members, steps, tw.period_steps)
+        md += lines
+        fields = ["seed"] + ["%s_%s" % (q, c) for q, _ in ENSEMBLE_QUANTITIES for c in ("gf", "lmp")]
+        write_csv(os.path.join(ctx.out, "shaken_twin_ensemble.csv"), ctx.info, fields,
+                  [dict([("seed", seed)] + [("%s_%s" % (q, c), round(m[q][i], 6)) for q, _ in ENSEMBLE_QUANTITIES
+                                            for i, c in enumerate(("gf", "lmp"))]) for seed, _, m in members])
     if jobs:
         md += timing_table(ctx, steps, jobs)
     md.append("## Remaining model differences")
@@ -504,6 +591,7 @@ def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnos
         md.append("- " + d)
     md.append("")
     write_md(os.path.join(ctx.out, "shaken_twin.md"), md)
+    return summ
 
 
 def timing_table(ctx, steps, jobs):
