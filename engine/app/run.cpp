@@ -1,6 +1,7 @@
 // The run loop of `grainflow run` / `grainflow resume`.
 #include "engine/app/run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -12,6 +13,7 @@
 #include <memory>
 #include <new>
 #include <sstream>
+#include <vector>
 
 #include "engine/app/run_dir.hpp"
 #include "engine/app/run_outputs.hpp"
@@ -70,13 +72,22 @@ std::string mib(double bytes) {
   return buf;
 }
 
-// Grains a configuration asks for, before anything is allocated (a particle file: its rows).
+// Grains a configuration asks for, before anything is allocated (a particle file: its lines, an
+// upper bound on its rows, counted in 1 MiB reads: about 0.1 s for 10^6 rows). The file's size
+// over the shortest row ("x,y,r\n", 8 bytes) erred 25x high for a 3D file written with 17
+// digits: 10^6 spheres (220 MB) were refused on a 24 GiB machine as needing 100 GiB.
 double requested_grains(const Config& c) {
   if (c.particles.file.empty())
     return static_cast<double>(c.particles.count) + (c.particles.intruder_factor > 0 ? 1 : 0);
-  std::error_code ec;
-  const auto size = fs::file_size(c.particles.file, ec);
-  return ec ? 0.0 : static_cast<double>(size) / 8.0;  // a row has at least "x,y,r\n"
+  std::ifstream in(c.particles.file, std::ios::binary);
+  if (!in) return 0.0;  // the reader reports it
+  std::vector<char> buf(1 << 20);
+  double lines = 1.0;  // a last row without its newline
+  while (in) {
+    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    lines += static_cast<double>(std::count(buf.data(), buf.data() + in.gcount(), '\n'));
+  }
+  return lines;
 }
 
 void check_memory(double grains, int dimension, std::uint64_t max_memory, const std::string& what) {

@@ -217,6 +217,11 @@ def cases():
              toml=mats + '[material]\nmixing = "none"\n'))
     add(Case("B99", 2, r"^grainflow: \S+/bad\.toml: key 'pairs\.grain\.stone' = \[pairs\.grain\.stone\]: no such "
              r"material or wall \(materials: grain, steel\)$", toml=mats + "[pairs.grain.stone]\nkn = 1.0\n"))
+    # A particle file whose bytes are mostly a long comment: the memory estimate counts its lines
+    # (4 grains, 64 MiB), not its size over the shortest row (the old estimate: 100 kB / 8 bytes =
+    # 12800 grains, 73 MiB, refused by --max-memory 70M). Runs, exit 0.
+    add(Case("B102", 0, None, csv="# " + "x" * 100000 + "\n" + CSV_OK, args=["--max-memory", "70M", "--quiet"],
+             lines=0, out_must_not_exist=False))
     add(Case("B100", 2, r"^grainflow: \S+/beds\.csv:3: column 'material' has bad value 'iron' \(the configuration's "
              r"materials: grain, steel\)$", toml=mats, csv="x,y,radius,material\n3,3,1,grain\n6,3,1,iron\n"))
     add(Case("B101", 2, r"^grainflow: \S+/bad\.toml: key 'materials\.iron\.law' = \"hertz\": every grain contact has "
