@@ -4,6 +4,7 @@ particle-steps per second at 1 thread vs 1 rank and 2 TBB threads vs 2 MPI ranks
 
     tools/bench_3d.py [--grains 10000,100000] [--threads 1,2] [--steps 1000] [--repeats 3] \\
         [--out out/bench_3d] [--grainflow build/grainflow] [--no-validate]
+    tools/bench_3d.py --memory 1000000 [--threads 1,2] [--steps 20] [--out out/bench_3d]
 
 The bed: N spheres (radius 1 +- 5 %, mass 1 for r = 1) generated on grainflow's jittered lattice
 (particles.layout = "random") in a square box of side 20 diameters for 10^4 spheres (scaled by
@@ -29,6 +30,12 @@ serial backend at 1 thread and --backend tbb above; LAMMPS runs lmp directly at 
 MPI rank), summed over the ranks.
 
 Writes DIR/results.json and DIR/report.md (the tables). Standard library and numpy.
+
+--memory N: the peak RSS of both codes on N spheres (a multiple of 10^5): the settled 10^5 bed
+tiled kx x kz times side by side in x and z (the box kx times as wide, kz times as deep; a
+sphere touching a wall plane between two tiles overlaps its copy by at most its wall overlap),
+run --steps steps (default 20: the first neighbour build and a few steps, where each code's
+memory peaks) once per thread / rank count. Writes DIR/memory.json and DIR/memory.md.
 """
 
 import argparse
@@ -351,6 +358,76 @@ def make_bed(gf, cache, n):
     return meta
 
 
+def tile_bed(cache, base, n):
+    """The bed of n spheres tiled from the settled bed `base` (n a multiple of its size), cached."""
+    k = n // base["grains"]
+    if k < 1 or k * base["grains"] != n:
+        die("--memory %d: a multiple of the %d-sphere bed" % (n, base["grains"]))
+    kz = next(z for z in range(int(math.isqrt(k)), 0, -1) if k % z == 0)
+    kx = k // kz
+    d = os.path.join(cache, "bed-v%d-n%d-tiled" % (BED_VERSION, n))
+    meta_path = os.path.join(d, "bed.json")
+    if os.path.exists(meta_path):
+        with open(meta_path) as f:
+            return json.load(f)
+    os.makedirs(d, exist_ok=True)
+    s = read_state(base["csv"])
+    parts = {key: [] for key in s}
+    for ix in range(kx):
+        for iz in range(kz):
+            x = s["x"].copy()
+            x[:, 0] += ix * base["width"]
+            x[:, 2] += iz * base["depth"]
+            parts["x"].append(x)
+            for key in ("v", "w", "r"):
+                parts[key].append(s[key])
+    state = {key: np.concatenate(v) for key, v in parts.items()}
+    path = os.path.join(d, "bed.csv")
+    write_particle_file(path, state)
+    meta = dict(base, grains=n, csv=path, width=kx * base["width"], depth=kz * base["depth"], tiles=[kx, kz],
+                tiled_from=base["csv"])
+    with open(meta_path, "w") as f:
+        json.dump(meta, f, indent=1)
+    return meta
+
+
+def memory_main(gf, cache, out, n, threads, steps, info):
+    """Peak RSS of grainflow and LAMMPS on the tiled bed of n spheres."""
+    base = make_bed(gf, cache, 100000)
+    bed = tile_bed(cache, base, n)
+    cfg, twin, dt, _ = bed_inputs(gf, cache, bed, steps)
+    log("bed %d spheres: %s (%d x %d tiles of the 10^5 bed), box %.1f x %.1f" % (
+        n, bed["csv"], bed["tiles"][0], bed["tiles"][1], bed["width"], bed["depth"]))
+    work = os.path.join(out, "runs")
+    rows = []
+    for t in threads:
+        s = grainflow_run(gf, cfg, os.path.join(work, "grainflow-n%d-t%d" % (n, t)), steps, t)
+        r = twin.run(os.path.join(work, "lammps-n%d-t%d" % (n, t)), steps, t)
+        rows.append({"threads": t, "gf_rss_kib": s["maxrss_kib"], "lmp_rss_kib": r["maxrss_kib"],
+                     "gf_loop": s["wall_seconds"], "lmp_loop": r["loop"], "gf_contacts": s["contacts"],
+                     "lmp_contacts": r["thermo"][-1][1]})
+        log("memory N=%d T=%d: grainflow %.0f MiB, LAMMPS %.0f MiB" % (n, t, s["maxrss_kib"] / 1024, r["maxrss_kib"] / 1024))
+    info["load_end"] = os.getloadavg()
+    with open(os.path.join(out, "memory.json"), "w") as f:
+        json.dump({"info": info, "bed": bed, "runs": rows}, f, indent=1, default=str)
+    lines = ["# grainflow vs LAMMPS, peak memory on %d spheres (tools/bench_3d.py --memory)" % n, "",
+             "- command: `%s`" % info["command"], "- date: %s; LAMMPS %s" % (info["date"], info["lammps"]),
+             "- the settled 10^5 bed tiled %d x %d (box %.1f x %.1f x %.1f), %d steps per run; peak RSS from "
+             "/usr/bin/time -f %%M, summed over MPI ranks" % (bed["tiles"][0], bed["tiles"][1], bed["width"],
+                                                               bed["height"], bed["depth"], steps), "",
+             "| threads / ranks | grainflow peak RSS (MiB) | LAMMPS peak RSS (MiB) | grainflow / LAMMPS | bytes per sphere gf / "
+             "LAMMPS | contacts gf / LAMMPS | loop s gf / LAMMPS |", "|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append("| %d | %.0f | %.0f | %.2f | %.0f / %.0f | %d / %d | %.2f / %.2f |" % (
+            r["threads"], r["gf_rss_kib"] / 1024, r["lmp_rss_kib"] / 1024, r["gf_rss_kib"] / r["lmp_rss_kib"],
+            1024 * r["gf_rss_kib"] / n, 1024 * r["lmp_rss_kib"] / n, r["gf_contacts"], r["lmp_contacts"], r["gf_loop"],
+            r["lmp_loop"]))
+    with open(os.path.join(out, "memory.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
 def bed_inputs(gf, cache, bed, steps):
     """The benchmark config (no output in the loop) and the LAMMPS twin of a bed; dt is grainflow's."""
     n = bed["grains"]
@@ -526,7 +603,11 @@ def main(argv=None):
     ap.add_argument("--out", default="out/bench_3d", help="results directory")
     ap.add_argument("--grainflow", default=os.path.join(SRC, "build", "grainflow"), help="the grainflow binary")
     ap.add_argument("--no-validate", action="store_true", help="skip the validation of the twin")
+    ap.add_argument("--memory", type=int, metavar="N", help="only the peak RSS of both codes on N spheres (the 10^5 "
+                    "bed tiled; N a multiple of 10^5)")
     a = ap.parse_args(argv)
+    if a.memory and a.steps == 1000:
+        a.steps = 20
     grains = int_list(a.grains, "--grains")
     threads = int_list(a.threads, "--threads")
     if a.steps < 1 or a.repeats < 1:
@@ -548,6 +629,8 @@ def main(argv=None):
             "lammps": lammps_version(),
             "command": " ".join([os.path.relpath(sys.argv[0], SRC) if argv is None else "tools/bench_3d.py"] + (sys.argv[1:] if argv is None else argv)),
             "steps": a.steps, "repeats": a.repeats}
+    if a.memory:
+        return memory_main(gf, cache, out, a.memory, threads, a.steps, info)
 
     beds = {}
     for n in grains:
