@@ -79,8 +79,10 @@ std::string mib(double bytes) {
 double requested_grains(const Config& c) {
   if (c.particles.file.empty())
     return static_cast<double>(c.particles.count) + (c.particles.intruder_factor > 0 ? 1 : 0);
+  std::error_code ec;
+  if (!fs::is_regular_file(c.particles.file, ec)) return 0.0;  // (/dev/zero, a FIFO: the reader reports it)
   std::ifstream in(c.particles.file, std::ios::binary);
-  if (!in) return 0.0;  // the reader reports it
+  if (!in) return 0.0;
   std::vector<char> buf(1 << 20);
   double lines = 1.0;  // a last row without its newline
   while (in) {

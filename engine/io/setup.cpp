@@ -218,6 +218,9 @@ Particles<D> read_particle_csv_d(const std::string& path, double density, const 
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw InputError(path + ": cannot open particle file (key 'particles.file'): is a directory");
+  // (/dev/zero or a FIFO would be read forever: one endless line in memory.)
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw InputError(path + ": not a regular file (key 'particles.file': a particle file is a CSV text file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open particle file (key 'particles.file')");
   std::ostringstream text;

@@ -222,6 +222,8 @@ def cases():
     # 12800 grains, 73 MiB, refused by --max-memory 70M). Runs, exit 0.
     add(Case("B102", 0, None, csv="# " + "x" * 100000 + "\n" + CSV_OK, args=["--max-memory", "70M", "--quiet"],
              lines=0, out_must_not_exist=False))
+    add(Case("B103", 2, r"^grainflow: /dev/zero: not a regular file \(key 'particles\.file': a particle file is a CSV text "
+             r"file\)$", toml=BASE.replace("count = 50", 'file = "/dev/zero"')))
     add(Case("B100", 2, r"^grainflow: \S+/beds\.csv:3: column 'material' has bad value 'iron' \(the configuration's "
              r"materials: grain, steel\)$", toml=mats, csv="x,y,radius,material\n3,3,1,grain\n6,3,1,iron\n"))
     add(Case("B101", 2, r"^grainflow: \S+/bad\.toml: key 'materials\.iron\.law' = \"hertz\": every grain contact has "
