@@ -323,14 +323,22 @@ def lattice_height(n, side):
     return math.ceil(n / (across * across)) * spacing()
 
 
-def make_bed(gf, cache, n):
-    """The settled bed of n spheres: {csv (particle file), width, depth, height, ...}, cached."""
-    d = os.path.join(cache, "bed-v%d-n%d" % (BED_VERSION, n))
+def cached_bed(d):
+    """A cached bed's directory d (created if new): (path of its bed.json, its metadata or None)."""
     meta_path = os.path.join(d, "bed.json")
     if os.path.exists(meta_path):
         with open(meta_path) as f:
-            return json.load(f)
+            return meta_path, json.load(f)
     os.makedirs(d, exist_ok=True)
+    return meta_path, None
+
+
+def make_bed(gf, cache, n):
+    """The settled bed of n spheres: {csv (particle file), width, depth, height, ...}, cached."""
+    d = os.path.join(cache, "bed-v%d-n%d" % (BED_VERSION, n))
+    meta_path, meta = cached_bed(d)
+    if meta:
+        return meta
     side = footprint(n)
     height = lattice_height(n, side) + 20.0
     cfg = os.path.join(d, "settle.toml")
@@ -366,11 +374,9 @@ def tile_bed(cache, base, n):
     kz = next(z for z in range(int(math.isqrt(k)), 0, -1) if k % z == 0)
     kx = k // kz
     d = os.path.join(cache, "bed-v%d-n%d-tiled" % (BED_VERSION, n))
-    meta_path = os.path.join(d, "bed.json")
-    if os.path.exists(meta_path):
-        with open(meta_path) as f:
-            return json.load(f)
-    os.makedirs(d, exist_ok=True)
+    meta_path, meta = cached_bed(d)
+    if meta:
+        return meta
     s = read_state(base["csv"])
     parts = {key: [] for key in s}
     for ix in range(kx):

@@ -45,7 +45,6 @@ enum LoopSite : int {
   site_adjacency,
   site_detect,
   site_forces,
-  site_wall_forces,
   site_correct,
   site_reduce,
   site_other,
