@@ -120,6 +120,7 @@ class GfSimulation {
     Particles<2> p = make_particles(cfg.config());
     validate_particles(p, cfg.config());
     sim_ = std::make_unique<Simulation>(cfg.config(), std::move(p));
+    sim_->keep_contact_forces();  // contacts() reads them
   }
   GfSimulation(const GfConfig& cfg, const py::array_t<double, py::array::c_style | py::array::forcecast>& positions,
                const py::array_t<double, py::array::c_style | py::array::forcecast>& radii,
@@ -142,8 +143,9 @@ class GfSimulation {
     }
     validate_particles(p, cfg.config());
     sim_ = std::make_unique<Simulation>(cfg.config(), std::move(p));
+    sim_->keep_contact_forces();  // contacts() reads them
   }
-  explicit GfSimulation(std::unique_ptr<Simulation> s) : sim_(std::move(s)) {}
+  explicit GfSimulation(std::unique_ptr<Simulation> s) : sim_(std::move(s)) { sim_->keep_contact_forces(); }
 
   static GfSimulation resume(const std::string& dir) { return GfSimulation(io::load_newest_checkpoint(dir, {})); }
   void checkpoint(const std::string& dir) {

@@ -128,6 +128,7 @@ template <int D>
 std::unique_ptr<SimulationT<D>> with_config(const Config& cfg, SimulationT<D>& from, bool observers) {
   auto to = std::make_unique<SimulationT<D>>(cfg, from.particles());
   const auto& f = from.pairs();
+  to->wall_contacts_mut() = from.wall_contacts();
   to->restore(f.row, f.partner, f.history_old, from.wall_history(), from.reference_positions(), from.dynamic_state());
   if (observers) {
     to->convection_mut() = from.convection();

@@ -2,22 +2,34 @@
 #include "engine/core/pair_list.hpp"
 
 #include <algorithm>
+#include <bit>
 
 namespace grainflow {
 
 template <int D>
-void PairListT<D>::size_slots(bool energy, bool slot_results) {
+void PairListT<D>::size_slots(bool energy, bool slot_results, bool contact_forces) {
   const std::size_t m = partner.size();
   active.assign(m, 0);
   sliding.assign(m, 0);
   history_old.resize(history_stride * m);
-  history_new.resize(history_stride * m);
+  if (double_buffered)
+    history_new.resize(history_stride * m);
+  else
+    std::vector<double>().swap(history_new);
   constants.resize(constant_stride * m);
-  fn.resize(m);
-  ft2.resize(m);
+  if (contact_forces) {
+    fn.resize(m);
+    ft2.resize(m);
+  } else {
+    std::vector<double>().swap(fn);
+    std::vector<double>().swap(ft2);
+  }
   if (slot_results) {
     force.resize(m);
     tau_hi.resize(m);
+  } else {
+    std::vector<V>().swap(force);
+    std::vector<Spin<D>>().swap(tau_hi);
   }
   if (energy) {
     bud_dn.assign(m, 0.0);
@@ -99,8 +111,58 @@ void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executo
 }
 
 template <int D>
-void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool full) {
+void compact_history(PairListT<D>& from, PairListT<D>& into, Executor& exec, std::size_t grain) {
+  const std::size_t n = from.rows();
+  const std::size_t h = from.history_stride;
+  into.history_stride = h;
+  into.row.assign(n + 1, 0);
+  const double* hist = from.history_old.data();
+  const bool have = from.history_old.size() == h * from.slots();
+  auto kept = [&](std::uint32_t k) {
+    const double* s = hist + h * k;
+    std::uint64_t bits = 0;
+    for (std::size_t c = 0; c < h; ++c) bits |= std::bit_cast<std::uint64_t>(s[c]);
+    return bits != 0;
+  };
+  if (have)
+    exec.for_blocks(n, grain, site_merge, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t c = 0;
+        for (std::uint32_t k = from.row[i]; k < from.row[i + 1]; ++k) c += kept(k) ? 1u : 0u;
+        into.row[i + 1] = c;
+      }
+    });
+  for (std::size_t i = 0; i < n; ++i) into.row[i + 1] += into.row[i];
+  into.partner.resize(into.row[n]);
+  into.history_old.resize(h * into.row[n]);
+  if (have && into.row[n] > 0)
+    exec.for_blocks(n, grain, site_merge, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        std::uint32_t at = into.row[i];
+        for (std::uint32_t k = from.row[i]; k < from.row[i + 1]; ++k) {
+          if (!kept(k)) continue;
+          into.partner[at] = from.partner[k];
+          for (std::size_t c = 0; c < h; ++c) into.history_old[h * at + c] = hist[h * k + c];
+          ++at;
+        }
+      }
+    });
+  std::vector<std::uint32_t>().swap(from.row);
+  std::vector<std::uint32_t>().swap(from.partner);
+  std::vector<double>().swap(from.history_old);
+}
+
+template <int D>
+void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool full, bool transpose) {
   const std::size_t n = list.rows();
+  if (!transpose && !full) {
+    std::vector<std::uint32_t>().swap(list.in_row);
+    std::vector<std::uint32_t>().swap(list.in_slot);
+    list.adj_row.clear();
+    list.adj_partner.clear();
+    list.adj_slot.clear();
+    return;
+  }
   // Transpose: scanning rows i ascending appends slot k to its partner's list, so every list
   // comes out in ascending lower id. Counted and filled serially: O(slots), at rebuilds only.
   list.in_row.assign(n + 1, 0);
@@ -148,7 +210,9 @@ template struct PairListT<2>;
 template struct PairListT<3>;
 template void merge_history(const PairListT<2>&, PairListT<2>&, Executor&, std::size_t);
 template void merge_history(const PairListT<3>&, PairListT<3>&, Executor&, std::size_t);
-template void build_adjacency(PairListT<2>&, Executor&, std::size_t, bool);
-template void build_adjacency(PairListT<3>&, Executor&, std::size_t, bool);
+template void compact_history(PairListT<2>&, PairListT<2>&, Executor&, std::size_t);
+template void compact_history(PairListT<3>&, PairListT<3>&, Executor&, std::size_t);
+template void build_adjacency(PairListT<2>&, Executor&, std::size_t, bool, bool);
+template void build_adjacency(PairListT<3>&, Executor&, std::size_t, bool, bool);
 
 }  // namespace grainflow

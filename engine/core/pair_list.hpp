@@ -24,11 +24,16 @@ struct PairListT {
   // Layout of the law's per-slot data (set once by the engine from the law).
   std::size_t history_stride = D;
   std::size_t constant_stride = 1;
-  // Per slot: contact state of the current step and the law's history (double-buffered:
-  // forces read history_old and write history_new, so no slot is read and written at once).
+  // Per slot: contact state of the current step and the law's history. The slots force mode
+  // evaluates each slot once, in one block, reading its history before it writes it: it updates
+  // history_old in place, and history_new stays empty (memory: 24 B per slot in 3D, 200 B per
+  // sphere). The pair-twice mode evaluates a slot from both of its particles, possibly at once
+  // in two blocks: it reads history_old and writes history_new (double_buffered), swapped after
+  // each step.
   std::vector<std::uint8_t> active;              // written by detect
   std::vector<std::uint8_t> sliding;             // written by forces
   std::vector<double> history_old, history_new;  // history_stride per slot
+  bool double_buffered = false;                  // set once by the engine (pair-twice mode)
   std::vector<double> constants;                 // constant_stride per slot (set at rebuild)
   std::vector<double> fn, ft2;                   // normal force and squared tangential force of the step
   // Per slot results of the slots force mode, for the higher id's gather: the force on the
@@ -56,9 +61,9 @@ struct PairListT {
   double* history(std::size_t k) { return history_old.data() + history_stride * k; }
   const double* history(std::size_t k) const { return history_old.data() + history_stride * k; }
 
-  // Sizes the per-slot arrays after row/partner were filled; the slots-mode results and the
-  // energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
-  void size_slots(bool energy, bool slot_results);
+  // Sizes the per-slot arrays after row/partner were filled; the slots-mode results, fn and ft2
+  // (contact_forces) and the energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
+  void size_slots(bool energy, bool slot_results, bool contact_forces = true);
 
   // At a rebuild: takes the step's buffers (everything but row, partner and history_old, the
   // merge's input) from the list being replaced, so that their capacity lives in the current
@@ -77,8 +82,17 @@ using PairList = PairListT<2>;
 template <int D>
 void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain);
 
-// Fills in_row / in_slot from the half list, and adj_row / adj_partner / adj_slot when full.
+// The pairs of `from` whose history is not all +0 (the touching ones; an open slot's history is
+// +0), with their histories, into `into` (row, partner, history_old); then frees from's row,
+// partner and history_old. A merge from `into` gives what a merge from `from` gives, bit for bit
+// (a pair it lacks starts at +0, as it had), and the list being replaced holds ~30 % of its
+// slots while the new one is built (memory: 10^6 spheres, 160 MB less at the rebuild's peak).
 template <int D>
-void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool full);
+void compact_history(PairListT<D>& from, PairListT<D>& into, Executor& exec, std::size_t grain);
+
+// Fills in_row / in_slot from the half list (unless !transpose: then they are emptied), and
+// adj_row / adj_partner / adj_slot when full (which needs the transpose).
+template <int D>
+void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool full, bool transpose = true);
 
 }  // namespace grainflow

@@ -19,7 +19,8 @@ struct Particles {
   using V = Vec<D>;
   using S = Spin<D>;
   // Kinematics. Gear stores the 2nd..5th time derivatives (unscaled) in d2..d5; velocity
-  // Verlet uses d2 only.
+  // Verlet uses d2 only, and its simulation frees d3..d5 and q3..q5 (drop_gear_derivatives:
+  // 144 B per sphere; the checkpoint and the domains' transfers read them as zeros).
   std::vector<V> x, v, d2, d3, d4, d5;
   std::vector<S> q, w, q2, q3, q4, q5;  // angle, angular velocity, its derivatives
   // Accumulated force and torque of the current step (contacts + walls + gravity).
@@ -35,17 +36,29 @@ struct Particles {
   std::vector<std::uint8_t> material;  // index into the run's materials (0: [material])
 
   std::size_t size() const { return x.size(); }
+  // Whether d3..d5 and q3..q5 are held (one per particle), or were dropped (empty).
+  bool has_gear_derivatives() const { return d3.size() == x.size(); }
+  void drop_gear_derivatives() {
+    if (x.empty()) return;  // (an empty set keeps them: add() fills them again)
+    for (auto* a : {&d3, &d4, &d5}) std::vector<V>().swap(*a);
+    for (auto* a : {&q3, &q4, &q5}) std::vector<S>().swap(*a);
+  }
 
   void add(const V& pos, const V& vel, S omega, double r, double density, ParticleType t, std::uint8_t mat = 0) {
     const V zv = V::Zero();
     const S zs = SpinTraits<D>::zero();
+    const bool gear = has_gear_derivatives();
     x.push_back(pos);
     v.push_back(vel);
-    for (auto* a : {&d2, &d3, &d4, &d5, &f}) a->push_back(zv);
+    for (auto* a : {&d2, &f}) a->push_back(zv);
+    if (gear)
+      for (auto* a : {&d3, &d4, &d5}) a->push_back(zv);
     q.push_back(zs);
     w.push_back(omega);
     if constexpr (D == 3) orientation.push_back({1.0, 0.0, 0.0, 0.0});
-    for (auto* a : {&q2, &q3, &q4, &q5, &tau}) a->push_back(zs);
+    for (auto* a : {&q2, &tau}) a->push_back(zs);
+    if (gear)
+      for (auto* a : {&q3, &q4, &q5}) a->push_back(zs);
     radius.push_back(r);
     for (auto* a : {&mass, &inv_mass, &inertia, &inv_inertia}) a->push_back(0.0);
     set_density(size() - 1, density);

@@ -46,6 +46,13 @@ class Out {
     pod<std::uint64_t>(v.size());
     if (!v.empty()) buf_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
   }
+  // n elements: v's, or n zeros when v is empty (a dropped array).
+  template <class T>
+  void vec_n(const std::vector<T>& v, std::size_t n) {
+    if (!v.empty() || n == 0) return vec(v);
+    pod<std::uint64_t>(n);
+    buf_.append(n * sizeof(T), '\0');
+  }
   void str(const std::string& s) {
     pod<std::uint64_t>(s.size());
     buf_ += s;
@@ -195,8 +202,9 @@ void write_checkpoint(const std::string& dir, SimulationT<D>& sim, const std::st
   const DynamicState& st = sim.dynamic_state();
   o.pod(st);
   o.pod<std::uint64_t>(p.size());
-  for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) o.vec(*a);
-  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) o.vec(*a);
+  // (A Verlet run holds no d3..d5, q3..q5: written as zeros, the format is unchanged.)
+  for (auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) o.vec_n(*a, p.size());
+  for (auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) o.vec_n(*a, p.size());
   if constexpr (D == 3) o.vec(p.orientation);  // v4
   for (auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) o.vec(*a);
   o.vec(p.type);

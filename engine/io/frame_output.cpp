@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
 
 #include "engine/core/atomic_file.hpp"
 #include "engine/core/errors.hpp"
@@ -131,6 +132,10 @@ Frame make_frame(const SimulationT<D>& sim) {
   };
   const auto& l = sim.pairs();
   const bool forces = l.force.size() == l.slots();
+  if (l.fn.size() != l.slots())
+    throw std::logic_error(
+        "make_frame: the simulation keeps no contact forces (output.vtk = false; call "
+        "SimulationT::keep_contact_forces first)");
   for (std::size_t i = 0; i < n; ++i)
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       if (!l.active[k]) continue;
@@ -162,7 +167,6 @@ Frame make_frame(const SimulationT<D>& sim) {
     fr.contacts.normal_force_vector.clear();
     fr.contacts.tangential_force_vector.clear();
   }
-  const auto& wf = sim.wall_contact_forces();
   constexpr int W = SimulationT<D>::walls;
   for (std::size_t i = 0; i < n; ++i)
     for (int w = 0; w < W; ++w) {
@@ -170,8 +174,8 @@ Frame make_frame(const SimulationT<D>& sim) {
       const Wall<D>& wall = sim.wall(w);
       const double dist = (p.x[i] - wall.point).dot(wall.normal);
       Vec<D> f = Vec<D>::Zero();
-      if (!wf.empty())
-        for (int c = 0; c < D; ++c) f[c] = wf[static_cast<std::size_t>(D) * (W * i + static_cast<std::size_t>(w)) + c];
+      const double* wf = sim.wall_force_of(i);
+      for (int c = 0; c < D; ++c) f[c] = wf[static_cast<std::size_t>(D) * static_cast<std::size_t>(w) + c];
       const double fnorm = f.dot(wall.normal);
       auto& wc = fr.wall_contacts;
       wc.point.push_back(three(p.x[i] - dist * wall.normal));

@@ -223,25 +223,32 @@ Particles<D> read_particle_csv_d(const std::string& path, double density, const 
     throw InputError(path + ": not a regular file (key 'particles.file': a particle file is a CSV text file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open particle file (key 'particles.file')");
-  std::ostringstream text;
-  text << in.rdbuf();
+  // Read as a stream, line by line: a 10^6-sphere file is 215 MB of text, which the whole-file
+  // read held up to four times (900 MB, the run's peak memory).
+  Particles<D> p = read_particle_stream_d<D>(in, path, density, materials);
   if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
-  return read_particle_csv_text_d<D>(text.str(), path, density, materials);
+  return p;
 }
 
 template <int D>
-Particles<D> read_particle_csv_text_d(const std::string& text_in, const std::string& path, double density,
+Particles<D> read_particle_csv_text_d(const std::string& text, const std::string& path, double density,
                                       const MaterialConfig* materials) {
+  std::istringstream in(text);
+  return read_particle_stream_d<D>(in, path, density, materials);
+}
+
+template <int D>
+Particles<D> read_particle_stream_d(std::istream& in, const std::string& path, double density,
+                                    const MaterialConfig* materials) {
   // What spreadsheets and editors write: a UTF-8 byte order mark, CRLF line ends, '#' comment
   // lines (before the header too), blank lines.
   const std::string_view bom = "\xEF\xBB\xBF";
-  const std::string text = text_in.rfind(bom, 0) == 0 ? text_in.substr(bom.size()) : text_in;
-  std::istringstream in(text);
   std::string line;
   long lineno = 0;
   auto next_line = [&]() {
     while (std::getline(in, line)) {
       ++lineno;
+      if (lineno == 1 && line.rfind(bom, 0) == 0) line.erase(0, bom.size());
       if (!line.empty() && line.back() == '\r') line.pop_back();
       const auto first = line.find_first_not_of(" \t");
       if (first == std::string::npos || line[first] == '#') continue;
@@ -402,6 +409,8 @@ template Particles<2> make_particles_d<2>(const Config&);
 template Particles<3> make_particles_d<3>(const Config&);
 template Particles<2> read_particle_csv_d<2>(const std::string&, double, const MaterialConfig*);
 template Particles<3> read_particle_csv_d<3>(const std::string&, double, const MaterialConfig*);
+template Particles<2> read_particle_stream_d<2>(std::istream&, const std::string&, double, const MaterialConfig*);
+template Particles<3> read_particle_stream_d<3>(std::istream&, const std::string&, double, const MaterialConfig*);
 template Particles<2> read_particle_csv_text_d<2>(const std::string&, const std::string&, double,
                                                   const MaterialConfig*);
 template Particles<3> read_particle_csv_text_d<3>(const std::string&, const std::string&, double,

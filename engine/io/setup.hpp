@@ -2,6 +2,7 @@
 // the box (inside, not overlapping) before anything is written.
 #pragma once
 
+#include <iosfwd>
 #include <string>
 
 #include "engine/core/particles.hpp"
@@ -29,6 +30,10 @@ Particles<D> read_particle_csv_text_d(const std::string& text, const std::string
 inline Particles<2> read_particle_csv_text(const std::string& text, const std::string& name, double density) {
   return read_particle_csv_text_d<2>(text, name, density);
 }
+// The same from a stream, read line by line (read_particle_csv_d streams the file through it).
+template <int D>
+Particles<D> read_particle_stream_d(std::istream& in, const std::string& name, double density,
+                                    const MaterialConfig* materials = nullptr);
 // Throws InputError for a particle outside the enabled walls or overlapping another by more
 // than particles.max_start_overlap of the smaller radius.
 template <int D>

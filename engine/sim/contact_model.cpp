@@ -28,7 +28,7 @@ template <class Law, int D, bool Multi>
 GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                             std::size_t e) {
   if constexpr (!Multi && law_packs<Law, D>)
-    if (a.out.fn == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
+    if (a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
       return kernels::slot_forces_packed<Law, D>(a, p, b, e);
   return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
 }

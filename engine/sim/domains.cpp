@@ -33,8 +33,11 @@ void get(const double*& p, Vec<K>& v) {
 // Every field of grain i, in a fixed order.
 template <int D>
 void put_particle(std::vector<double>& b, const Particles<D>& p, std::size_t i) {
-  for (const auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) put(b, (*a)[i]);
-  for (const auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) put(b, (*a)[i]);
+  // (A Verlet run holds no d3..d5, q3..q5: sent as zeros, the layout is fixed.)
+  const Vec<D> zv = Vec<D>::Zero();
+  const Spin<D> zs = SpinTraits<D>::zero();
+  for (const auto* a : {&p.x, &p.v, &p.d2, &p.d3, &p.d4, &p.d5, &p.f}) put(b, a->empty() ? zv : (*a)[i]);
+  for (const auto* a : {&p.q, &p.w, &p.q2, &p.q3, &p.q4, &p.q5, &p.tau}) put(b, a->empty() ? zs : (*a)[i]);
   if constexpr (D == 3)
     for (double c : p.orientation[i]) b.push_back(c);
   for (const auto* a : {&p.radius, &p.mass, &p.inv_mass, &p.inertia, &p.inv_inertia}) b.push_back((*a)[i]);
@@ -51,7 +54,7 @@ void append_particle(Particles<D>& to, const Particles<D>& from, std::size_t i) 
                       {&to.d4, &from.d4},
                       {&to.d5, &from.d5},
                       {&to.f, &from.f}})
-    t->push_back((*f)[i]);
+    if (!f->empty()) t->push_back((*f)[i]);
   for (auto [t, f] : {std::pair{&to.q, &from.q},
                       {&to.w, &from.w},
                       {&to.q2, &from.q2},
@@ -59,7 +62,7 @@ void append_particle(Particles<D>& to, const Particles<D>& from, std::size_t i) 
                       {&to.q4, &from.q4},
                       {&to.q5, &from.q5},
                       {&to.tau, &from.tau}})
-    t->push_back((*f)[i]);
+    if (!f->empty()) t->push_back((*f)[i]);
   if constexpr (D == 3) to.orientation.push_back(from.orientation[i]);
   for (auto [t, f] : {std::pair{&to.radius, &from.radius},
                       {&to.mass, &from.mass},
@@ -514,14 +517,13 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
   // (before the first cut every domain holds every grain and serves itself).
   const std::size_t hs = s.pairs().history_stride;
   const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
-  const auto& wh = s.wall_history();
   const auto& wa = s.wall_contacts();
   const PairListT<D>& ol = s.pairs();
   auto pack = [&](std::vector<double>& b, std::size_t i, int owner) {
     b.push_back(static_cast<double>(id_[i]));
     b.push_back(static_cast<double>(owner));
     put_particle(b, p, i);
-    b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+    b.insert(b.end(), s.wall_history_of(i), s.wall_history_of(i) + whs);
     b.push_back(static_cast<double>(wa[i]));
     const std::uint32_t k0 = ol.row[i], k1 = ol.row[i + 1];
     b.push_back(static_cast<double>(k1 - k0));
@@ -583,7 +585,7 @@ void Domain<D>::redistribute(SimulationT<D>& s) {
     if (!rec[a].record) {
       const std::size_t i = rec[a].here;
       append_particle(np, p, i);
-      nwh.insert(nwh.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+      nwh.insert(nwh.end(), s.wall_history_of(i), s.wall_history_of(i) + whs);
       nwa.push_back(wa[i]);
       for (std::uint32_t k = ol.row[i]; k < ol.row[i + 1]; ++k) {
         const std::int32_t j = now[id_[ol.partner[k]]];
@@ -680,9 +682,7 @@ void Domain<D>::gather_into(SimulationT<D>* view) {
   s.require_current("a decomposed run's gather");
   const auto& p = s.particles();
   const auto& ref = s.reference_positions();
-  const auto& wh = s.wall_history();
   const auto& wa = s.wall_contacts();
-  const auto& wf = s.wall_contact_forces();
   const PairListT<D>& l = s.pairs();
   const std::size_t hs = l.history_stride;
   const std::size_t whs = s.law().wall_history_stride() * SimulationT<D>::walls;
@@ -697,9 +697,9 @@ void Domain<D>::gather_into(SimulationT<D>* view) {
     b.push_back(static_cast<double>(id_[i]));
     put_particle(b, p, i);
     put(b, ref[i]);
-    b.insert(b.end(), wh.begin() + static_cast<long>(whs * i), wh.begin() + static_cast<long>(whs * (i + 1)));
+    b.insert(b.end(), s.wall_history_of(i), s.wall_history_of(i) + whs);
     b.push_back(static_cast<double>(wa[i]));
-    b.insert(b.end(), wf.begin() + static_cast<long>(wfs * i), wf.begin() + static_cast<long>(wfs * (i + 1)));
+    b.insert(b.end(), s.wall_force_of(i), s.wall_force_of(i) + wfs);
     b.push_back(static_cast<double>(l.row[i + 1] - l.row[i]));
     for (std::uint32_t k = l.row[i]; k < l.row[i + 1]; ++k) {
       b.push_back(static_cast<double>(id_[l.partner[k]]));
@@ -755,8 +755,8 @@ void Domain<D>::gather_into(SimulationT<D>* view) {
     row[g + 1] = static_cast<std::uint32_t>(partner.size());
   }
   view->particles_mut() = std::move(all);
-  view->restore(std::move(row), std::move(partner), std::move(hist), std::move(wall_h), std::move(x_ref),
-                s.dynamic_state());
+  view->wall_contacts_mut() = std::move(wall_a);
+  view->restore(std::move(row), std::move(partner), std::move(hist), {}, std::move(x_ref), s.dynamic_state());
   PairListT<D>& vl = view->pair_list_mut();
   vl.active = std::move(active);
   vl.sliding = std::move(sliding);
@@ -765,8 +765,7 @@ void Domain<D>::gather_into(SimulationT<D>* view) {
   if (vl.force.size() != force.size() && !vl.force.empty())
     throw std::logic_error("decomposed run: the view keeps slot forces, the domains do not");
   vl.force = std::move(force);
-  view->wall_contacts_mut() = std::move(wall_a);
-  view->wall_contact_forces_mut() = std::move(wall_f);
+  view->set_wall_state(wall_h, &wall_f);
 }
 
 template <int D>

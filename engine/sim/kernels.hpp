@@ -23,9 +23,10 @@ struct ContactParams;  // algorithms/laws/linear_spring.hpp: every law's paramet
 // state and, when the energy budget is on (bud_dn non-null), the terms of the budget.
 template <int D>
 struct SlotOutputs {
-  double* h_new;  // history_stride per slot
-  // The contact state (read by the observers, the frames and the energy budget); null when no
-  // one reads it after this step (a fused step without the budget), then not written.
+  double* h_new;  // history_stride per slot (slots mode: the same array as h_old, in place)
+  // The contact state: fn and ft2 read by the frames only (null without them: not kept), sliding
+  // by the observers and the energy budget; each null when no one reads it after this step (a
+  // fused step without the budget), then not written.
   double* fn;
   double* ft2;
   std::uint8_t* sliding;
@@ -48,9 +49,16 @@ struct SlotForceArgs {
   const std::uint32_t* row;
   const std::uint32_t* partner;
   const double* constants;  // the law's pair constants, constant_stride per slot
-  const double* h_old;      // the law's history, history_stride per slot
+  const double* h_old;      // the law's history, history_stride per slot (updated in place)
   double* force;            // D per slot: force on the lower id (+0 when open)
   double* tau_hi;           // rot_dofs per slot: torque on the higher id (-0 when open)
+  // Direct sums (non-null: one block over every row, in ascending order): U per particle, the
+  // higher id's sum (D and rot_dofs doubles, from +0), added to at once instead of kept per slot
+  // for the gather. Rows in ascending order add each particle's terms in ascending lower id,
+  // the gather's order, and an open slot's -0 changes no sum, so the bits are the gather's;
+  // force and tau_hi are then not written (memory: 48 B per slot in 3D, 400 B per sphere).
+  double* u_f = nullptr;
+  double* u_t = nullptr;
   std::uint8_t* active;
   double* pf;  // per particle: L, the sum over its own row
   double* pt;
@@ -97,19 +105,20 @@ struct WallForceArgs {
   double point[2 * D][D]{};
   double normal[2 * D][D]{};
   double velocity[2 * D][D]{};
-  const double* constants;          // the law's wall constants, constant_stride per (particle, wall id)
-  double* history;                  // history_stride per (particle, wall id), 2 D walls per particle
+  // Per (candidate c, wall id), 2 D walls per candidate (c: the index in ids, or the particle):
+  const double* constants;          // the law's wall constants, constant_stride each
+  double* history;                  // history_stride each
   double* f_wall;                   // D per particle
   double* tau_wall;                 // rot_dofs per particle
   double* power;                    // per particle: F_wall . v_wall
-  double* contact_force = nullptr;  // null, or D per (particle, wall id): each wall's force (outputs)
+  double* contact_force = nullptr;  // null, or D per (candidate, wall id): each wall's force (outputs)
   std::uint8_t* active;             // per particle: bit w = touching wall w
-  // Energy budget (null: off): per (particle, wall id).
+  // Energy budget (null: off): per (candidate, wall id).
   double* bud_dn = nullptr;
   double* bud_ds = nullptr;
-  double* bud_ft = nullptr;         // D per (particle, wall id)
-  double* bud_delta = nullptr;      // the overlap per (particle, wall id)
-  double* bud_dr = nullptr;         // a rolling law's dissipation per (particle, wall id)
+  double* bud_ft = nullptr;         // D each
+  double* bud_delta = nullptr;      // the overlap
+  double* bud_dr = nullptr;         // a rolling law's dissipation
   std::uint8_t* sliding = nullptr;  // per particle: bit w = sliding on wall w
   double dt = 0.0;
   double max_overlap = 0.0;
@@ -148,6 +157,8 @@ struct CorrectArgs {
   const std::uint32_t* in_slot;
   const double* slot_f;  // null: no gather (pair-twice mode: p.f already holds U + L)
   const double* slot_t;
+  const double* u_f = nullptr;  // or U per particle, summed by the forces (SlotForceArgs::u_f)
+  const double* u_t = nullptr;
   const double* f_wall;
   const double* tau_wall;
   const double* mass;

@@ -177,8 +177,8 @@ GRAINFLOW_INLINE void book_contact(const SlotOutputs<D>& out, const typename Law
   store_history<Law, D>(out.h_new + hs * k, next);
   if (out.force)
     for (int c = 0; c < D; ++c) out.force[D * k + c] = e.c.f[c];
-  if (out.fn) {  // (null on a fused step without the energy budget: nothing reads them)
-    out.sliding[k] = e.c.sliding;
+  if (out.sliding) out.sliding[k] = e.c.sliding;  // (null on a fused step without the energy budget)
+  if (out.fn) {                                   // (null when no frame reads them, or on a fused step)
     out.fn[k] = e.c.fn;
     double ft2 = e.c.ft[0] * e.c.ft[0];
     for (int c = 1; c < D; ++c) ft2 += e.c.ft[c] * e.c.ft[c];
@@ -218,9 +218,12 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
   const std::uint32_t* __restrict row = a.row;
   const std::uint32_t* __restrict partner = a.partner;
   const double* __restrict constants = a.constants;
-  const double* __restrict h_old = a.h_old;
+  const double* h_old = a.h_old;  // (no restrict: the slots mode updates the history in place)
   double* __restrict force = a.force;
   double* __restrict tau_hi = a.tau_hi;
+  double* __restrict u_f = a.u_f;
+  double* __restrict u_t = a.u_t;
+  const bool direct = u_f != nullptr;
   std::uint8_t* __restrict active = a.active;
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
@@ -253,8 +256,10 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       active[k] = touching;
       const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
       if (!touching) {
-        for (int c = 0; c < D; ++c) force[D * k + c] = 0.0;
-        for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = -0.0;
+        if (!direct) {
+          for (int c = 0; c < D; ++c) force[D * k + c] = 0.0;
+          for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = -0.0;
+        }
         book_open<Law, D>(out, law, constants + cs * k, k, old);
         continue;
       }
@@ -262,13 +267,14 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       History<Law, D> next;
       const typename Law::PairConstants pc = load_constants<Law>(constants + cs * k);
       const PairEval<D> pe = pair_eval<Law, D>(v, w, r, law, pc, i, j, d, dist, old, next, h);
-      for (int c = 0; c < D; ++c) {
-        fl[c] += pe.c.f[c];
-        force[D * k + c] = pe.c.f[c];
-      }
-      for (int c = 0; c < R<D>; ++c) {
-        tl[c] += pe.tau_lo[c];
-        tau_hi[R<D> * k + c] = pe.tau_hi[c];
+      for (int c = 0; c < D; ++c) fl[c] += pe.c.f[c];
+      for (int c = 0; c < R<D>; ++c) tl[c] += pe.tau_lo[c];
+      if (direct) {
+        for (int c = 0; c < D; ++c) u_f[D * j + c] += -pe.c.f[c];
+        for (int c = 0; c < R<D>; ++c) u_t[R<D> * j + c] += pe.tau_hi[c];
+      } else {
+        for (int c = 0; c < D; ++c) force[D * k + c] = pe.c.f[c];
+        for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = pe.tau_hi[c];
       }
       book_contact<Law, D>(out, law, pc, k, pe, old, next, h);
     }
@@ -310,10 +316,13 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
   const std::uint32_t* __restrict row = a.row;
   const std::uint32_t* __restrict partner = a.partner;
   const double* __restrict constants = a.constants;
-  const double* __restrict h_old = a.h_old;
-  double* __restrict h_new = a.out.h_new;
+  const double* h_old = a.h_old;  // (no restrict: h_new is h_old, the history is updated in place)
+  double* h_new = a.out.h_new;
   double* __restrict force = a.force;
   double* __restrict tau_hi = a.tau_hi;
+  double* __restrict u_f = a.u_f;
+  double* __restrict u_t = a.u_t;
+  const bool direct = u_f != nullptr;
   std::uint8_t* __restrict active = a.active;
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
@@ -368,13 +377,14 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       const Pack4* nextv = reinterpret_cast<const Pack4*>(&next);
       for (int q = 0; q < m; ++q) {
         const std::size_t kq = k[q];
-        for (int c = 0; c < D; ++c) {
-          force[D * kq + c] = pe.c.f[c][q];
-          qf[c][s + q] = pe.c.f[c][q];
-        }
-        for (int c = 0; c < RD; ++c) {
-          tau_hi[RD * kq + c] = pe.tau_hi[c][q];
-          qt[c][s + q] = pe.tau_lo[c][q];
+        for (int c = 0; c < D; ++c) qf[c][s + q] = pe.c.f[c][q];
+        for (int c = 0; c < RD; ++c) qt[c][s + q] = pe.tau_lo[c][q];
+        if (direct) {  // (in slot order: each particle's U in ascending lower id)
+          for (int c = 0; c < D; ++c) u_f[D * hi[q] + c] += -pe.c.f[c][q];
+          for (int c = 0; c < RD; ++c) u_t[RD * hi[q] + c] += pe.tau_hi[c][q];
+        } else {
+          for (int c = 0; c < D; ++c) force[D * kq + c] = pe.c.f[c][q];
+          for (int c = 0; c < RD; ++c) tau_hi[RD * kq + c] = pe.tau_hi[c][q];
         }
         for (std::size_t c = 0; c < hs; ++c) h_new[hs * kq + c] = nextv[c][q];
       }
@@ -386,8 +396,10 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
     }
     for (int q = 0; q < no; ++q) {  // the open slots, as slot_forces_body writes them
       const std::size_t ko = qo[q];
-      for (int c = 0; c < D; ++c) force[D * ko + c] = 0.0;
-      for (int c = 0; c < RD; ++c) tau_hi[RD * ko + c] = -0.0;
+      if (!direct) {
+        for (int c = 0; c < D; ++c) force[D * ko + c] = 0.0;
+        for (int c = 0; c < RD; ++c) tau_hi[RD * ko + c] = -0.0;
+      }
       for (std::size_t c = 0; c < hs; ++c) h_new[hs * ko + c] = 0.0;
     }
     n = no = 0;
@@ -495,16 +507,16 @@ struct WallSums {
   int flags = 0;
 };
 
-// One grain-wall contact (enabled wall m, grain i) of law Law: the same law with side j a wall
-// (radius 0, no spin, the wall's velocity). cs and hs: the strides of the wall constants and
-// histories per (grain, wall id) slot.
+// One grain-wall contact (enabled wall m, grain i, candidate c) of law Law: the same law with side
+// j a wall (radius 0, no spin, the wall's velocity). cs and hs: the strides of the wall constants
+// and histories per (candidate, wall id) slot.
 template <class Law, int D>
 GRAINFLOW_INLINE void wall_contact(const WallForceArgs<D>& a, const typename Law::Params& law, int m, std::size_t i,
-                                   std::size_t cs, std::size_t hs, WallSums<D>& sum) {
+                                   std::size_t c, std::size_t cs, std::size_t hs, WallSums<D>& sum) {
   constexpr std::size_t own_hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr int W = 2 * D;
   const int wid = a.wall_id[m];
-  const std::size_t slot = W * i + static_cast<std::size_t>(wid);
+  const std::size_t slot = W * c + static_cast<std::size_t>(wid);
   const typename Law::PairConstants pc = load_constants<Law>(a.constants + cs * slot);
   double* hist = a.history + hs * slot;
   const History<Law, D> old = load_history<Law, D>(hist);
@@ -589,7 +601,7 @@ GRAINFLOW_INLINE int wall_loop(const WallForceArgs<D>& a, const Params* laws, st
     for (int m = 0; m < a.walls; ++m) {
       const auto wid = static_cast<std::size_t>(a.wall_id[m]);
       const Params& law = Multi ? laws[wid * static_cast<std::size_t>(a.materials) + a.material[i]] : laws[wid];
-      contact(m, i, law, sum);
+      contact(m, i, c, law, sum);
     }
     store_wall_sums<D>(a, i, sum);
     flags |= sum.flags;
@@ -603,10 +615,10 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
                                       std::size_t e) {
   constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
   constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
-  return wall_loop<D, Multi>(a, laws, b, e,
-                             [&](int m, std::size_t i, const typename Law::Params& law, WallSums<D>& sum) {
-                               wall_contact<Law, D>(a, law, m, i, cs, hs, sum);
-                             });
+  return wall_loop<D, Multi>(
+      a, laws, b, e, [&](int m, std::size_t i, std::size_t c, const typename Law::Params& law, WallSums<D>& sum) {
+        wall_contact<Law, D>(a, law, m, i, c, cs, hs, sum);
+      });
 }
 
 // Walls of different laws ([walls.bottom] law = ...): each contact dispatched to its wall's law
@@ -614,10 +626,12 @@ GRAINFLOW_INLINE int wall_forces_body(const WallForceArgs<D>& a, const typename 
 template <int D, bool Multi>
 GRAINFLOW_INLINE int wall_forces_mixed_body(const WallForceArgs<D>& a, const ContactParams* laws, std::size_t b,
                                             std::size_t e) {
-  return wall_loop<D, Multi>(a, laws, b, e, [&](int m, std::size_t i, const ContactParams& law, WallSums<D>& sum) {
-    with_law(static_cast<LawKind>(a.law_of_wall[a.wall_id[m]]),
-             [&](auto l) { wall_contact<decltype(l), D>(a, law, m, i, a.constant_stride, a.history_stride, sum); });
-  });
+  return wall_loop<D, Multi>(
+      a, laws, b, e, [&](int m, std::size_t i, std::size_t c, const ContactParams& law, WallSums<D>& sum) {
+        with_law(static_cast<LawKind>(a.law_of_wall[a.wall_id[m]]), [&](auto l) {
+          wall_contact<decltype(l), D>(a, law, m, i, c, a.constant_stride, a.history_stride, sum);
+        });
+      });
 }
 
 // U (the gather of the slots in which i is the higher id, ascending lower id; open slots add
@@ -629,7 +643,7 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs<D>& a, std::size_t b, std::
   const double h = 0.5 * a.dt;
   double gv[D];
   for (int c = 0; c < D; ++c) gv[c] = a.g[c];
-  const bool use_gear = a.gear, use_gather = a.slot_f != nullptr;
+  const bool use_gear = a.gear, use_gather = a.slot_f != nullptr, use_direct = a.u_f != nullptr;
   const std::uint32_t* __restrict in_row = a.in_row;
   const std::uint32_t* __restrict in_slot = a.in_slot;
   const double* __restrict slot_f = a.slot_f;
@@ -667,6 +681,9 @@ GRAINFLOW_INLINE bool correct_body(const CorrectArgs<D>& a, std::size_t b, std::
       }
       for (int c = 0; c < D; ++c) f[c] = u[c] + f[c];
       for (int c = 0; c < RD; ++c) t[c] = ut[c] + t[c];
+    } else if (use_direct) {
+      for (int c = 0; c < D; ++c) f[c] = a.u_f[D * i + c] + f[c];
+      for (int c = 0; c < RD; ++c) t[c] = a.u_t[RD * i + c] + t[c];
     }
     for (int c = 0; c < D; ++c) f[c] = (f[c] + fw[D * i + c]) + mass[i] * gv[c];
     for (int c = 0; c < RD; ++c) t[c] = t[c] + tw[RD * i + c];

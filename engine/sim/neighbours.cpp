@@ -15,15 +15,18 @@ inline constexpr double wall_list_margin_skins = 1.5;
 template <int D>
 void SimulationT<D>::rebuild(double skin) {
   auto& next = *next_;
+  // The list being replaced keeps only its loaded springs (the merge's input) while the new one
+  // is built.
+  compact_history(*list_, *springs_, *exec_, grain_);
   if (grid_)
     grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
   else
     build_all_pairs(p_, skin, *exec_, grain_, next);
   next.take_step_buffers(*list_);  // (memory: one set of step buffers, not two)
-  next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces());
-  merge_history(*list_, next, *exec_, grain_);
+  next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
+  merge_history(*springs_, next, *exec_, grain_);
   set_pair_constants(next);
-  build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
+  build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
   std::swap(list_, next_);
   if (skin > 0) {
     exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
@@ -50,19 +53,32 @@ void SimulationT<D>::replace_particles(Particles<D>& p, std::vector<double>& wal
                                        std::vector<std::uint8_t>& wall_active, PairListT<D>& old_list) {
   const std::size_t n = p.size();
   std::swap(p_, p);
-  wall_history_.swap(wall_history);
+  if (cfg_.simulation.integrator == IntegratorKind::verlet) p_.drop_gear_derivatives();
   wall_active_.swap(wall_active);
-  const std::size_t wall_cs = law_->wall_constant_stride();
-  wall_constants_.assign(wall_cs * walls * n, 0.0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (int w = 0; w < walls; ++w)
-      law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i],
-                           wall_constants_.data() + wall_cs * (walls * i + static_cast<std::size_t>(w)));
+  // The wall rows of the new grains: none yet, then those of set_wall_state.
+  if (wall_list_all_) {
+    const std::size_t wall_hs = law_->wall_history_stride(), wall_cs = law_->wall_constant_stride();
+    wall_constants_.assign(wall_cs * walls * n, 0.0);
+    for (std::size_t i = 0; i < n; ++i)
+      for (int w = 0; w < walls; ++w)
+        law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i],
+                             wall_constants_.data() + wall_cs * (walls * i + static_cast<std::size_t>(w)));
+    wall_history_.assign(wall_hs * walls * n, 0.0);
+    wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
+  } else {
+    wall_list_.clear();
+    wall_history_.clear();
+    wall_constants_.clear();
+    wall_force_.clear();
+    for (auto* a : {&wall_bud_dn_, &wall_bud_ds_, &wall_bud_delta_, &wall_bud_dr_}) a->clear();
+    wall_bud_ft_.clear();
+    wall_row_.assign(n, -1);
+  }
+  set_wall_state(wall_history);
   x_ref_ = p_.x;
   f_wall_.assign(n, V::Zero());
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
-  wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);
   budget_partial_.assign(5 * ((n + budget_chunk - 1) / budget_chunk), 0);
   intruder_ = -1;
   for (std::size_t i = 0; i < n && intruder_ < 0; ++i)
@@ -70,10 +86,10 @@ void SimulationT<D>::replace_particles(Particles<D>& p, std::vector<double>& wal
   old_list.history_stride = list_->history_stride;
   old_list.constant_stride = list_->constant_stride;
   old_list.rolling_budget = list_->rolling_budget;
+  old_list.double_buffered = list_->double_buffered;
   std::swap(*list_, old_list);
-  list_->history_new.resize(list_->history_old.size());
+  if (list_->double_buffered) list_->history_new.resize(list_->history_old.size());
   if (grid_) grid_->classify(p_);
-  wall_list_.clear();
   wall_list_stale_ = true;
 }
 
@@ -159,26 +175,19 @@ void SimulationT<D>::update_wall_list() {
   }
   if (!need) return;
   const double margin = wall_list_margin_skins * d_.skin;
-  const bool energy = cfg_.simulation.energy_budget;
-  wall_list_.clear();
+  std::vector<std::uint32_t>& next = wall_list_next_;
+  next.clear();
   for (std::size_t i = 0; i < p_.size(); ++i) {
     bool near = wall_active_[i] != 0;
     for (int w = 0; w < walls && !near; ++w) {
       const auto wu = static_cast<std::size_t>(w);
       near = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
     }
-    if (near)
-      wall_list_.push_back(static_cast<std::uint32_t>(i));
-    else if (energy) {
-      // Its last evaluation released any spring (and booked it); from now on it books nothing.
-      for (std::size_t a = walls * i; a < walls * i + walls; ++a) {
-        wall_bud_dn_[a] = 0.0;
-        wall_bud_ds_[a] = 0.0;
-        wall_bud_ft_[a] = V::Zero();
-        if (!wall_bud_dr_.empty()) wall_bud_dr_[a] = 0.0;
-      }
-    }
+    if (near) next.push_back(static_cast<std::uint32_t>(i));
   }
+  // A grain that leaves had its springs released at its last evaluation (and booked): its rows
+  // go, and it books nothing from now on.
+  remap_wall_rows(next);
   wall_ref_offset_ = off;
   wall_ref_drift_ = drift_;
   wall_list_stale_ = false;

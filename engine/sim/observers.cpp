@@ -148,9 +148,11 @@ void SimulationT<D>::accumulate_budget() {
   // One grain's wall terms, added to sums (normal, tangential, sliding, rolling, wall work).
   auto wall_terms = [&](std::size_t i, double* sums) {
     sums[4] += wall_power_[i] * dt;
+    const std::int64_t row = wall_row_of(i);
+    if (row < 0) return;  // no wall candidate: no wall terms
     for (int wi = 0; wi < walls; ++wi) {
       if (!box_.enabled[static_cast<std::size_t>(wi)]) continue;
-      const std::size_t a = walls * i + static_cast<std::size_t>(wi);
+      const std::size_t a = walls * static_cast<std::size_t>(row) + static_cast<std::size_t>(wi);
       const Wall<D>& wall = walls_[static_cast<std::size_t>(wi)];
       double n[D], dv[D], spin[RD], vr[D], ft[D];
       for (int k = 0; k < D; ++k) {
@@ -337,17 +339,24 @@ Observables SimulationT<D>::observe() const {
       const double ov = p_.radius[i] + p_.radius[j] - std::sqrt((p_.x[i] - p_.x[j]).squaredNorm());
       o.elastic += law.stored_energy(pair, mi, mj, l.constants.data() + l.constant_stride * k, ov, l.history(k));
     }
+  std::vector<double> own_constants(law.wall_constant_stride());
   for (std::size_t i = 0; i < n; ++i)
     for (int w = 0; w < walls; ++w) {
       if (!(wall_active_[i] >> w & 1)) continue;
       ++o.wall_contacts;
       const auto& wall = walls_[static_cast<std::size_t>(w)];
       const double ov = p_.radius[i] - (p_.x[i] - wall.point).dot(wall.normal);
-      if (ov > 0)
-        o.elastic += law.stored_energy(
-            w, p_.material[i], 0,
-            wall_constants_.data() + law.wall_constant_stride() * (walls * i + static_cast<std::size_t>(w)), ov,
-            wall_history_.data() + law.wall_history_stride() * (walls * i + static_cast<std::size_t>(w)));
+      if (!(ov > 0)) continue;
+      // (A contact is a candidate's, with its row; the constants of another are computed.)
+      const std::int64_t row = wall_row_of(i);
+      const double* cst = own_constants.data();
+      if (row >= 0)
+        cst = wall_constants_.data() +
+              law.wall_constant_stride() * (walls * static_cast<std::size_t>(row) + static_cast<std::size_t>(w));
+      else
+        law.pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i], own_constants.data());
+      o.elastic += law.stored_energy(w, p_.material[i], 0, cst, ov,
+                                     wall_history_of(i) + law.wall_history_stride() * static_cast<std::size_t>(w));
     }
   // The walls' forces and torques, summed in id order (reproducible).
   for (std::size_t i = 0; i < n; ++i)
@@ -355,9 +364,9 @@ Observables SimulationT<D>::observe() const {
       if (!(wall_active_[i] >> w & 1)) continue;
       const auto wu = static_cast<std::size_t>(w);
       const auto& wall = walls_[wu];
+      const double* fi = wall_force_of(i);
       V f;
-      for (int c = 0; c < D; ++c)
-        f[c] = -wall_force_[static_cast<std::size_t>(D) * (walls * i + wu) + static_cast<std::size_t>(c)];
+      for (int c = 0; c < D; ++c) f[c] = -fi[static_cast<std::size_t>(D) * wu + static_cast<std::size_t>(c)];
       const double dist = (p_.x[i] - wall.point).dot(wall.normal);
       // The wall's midpoint: its point plus half the box along the wall.
       V mid = wall.point;

@@ -2,8 +2,10 @@
 #include "engine/sim/simulation.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -32,6 +34,12 @@ StateArrays state_arrays(Particles<D>& p) {
 template <int D>
 SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cfg), p_(std::move(particles)) {
   const std::size_t n = p_.size();
+  if (cfg_.simulation.integrator == IntegratorKind::verlet) {
+    p_.drop_gear_derivatives();
+  } else if (!p_.has_gear_derivatives()) {  // (the state of a Verlet run: zeros, as its checkpoint has)
+    for (auto* a : {&p_.d3, &p_.d4, &p_.d5}) a->assign(n, V::Zero());
+    for (auto* a : {&p_.q3, &p_.q4, &p_.q5}) a->assign(n, SpinTraits<D>::zero());
+  }
   box_.width = cfg_.box.width;
   box_.height = cfg_.box.height;
   // A 3D simulation built without a box.depth (the library's tests) gets a cube's depth.
@@ -148,34 +156,40 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   const std::size_t hs = law_->history_stride(), cs = law_->constant_stride();
   const std::size_t wall_hs = law_->wall_history_stride(), wall_cs = law_->wall_constant_stride();
   x_ref_ = p_.x;
-  wall_history_.assign(wall_hs * walls * n, 0.0);
-  wall_constants_.assign(wall_cs * walls * n, 0.0);
   f_wall_.assign(n, V::Zero());
   tau_wall_.assign(n, SpinTraits<D>::zero());
   wall_power_.assign(n, 0.0);
   wall_active_.assign(n, 0);
-  wall_force_.assign(static_cast<std::size_t>(D) * walls * n, 0.0);  // the walls' forces are an output
+  if (cfg_.simulation.energy_budget) wall_sliding_.assign(n, 0);
+  wall_zeros_.assign(walls * std::max<std::size_t>(wall_hs, D), 0.0);
+  // All pairs keeps no reference positions, so it has no displacement bound for the list: every
+  // grain is a candidate, its rows in id order. Otherwise the rows are the candidates' (built
+  // with the list, at the end of the set-up).
+  wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
+  wall_row_.assign(wall_list_all_ ? 0 : n, -1);
+  const std::size_t rows = wall_list_all_ ? n : 0;
+  wall_history_.assign(wall_hs * walls * rows, 0.0);
+  wall_constants_.assign(wall_cs * walls * rows, 0.0);
+  wall_force_.assign(static_cast<std::size_t>(D) * walls * rows, 0.0);  // the walls' forces are an output
   if (cfg_.simulation.energy_budget) {
-    wall_bud_dn_.assign(walls * n, 0.0);
-    wall_bud_ds_.assign(walls * n, 0.0);
-    wall_bud_delta_.assign(walls * n, 0.0);
-    wall_bud_ft_.assign(walls * n, V::Zero());
-    if (law_->wall_rolls()) wall_bud_dr_.assign(walls * n, 0.0);
-    wall_sliding_.assign(n, 0);
+    wall_bud_dn_.assign(walls * rows, 0.0);
+    wall_bud_ds_.assign(walls * rows, 0.0);
+    wall_bud_delta_.assign(walls * rows, 0.0);
+    wall_bud_ft_.assign(walls * rows, V::Zero());
+    if (law_->wall_rolls()) wall_bud_dr_.assign(walls * rows, 0.0);
   }
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < rows; ++i)
     for (int w = 0; w < walls; ++w)
       law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i],
                            wall_constants_.data() + wall_cs * (walls * i + static_cast<std::size_t>(w)));
-  // All pairs keeps no reference positions, so it has no displacement bound for the list.
-  wall_list_all_ = !cfg_.neighbours.wall_list || cfg_.simulation.detector == DetectorKind::all_pairs;
-  if (!wall_list_all_) wall_list_.reserve(n);
   list_ = std::make_unique<PairListT<D>>();
   next_ = std::make_unique<PairListT<D>>();
-  for (auto* l : {list_.get(), next_.get()}) {
+  springs_ = std::make_unique<PairListT<D>>();
+  for (auto* l : {list_.get(), next_.get(), springs_.get()}) {
     l->history_stride = hs;
     l->constant_stride = cs;
     l->rolling_budget = cfg_.simulation.energy_budget && law_->rolls();
+    l->double_buffered = cfg_.parallel.force_mode == ForceMode::pair_twice;
   }
   list_->row.assign(n + 1, 0);
 
@@ -219,6 +233,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
   start_accelerations_ = cfg_.simulation.integrator == IntegratorKind::verlet;
   initial_contacts();
+  update_wall_list();  // (the candidates' rows exist from the start: the observers of step 0 read them)
 }
 
 template <int D>
@@ -230,7 +245,7 @@ void SimulationT<D>::step(bool fuse_next) {
   fuse_ = fuse_next && cfg_.parallel.fuse;
   runner_->run_step();
   if (cfg_.simulation.energy_budget) accumulate_budget();
-  std::swap(list_->history_old, list_->history_new);
+  if (list_->double_buffered) std::swap(list_->history_old, list_->history_new);
   ++st_.step;
   ++st_.steps_since_rebuild;
   st_.time = static_cast<double>(st_.step) * d_.dt;
@@ -333,14 +348,38 @@ void SimulationT<D>::require_current(const char* who) const {
                            " read the state after a fused step (Simulation::step(true) before an observed step)");
 }
 
+// The frames' contacts and a domain's gathered view read each slot's fn and ft2; nothing else.
+template <int D>
+bool SimulationT<D>::keeps_contact_forces() const {
+  return cfg_.output.vtk || hooks_ != nullptr || keep_contact_forces_;
+}
+
+template <int D>
+void SimulationT<D>::keep_contact_forces() {
+  keep_contact_forces_ = true;
+  list_->fn.resize(list_->slots());
+  list_->ft2.resize(list_->slots());
+}
+
 template <int D>
 bool SimulationT<D>::keeps_slot_forces() const {
-  return cfg_.parallel.force_mode == ForceMode::slots || cfg_.output.vtk;
+  return (cfg_.parallel.force_mode == ForceMode::slots && !direct_sums()) || cfg_.output.vtk;
+}
+
+// One thread (and no frame reads the slots' forces, no domain): the slots mode sums U at once in
+// one block over every row (SlotForceArgs::u_f), with the gather's bits, and keeps no slot
+// forces and no transpose.
+template <int D>
+bool SimulationT<D>::direct_sums() const {
+  return cfg_.parallel.force_mode == ForceMode::slots && exec_ && exec_->threads() == 1 && !cfg_.output.vtk &&
+         hooks_ == nullptr;
 }
 
 template <int D>
 SlotOutputs<D> SimulationT<D>::slot_outputs(PairListT<D>& l) {
-  SlotOutputs<D> o{l.history_new.data(), l.fn.data(), l.ft2.data(), l.sliding.data()};
+  SlotOutputs<D> o{l.double_buffered ? l.history_new.data() : l.history_old.data(), l.fn.data(), l.ft2.data(),
+                   l.sliding.data()};
+  if (!keeps_contact_forces()) o.fn = o.ft2 = nullptr;
   // A fused step is read by no output (only the energy budget reads the contacts' sliding flags
   // in the step): its contact state is not written. The next read follows an unfused step,
   // which writes it (require_current refuses any state reader after a fused step).
@@ -421,6 +460,20 @@ void SimulationT<D>::stage_forces() {
   a.materials = law_->materials();
   const ContactModel<D>& law = *law_;
   const WallForceArgs<D> wa = wall_force_args();
+  if (direct_sums()) {
+    const std::size_t n = p_.size();
+    if (u_f_.size() != n) {  // once per run (the grain count is fixed)
+      u_f_.resize(n);
+      u_t_.resize(n);
+    }
+    std::fill(u_f_.begin(), u_f_.end(), V::Zero());
+    std::fill(u_t_.begin(), u_t_.end(), SpinTraits<D>::zero());
+    a.u_f = flat(u_f_);
+    a.u_t = flat(u_t_);
+    if (law.slot_forces(a, 0, n)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+    wall_forces_of(wa, 0, n);
+    return;
+  }
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     if (law.slot_forces(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
     wall_forces_of(wa, b, e);
@@ -431,7 +484,12 @@ void SimulationT<D>::stage_forces() {
 template <int D>
 CorrectArgs<D> SimulationT<D>::correct_args(double dt) {
   CorrectArgs<D> a{};
-  const bool gather = cfg_.parallel.force_mode == ForceMode::slots;
+  const bool direct = direct_sums();
+  const bool gather = cfg_.parallel.force_mode == ForceMode::slots && !direct;
+  if (direct) {
+    a.u_f = flat(u_f_);
+    a.u_t = flat(u_t_);
+  }
   a.in_row = list_->in_row.data();
   a.in_slot = list_->in_slot.data();
   a.slot_f = gather ? flat(list_->force) : nullptr;
@@ -503,14 +561,25 @@ void SimulationT<D>::stage_correct() {
 // half kick uses. Before this, the stored accelerations of a fresh run were zero, so the first
 // half kick left out the start forces: a falling grain's velocity lagged by g dt / 2 for the
 // whole flight, and every grain's position by the first step's a(0) dt^2 / 2. The evaluation
-// moves no grain and loads no spring: the pair springs are read from history_old and written to
-// history_new, which step() has not swapped yet, and the wall springs (kept in place) are put
-// back; the energy budget books nothing (it books in step()). The corrector's pass with dt = 0
-// sets a = F/m (with the step's own sums, bit for bit) and adds a * 0 to v.
+// moves no grain and loads no spring: the springs it loads (the wall springs, and the pair springs
+// of the slots mode, both updated in place) are put back, and in pair-twice mode it writes
+// history_new, which step() does not swap after it; the energy budget books nothing (it books in
+// step()). The corrector's pass with dt = 0 sets a = F/m (with the step's own sums, bit for bit)
+// and adds a * 0 to v.
 template <int D>
 void SimulationT<D>::initial_accelerations() {
   start_accelerations_ = false;
-  const std::vector<double> wall_springs = wall_history_;  // once per run
+  // A fresh run's springs are all +0 (no copy: 10^6 spheres would hold 170 MiB of copies at the
+  // peak); any other start keeps a copy (once per run).
+  const auto zero = [](const std::vector<double>& h) {
+    return std::all_of(h.begin(), h.end(), [](double x) { return std::bit_cast<std::uint64_t>(x) == 0; });
+  };
+  const bool pairs_in_place = !list_->double_buffered;
+  const bool pairs_zero = !pairs_in_place || zero(list_->history_old);
+  const bool walls_zero = zero(wall_history_);
+  std::vector<double> pair_springs, wall_springs;
+  if (!pairs_zero) pair_springs = list_->history_old;
+  if (!walls_zero) wall_springs = wall_history();  // (every grain's: the evaluation may rebuild the list)
   exec_->execute([&] {
     for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, st_.time);
     update_wall_list();
@@ -518,7 +587,16 @@ void SimulationT<D>::initial_accelerations() {
     stage_forces();
     correct_blocks(0.0);
   });
-  wall_history_ = wall_springs;
+  if (pairs_in_place) {
+    if (pairs_zero)
+      std::fill(list_->history_old.begin(), list_->history_old.end(), 0.0);
+    else
+      list_->history_old = std::move(pair_springs);
+  }
+  if (walls_zero)
+    std::fill(wall_history_.begin(), wall_history_.end(), 0.0);
+  else
+    set_wall_state(wall_springs);
 }
 
 template <int D>
@@ -528,9 +606,9 @@ void SimulationT<D>::restore(std::vector<std::uint32_t> row, std::vector<std::ui
   auto& l = *list_;
   l.row = std::move(row);
   l.partner = std::move(partner);
-  l.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces());
+  l.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
   l.history_old = std::move(history);
-  wall_history_ = std::move(wall_history);
+  set_wall_state(wall_history);
   x_ref_ = std::move(x_ref);
   st_ = st;
   after_restore();
@@ -541,9 +619,9 @@ template <int D>
 void SimulationT<D>::after_restore() {
   ahead_ = false;
   set_pair_constants(*list_);
-  build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice);
+  build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
   wall_list_stale_ = true;
-  list_->history_new.resize(list_->history_old.size());
+  if (list_->double_buffered) list_->history_new.resize(list_->history_old.size());
   st_.time = static_cast<double>(st_.step) * d_.dt;
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, st_.time);
 }

@@ -201,13 +201,20 @@ class SimulationT {
   const std::vector<std::uint8_t>& wall_contacts() const { return wall_active_; }
   const Wall<D>& wall(int w) const { return walls_[static_cast<std::size_t>(w)]; }
   std::int32_t intruder() const { return intruder_; }
-  // The force of each (grain, wall) contact of the step (D doubles per grain and wall id).
-  const std::vector<double>& wall_contact_forces() const { return wall_force_; }
-  // The two above, set by a decomposed run's gathered view (Domain::gather_into) to the step's.
+  // The force of each wall contact of grain i in the step: D doubles per wall id (zeros for a
+  // grain that is no wall candidate).
+  const double* wall_force_of(std::size_t i) const;
+  // Set by a decomposed run's gathered view (Domain::gather_into) to the step's, before set_wall_state.
   std::vector<std::uint8_t>& wall_contacts_mut() { return wall_active_; }
-  std::vector<double>& wall_contact_forces_mut() { return wall_force_; }
   // Whether the pair list keeps each slot's force (slots mode, or frames in pair-twice mode).
   bool keeps_slot_forces() const;
+  // Whether the pair list keeps each slot's fn and ft2 (frames, or a domain's gathered view),
+  // and a library user's request for them (io::make_frame without VTK output, the Python
+  // module's contacts()): from the next step on.
+  bool keeps_contact_forces() const;
+  void keep_contact_forces();
+  // One thread: U summed by the forces, no slot forces, no transpose (see the .cpp).
+  bool direct_sums() const;
 
   // Observers (observers.cpp).
   Observables observe() const;
@@ -235,10 +242,14 @@ class SimulationT {
 
   // Checkpoint access (engine/io/checkpoint).
   DynamicState& dynamic_state() { return st_; }
-  // The law's history of every (grain, wall) contact: history_stride doubles per pair, 2 D
-  // walls per grain.
-  std::vector<double>& wall_history() { return wall_history_; }
-  const std::vector<double>& wall_history() const { return wall_history_; }
+  // The law's history of grain i's wall contacts: history_stride doubles per wall id, 2 D walls
+  // (zeros for a grain that is no wall candidate); and of every grain, in id order (a copy: the
+  // engine keeps them for the wall candidates only, see update_wall_list).
+  const double* wall_history_of(std::size_t i) const;
+  std::vector<double> wall_history() const;
+  // Every grain's wall springs (and, for a gathered view, the step's wall forces: D per grain
+  // and wall id), in id order, as wall_history() gives them; the wall contact bits first.
+  void set_wall_state(const std::vector<double>& history, const std::vector<double>* forces = nullptr);
   std::vector<V>& reference_positions() { return x_ref_; }
   PairListT<D>& pair_list_mut() { return *list_; }
   void after_restore();  // rebuild adjacency etc. after the pair list was restored
@@ -280,7 +291,11 @@ class SimulationT {
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
   void update_wall_list();                   // in stage_neighbours: grains that may touch a wall
-  void initial_contacts();                   // contact flags of the start state (trace row 0, frame 0)
+  // The per-(candidate, wall) arrays moved to the candidates `next` (ascending ids; replaces
+  // wall_list_): a grain in both keeps its rows, a new one gets zeros and its wall constants.
+  void remap_wall_rows(std::vector<std::uint32_t>& next);
+  std::int64_t wall_row_of(std::size_t i) const { return wall_list_all_ ? static_cast<std::int64_t>(i) : wall_row_[i]; }
+  void initial_contacts();  // contact flags of the start state (trace row 0, frame 0)
   SlotOutputs<D> slot_outputs(PairListT<D>& l);
 
   Config cfg_;
@@ -292,21 +307,33 @@ class SimulationT {
   const StateKernels<D>* state_kernels_ = nullptr;
   std::unique_ptr<StepRunner> runner_;
   std::unique_ptr<PairListT<D>> list_, next_;
+  std::unique_ptr<PairListT<D>> springs_;  // at a rebuild: the replaced list's loaded springs (compact_history)
   std::unique_ptr<CellGrid<D>> grid_;
   std::vector<V> x_ref_;
-  std::vector<double> wall_history_;    // history_stride per (grain, wall)
-  std::vector<double> wall_constants_;  // constant_stride per (grain, wall): each wall's law
+  // Per (wall candidate, wall id), in the order of wall_list_ (every grain when wall_list_all_):
+  // a grain that is no candidate touches no wall and has zero springs and forces (see
+  // update_wall_list), so only the candidates' rows are kept (memory: 10^6 spheres in 3D, 330 MB
+  // for six walls per grain). wall_force_ and the wall_bud_ arrays likewise.
+  std::vector<double> wall_history_;           // history_stride per (candidate, wall)
+  std::vector<double> wall_constants_;         // constant_stride per (candidate, wall): each wall's law
+  std::vector<std::int32_t> wall_row_;         // per grain: its row (index in wall_list_), or -1
+  std::vector<double> wall_zeros_;             // one grain's zero springs or forces (wall_history_of)
+  std::vector<std::uint32_t> wall_list_next_;  // update_wall_list's scratch
+  std::vector<double> wall_scratch_;
+  std::vector<V> wall_scratch_v_;
   std::vector<V> f_wall_;
   std::vector<Spin<D>> tau_wall_;
+  std::vector<V> u_f_;  // direct_sums: U of the step per particle
+  std::vector<Spin<D>> u_t_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
-  std::vector<double> wall_force_;         // D per (grain, wall) contact, for the outputs only
+  std::vector<double> wall_force_;         // D per (candidate, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w
   // Wall candidates (ascending id): every grain that may touch a wall before the list is
   // rebuilt; see update_wall_list. wall_list_all_: no list, every grain is tested.
   std::vector<std::uint32_t> wall_list_;
   bool wall_list_all_ = false, wall_list_stale_ = true;
   std::array<double, walls> wall_ref_offset_{};  // each wall's offset along its normal at the build
-  // Energy budget of the wall contacts (2 D per particle), as PairList::bud_* for pairs.
+  // Energy budget of the wall contacts (2 D per candidate), as PairList::bud_* for pairs.
   std::vector<double> wall_bud_dn_, wall_bud_ds_, wall_bud_delta_;
   std::vector<double> wall_bud_dr_;  // a rolling law's dissipation of the step (empty for the others)
   std::vector<V> wall_bud_ft_;
@@ -331,6 +358,7 @@ class SimulationT {
   // restored from a checkpoint, which carries its accelerations) computes it before its first
   // step.
   bool start_accelerations_ = false;
+  bool keep_contact_forces_ = false;
   DomainHooks<D>* hooks_ = nullptr;
   long fused_steps_ = 0;
   std::vector<V> v_seen_;                            // energy budget of a fused step: the corrected velocities

@@ -1,5 +1,8 @@
 // Wall motion and wall contacts of a Simulation: the law's wall loop over the wall candidates.
 #include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <type_traits>
 
 #include "engine/sim/simulation.hpp"
 
@@ -69,7 +72,7 @@ WallForceArgs<D> SimulationT<D>::wall_force_args() {
 template <int D>
 void SimulationT<D>::wall_forces_of(const WallForceArgs<D>& a, std::size_t b, std::size_t e) {
   std::size_t kb = b, ke = e;
-  if (a.ids) {
+  if (!wall_list_all_) {  // (an empty list has a null data(): a.ids cannot tell)
     kb = static_cast<std::size_t>(std::lower_bound(wall_list_.begin(), wall_list_.end(), b) - wall_list_.begin());
     ke = static_cast<std::size_t>(std::lower_bound(wall_list_.begin() + static_cast<long>(kb), wall_list_.end(), e) -
                                   wall_list_.begin());
@@ -78,10 +81,116 @@ void SimulationT<D>::wall_forces_of(const WallForceArgs<D>& a, std::size_t b, st
   if (const int flags = law_->wall_forces(a, kb, ke)) guard_flag_.fetch_or(flags, std::memory_order_relaxed);
 }
 
-#define GRAINFLOW_INSTANTIATE(D)                               \
-  template void SimulationT<D>::stage_walls();                 \
-  template WallForceArgs<D> SimulationT<D>::wall_force_args(); \
-  template void SimulationT<D>::wall_forces_of(const WallForceArgs<D>&, std::size_t, std::size_t);
+template <int D>
+const double* SimulationT<D>::wall_history_of(std::size_t i) const {
+  const std::int64_t c = wall_row_of(i);
+  const std::size_t per = law_->wall_history_stride() * walls;
+  return c < 0 ? wall_zeros_.data() : wall_history_.data() + per * static_cast<std::size_t>(c);
+}
+
+template <int D>
+const double* SimulationT<D>::wall_force_of(std::size_t i) const {
+  const std::int64_t c = wall_row_of(i);
+  constexpr std::size_t per = static_cast<std::size_t>(D) * walls;
+  return c < 0 || wall_force_.empty() ? wall_zeros_.data() : wall_force_.data() + per * static_cast<std::size_t>(c);
+}
+
+template <int D>
+std::vector<double> SimulationT<D>::wall_history() const {
+  const std::size_t per = law_->wall_history_stride() * walls;
+  std::vector<double> all(per * p_.size(), 0.0);
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    std::copy_n(wall_history_of(i), per, all.begin() + static_cast<long>(per * i));
+  return all;
+}
+
+template <int D>
+void SimulationT<D>::remap_wall_rows(std::vector<std::uint32_t>& next) {
+  const std::size_t hs = law_->wall_history_stride(), cs = law_->wall_constant_stride();
+  const std::size_t m = next.size();
+  const std::vector<std::uint32_t>& old = wall_list_;
+  // Each array's rows (per doubles each) in the order of next: copied from the old row of the
+  // same grain, or new (fill).
+  auto move_rows = [&](auto& arr, auto& scratch, std::size_t per, auto&& fill) {
+    scratch.resize(per * m);
+    std::size_t o = 0;
+    for (std::size_t c = 0; c < m; ++c) {
+      const std::uint32_t i = next[c];
+      while (o < old.size() && old[o] < i) ++o;
+      auto* to = scratch.data() + per * c;
+      if (o < old.size() && old[o] == i)
+        std::copy_n(arr.data() + per * o, per, to);
+      else
+        fill(to, i);
+    }
+    arr.swap(scratch);
+  };
+  using T = typename std::remove_reference_t<decltype(wall_scratch_)>::value_type;
+  auto zeros = [](T* to, std::size_t per) { std::fill_n(to, per, 0.0); };
+  move_rows(wall_history_, wall_scratch_, hs * walls, [&](double* to, std::uint32_t) { zeros(to, hs * walls); });
+  move_rows(wall_constants_, wall_scratch_, cs * walls, [&](double* to, std::uint32_t i) {
+    for (int w = 0; w < walls; ++w)
+      law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i], to + cs * static_cast<std::size_t>(w));
+  });
+  move_rows(wall_force_, wall_scratch_, static_cast<std::size_t>(D) * walls,
+            [&](double* to, std::uint32_t) { zeros(to, static_cast<std::size_t>(D) * walls); });
+  if (cfg_.simulation.energy_budget) {
+    for (auto* a : {&wall_bud_dn_, &wall_bud_ds_, &wall_bud_delta_})
+      move_rows(*a, wall_scratch_, walls, [&](double* to, std::uint32_t) { zeros(to, walls); });
+    if (law_->wall_rolls())
+      move_rows(wall_bud_dr_, wall_scratch_, walls, [&](double* to, std::uint32_t) { zeros(to, walls); });
+    move_rows(wall_bud_ft_, wall_scratch_v_, walls, [&](V* to, std::uint32_t) { std::fill_n(to, walls, V::Zero()); });
+  }
+  for (std::uint32_t i : old) wall_row_[i] = -1;
+  for (std::size_t c = 0; c < m; ++c) wall_row_[next[c]] = static_cast<std::int32_t>(c);
+  wall_list_.swap(next);
+}
+
+template <int D>
+void SimulationT<D>::set_wall_state(const std::vector<double>& history, const std::vector<double>* forces) {
+  const std::size_t n = p_.size();
+  const std::size_t per = law_->wall_history_stride() * walls;
+  constexpr std::size_t fper = static_cast<std::size_t>(D) * walls;
+  auto row_set = [&](std::size_t i) {
+    if (wall_active_[i] != 0) return true;
+    if (history.size() != per * n) return false;
+    std::uint64_t bits = 0;
+    for (std::size_t k = 0; k < per; ++k) bits |= std::bit_cast<std::uint64_t>(history[per * i + k]);
+    return bits != 0;
+  };
+  if (!wall_list_all_) {
+    // The grains with a spring or a contact, until update_wall_list builds the list (it keeps
+    // them: a grain touching a wall stays a candidate).
+    std::vector<std::uint32_t> none;
+    remap_wall_rows(none);
+    wall_list_next_.clear();
+    for (std::size_t i = 0; i < n; ++i)
+      if (row_set(i)) wall_list_next_.push_back(static_cast<std::uint32_t>(i));
+    remap_wall_rows(wall_list_next_);
+    wall_list_stale_ = true;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::int64_t c = wall_row_of(i);
+    if (c < 0) continue;
+    const auto cu = static_cast<std::size_t>(c);
+    if (history.size() == per * n)
+      std::copy_n(history.begin() + static_cast<long>(per * i), per,
+                  wall_history_.begin() + static_cast<long>(per * cu));
+    if (forces && forces->size() == fper * n && !wall_force_.empty())
+      std::copy_n(forces->begin() + static_cast<long>(fper * i), fper,
+                  wall_force_.begin() + static_cast<long>(fper * cu));
+  }
+}
+
+#define GRAINFLOW_INSTANTIATE(D)                                                                   \
+  template void SimulationT<D>::stage_walls();                                                     \
+  template WallForceArgs<D> SimulationT<D>::wall_force_args();                                     \
+  template void SimulationT<D>::wall_forces_of(const WallForceArgs<D>&, std::size_t, std::size_t); \
+  template const double* SimulationT<D>::wall_history_of(std::size_t) const;                       \
+  template const double* SimulationT<D>::wall_force_of(std::size_t) const;                         \
+  template std::vector<double> SimulationT<D>::wall_history() const;                               \
+  template void SimulationT<D>::remap_wall_rows(std::vector<std::uint32_t>&);                      \
+  template void SimulationT<D>::set_wall_state(const std::vector<double>&, const std::vector<double>*);
 GRAINFLOW_INSTANTIATE(2)
 GRAINFLOW_INSTANTIATE(3)
 #undef GRAINFLOW_INSTANTIATE

@@ -1,14 +1,15 @@
 // Tangential spring history survives neighbour rebuilds: rebuilding every step changes nothing,
 // and a frictional pile at rest under tilted gravity does not creep.
+#include <algorithm>
+
 #include <catch2/catch.hpp>
 
 #include "testkit.hpp"
 
 using namespace grainflow;
 
-TEST_CASE("rebuilding the neighbour list every step gives the same state", "[history]") {
-  const std::string det = GENERATE("verlet-list", "cells");
-  const char* toml = R"(
+// A frictional bed of 250 polydisperse disks thrown about (velocity_spread), velocity Verlet.
+const char* const frictional_bed = R"(
 [particles]
 count = 250
 polydispersity = 0.3
@@ -22,6 +23,10 @@ friction = 0.5
 [simulation]
 integrator = "verlet"
 )";
+
+TEST_CASE("rebuilding the neighbour list every step gives the same state", "[history]") {
+  const std::string det = GENERATE("verlet-list", "cells");
+  const char* toml = frictional_bed;
   auto a = testkit::simulation(testkit::config(toml, {"simulation.detector=\"" + det + "\""}));
   auto b =
       testkit::simulation(testkit::config(toml, {"simulation.detector=\"" + det + "\"", "neighbours.rebuild_every=1"}));
@@ -69,4 +74,46 @@ rebuild_every = 1
   CHECK(sim->count_contacts() > 50);
   CAPTURE(drift);
   CHECK(drift < 1e-6);
+}
+
+TEST_CASE("a run keeps per slot and per grain only what it reads, with the same bits", "[history][memory]") {
+  // What the memory plan (docs/bench/memory_3d.md) drops, each where nothing reads it: the slots
+  // mode updates the springs in place (no history_new); one thread sums U in the force loop (no
+  // slot forces, no transpose); without frames no fn / ft2; velocity Verlet holds no Gear
+  // derivatives. Every variant must give the gather's and the double buffer's bits.
+  const char* toml = frictional_bed;
+  const std::string no_frames = "output.vtk=false";
+  auto one = testkit::simulation(testkit::config(toml, {no_frames}));
+  auto two = testkit::simulation(testkit::config(toml, {no_frames, "parallel.backend=\"tbb\"", "parallel.threads=2"}));
+  auto twice = testkit::simulation(testkit::config(toml, {no_frames, "parallel.force_mode=\"pair-twice\""}));
+  auto frames = testkit::simulation(testkit::config(toml));
+  auto gear = testkit::simulation(testkit::config(toml, {no_frames, "simulation.integrator=\"gear\""}));
+  // Every grain a wall candidate (rows for all), against the candidates' rows only.
+  auto all_walls = testkit::simulation(testkit::config(toml, {no_frames, "neighbours.wall_list=false"}));
+  for (int s = 0; s < 2000; ++s)
+    for (auto* sim : {one.get(), two.get(), twice.get(), frames.get(), all_walls.get()}) sim->step();
+  gear->step();
+  REQUIRE(one->rebuilds() > 5);
+  CHECK(one->observe().contacts > 100);
+  const auto& l1 = one->pairs();
+  CHECK(l1.history_new.empty());
+  CHECK(l1.force.empty());
+  CHECK(l1.in_slot.empty());
+  CHECK(l1.fn.empty());
+  CHECK(two->pairs().force.size() == two->pairs().slots());
+  CHECK(two->pairs().in_slot.size() == two->pairs().slots());
+  CHECK(twice->pairs().history_new.size() == twice->pairs().history_old.size());
+  CHECK(frames->pairs().fn.size() == frames->pairs().slots());
+  CHECK(one->particles().d3.empty());
+  CHECK(one->particles().q5.empty());
+  CHECK(gear->particles().d3.size() == gear->particles().size());
+  CHECK(two->state_hash() == one->state_hash());
+  CHECK(twice->state_hash() == one->state_hash());
+  CHECK(frames->state_hash() == one->state_hash());
+  CHECK(all_walls->state_hash() == one->state_hash());
+  CHECK(one->observe().wall_contacts > 10);
+  const std::vector<double> springs = one->wall_history();
+  CHECK(std::any_of(springs.begin(), springs.end(), [](double x) { return x != 0.0; }));
+  CHECK(all_walls->wall_history() == springs);
+  CHECK(two->wall_history() == springs);
 }
