@@ -12,19 +12,28 @@ namespace grainflow {
 // update_wall_list); the list is rebuilt when a wall moved half a skin relative to the drift.
 inline constexpr double wall_list_margin_skins = 1.5;
 
+// A list whose partners and springs take at least this many bytes is compacted at a rebuild
+// (compact_history: memory); a smaller one stays whole in the spare list, whose capacity the
+// next rebuild reuses (the compaction's two passes cost 6 % of the shaken sample's serial run,
+// which rebuilds every ~6 steps; 10^6 spheres in 3D hold 230 MB of them).
+inline constexpr std::size_t compact_springs_above = std::size_t{32} << 20;
+
 template <int D>
 void SimulationT<D>::rebuild(double skin) {
   auto& next = *next_;
-  // The list being replaced keeps only its loaded springs (the merge's input) while the new one
-  // is built.
-  compact_history(*list_, *springs_, *exec_, grain_);
+  // A large list being replaced keeps only its loaded springs (the merge's input) while the new
+  // one is built.
+  const bool compact =
+      list_->slots() * (sizeof(std::uint32_t) + sizeof(double) * list_->history_stride) >= compact_springs_above;
+  if (compact) compact_history(*list_, *springs_, *exec_, grain_);
+  const PairListT<D>& merge_from = compact ? *springs_ : *list_;
   if (grid_)
     grid_->build_pairs(p_, skin, cfg_.neighbours.insertion, *exec_, grain_, next);
   else
     build_all_pairs(p_, skin, *exec_, grain_, next);
   next.take_step_buffers(*list_);  // (memory: one set of step buffers, not two)
   next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
-  merge_history(*springs_, next, *exec_, grain_);
+  merge_history(merge_from, next, *exec_, grain_);
   set_pair_constants(next);
   build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
   std::swap(list_, next_);
