@@ -5,11 +5,13 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <sstream>
+#include <utility>
 
 #include "engine/app/run_dir.hpp"
 #include "engine/app/run_outputs.hpp"
@@ -225,10 +227,23 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
   };
   // Runs f on rank 0 and shares its outcome: an error there stops every rank, rank 0 saying it;
   // else every rank returns what f returned.
+  // A gather is collective, then rank 0 alone builds the view from what came: a throw there (a
+  // bug) must reach the next on_root, which stops every rank, instead of leaving the others in
+  // their next collective for ever (found: an internal error in the view hung a 2-rank resume).
+  std::exception_ptr root_failure;
+  auto gather = [&](auto&& g) {
+    try {
+      g();
+    } catch (...) {
+      if (!root) throw;
+      root_failure = std::current_exception();
+    }
+  };
   auto on_root = [&](auto&& f) {
     double red[2] = {0.0, 0.0};  // the error's exit code, f's value
     std::string err;
     if (root) try {
+        if (root_failure) std::rethrow_exception(std::exchange(root_failure, nullptr));
         red[1] = f();
       } catch (const Error& e) {
         red[0] = static_cast<double>(e.code);
@@ -375,10 +390,10 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     const bool full = sampled > 1 || trace_due || frame_due || checkpoint_due;
     if (full || sampled > 0) {
       if (full) {
-        dom.gather_into(view.get());
+        gather([&] { dom.gather_into(view.get()); });
         gathered = next;
       } else {
-        dom.gather_motion_into(view.get());
+        gather([&] { dom.gather_motion_into(view.get()); });
       }
       sample = on_root([&] {
         observe();
@@ -392,7 +407,8 @@ int run_d(const RunRequest& req, const MpiSession& mpi) {
     if (stopping && !dom.sim().ahead()) break;
   }
   const long end_step = dom.sim().step_count();
-  if (gathered != end_step && end_step != first) dom.gather_into(view.get());  // (stopped between outputs)
+  if (gathered != end_step && end_step != first)
+    gather([&] { dom.gather_into(view.get()); });  // (stopped between outputs)
   // The end (SessionImpl::finish): the last state as a frame, every frame on disk, the end
   // checkpoint (so that resume --steps N goes on from here; after a stop signal always, to go on
   // from). The view holds the end state: the last step wrote a trace row, or it was gathered
