@@ -49,11 +49,22 @@ class Log {
 };
 
 // Memory of a run: particles (state, derivatives, properties), the pair list with its history
-// and per-slot results (about 6 candidates per grain in 2D, ~12 in 3D), wall contacts, outputs.
-// Measured 592 MiB for 10^6 disks (docs/bench) and 367 MiB peak for 10^5 spheres with the
-// energy budget on (samples/brazil_nut_3d.toml widened, 3.6 KB per sphere); the estimate errs high.
-constexpr double bytes_per_grain_2d = 700.0, bytes_per_grain_3d = 4000.0;
-double bytes_per_grain(int dimension) { return dimension == 3 ? bytes_per_grain_3d : bytes_per_grain_2d; }
+// and per-slot results (about 6 candidates per grain in 2D, ~8 in 3D), wall contacts, outputs.
+// 2D: 592 MiB measured for 10^6 disks (docs/bench/memory.md, Gear, 2 threads, no frames). 3D:
+// what the run keeps (session 11, peak RSS of the settled bed, 20 steps; docs/bench/peer_3d.md):
+// 804 B per sphere at 10^6 (1 thread, Verlet, no budget, no frames); at 10^5 a second thread
+// added 180 B, the energy budget 390, Gear's derivatives 160, VTK frames 1380 (a frame's copies
+// and its writer's). Each term is rounded up: the estimate errs high.
+constexpr double bytes_per_grain_2d = 700.0;
+double bytes_per_grain(const Config& c) {
+  if (c.simulation.dimension != 3) return bytes_per_grain_2d;
+  double b = 1000.0;
+  if (c.parallel.threads > 1) b += 350.0;  // the slot forces and the transpose (one thread sums at once)
+  if (c.simulation.energy_budget) b += 700.0;
+  if (c.simulation.integrator == IntegratorKind::gear) b += 200.0;
+  if (c.output.vtk) b += 1600.0;
+  return b;
+}
 constexpr double bytes_fixed = 64.0 * 1024 * 1024;
 
 std::uint64_t available_memory() {
@@ -92,8 +103,8 @@ double requested_grains(const Config& c) {
   return lines;
 }
 
-void check_memory(double grains, int dimension, std::uint64_t max_memory, const std::string& what) {
-  const double need = bytes_fixed + grains * bytes_per_grain(dimension);
+void check_memory(double grains, const Config& c, std::uint64_t max_memory, const std::string& what) {
+  const double need = bytes_fixed + grains * bytes_per_grain(c);
   const std::uint64_t limit = max_memory ? max_memory : available_memory();
   if (limit > 0 && need > static_cast<double>(limit))
     throw InputError(what + ": the run needs about " + mib(need) + ", more than the " +
@@ -175,7 +186,7 @@ Prepared<D> prepare(const RunRequest& req, std::string& stage, Log& log) {
                        r.run_id + ": two runs are mixed in " + dir + " (start a new run with --overwrite)");
   } else {
     stage = "checking the memory";
-    check_memory(requested_grains(req.config), D, req.max_memory,
+    check_memory(requested_grains(req.config), req.config, req.max_memory,
                  req.config.source + ": key 'particles." + (req.config.particles.file.empty() ? "count" : "file") +
                      "' = " +
                      (req.config.particles.file.empty() ? std::to_string(req.config.particles.count)
@@ -276,7 +287,8 @@ void SessionImpl<D>::open(std::string& stage) {
   rd->clean_stray();
   std::ostringstream start;
   start << sim.describe() << ", memory~"
-        << mib(bytes_fixed + bytes_per_grain(D) * static_cast<double>(sim.particles().size())) << ", run " << run_id;
+        << mib(bytes_fixed + bytes_per_grain(sim.config()) * static_cast<double>(sim.particles().size())) << ", run "
+        << run_id;
   out_log.line(start.str());
   if (req.resume) {
     std::ostringstream os;
