@@ -569,8 +569,8 @@ void SimulationT<D>::stage_correct() {
 template <int D>
 void SimulationT<D>::initial_accelerations() {
   start_accelerations_ = false;
-  // A fresh run's springs are all +0 (no copy: 10^6 spheres would hold 170 MiB of copies at the
-  // peak); any other start keeps a copy (once per run).
+  // A fresh run's springs are all +0 (no copy: 10^6 spheres in 3D would hold ~340 MB of copies,
+  // pair and wall springs); any other start keeps a copy (once per run).
   const auto zero = [](const std::vector<double>& h) {
     return std::all_of(h.begin(), h.end(), [](double x) { return std::bit_cast<std::uint64_t>(x) == 0; });
   };
