@@ -224,7 +224,7 @@ Particles<D> read_particle_csv_d(const std::string& path, double density, const 
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open particle file (key 'particles.file')");
   // Read as a stream, line by line: a 10^6-sphere file is 215 MB of text, which the whole-file
-  // read held up to four times (900 MB, the run's peak memory).
+  // read held up to four times (the peak of a 10^5-sphere run's memory, massif).
   Particles<D> p = read_particle_stream_d<D>(in, path, density, materials);
   if (in.bad()) throw InputError(path + ": cannot read particle file (key 'particles.file')");
   return p;
