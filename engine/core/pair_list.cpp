@@ -2,7 +2,8 @@
 #include "engine/core/pair_list.hpp"
 
 #include <algorithm>
-#include <bit>
+
+#include "engine/core/math.hpp"
 
 namespace grainflow {
 
@@ -118,12 +119,7 @@ void compact_history(PairListT<D>& from, PairListT<D>& into, Executor& exec, std
   into.row.assign(n + 1, 0);
   const double* hist = from.history_old.data();
   const bool have = from.history_old.size() == h * from.slots();
-  auto kept = [&](std::uint32_t k) {
-    const double* s = hist + h * k;
-    std::uint64_t bits = 0;
-    for (std::size_t c = 0; c < h; ++c) bits |= std::bit_cast<std::uint64_t>(s[c]);
-    return bits != 0;
-  };
+  auto kept = [&](std::uint32_t k) { return !all_plus_zero(hist + h * k, h); };
   if (have)
     exec.for_blocks(n, grain, site_merge, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {

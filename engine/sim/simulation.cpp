@@ -2,7 +2,6 @@
 #include "engine/sim/simulation.hpp"
 
 #include <algorithm>
-#include <bit>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -571,9 +570,7 @@ void SimulationT<D>::initial_accelerations() {
   start_accelerations_ = false;
   // A fresh run's springs are all +0 (no copy: 10^6 spheres in 3D would hold ~340 MB of copies,
   // pair and wall springs); any other start keeps a copy (once per run).
-  const auto zero = [](const std::vector<double>& h) {
-    return std::all_of(h.begin(), h.end(), [](double x) { return std::bit_cast<std::uint64_t>(x) == 0; });
-  };
+  const auto zero = [](const std::vector<double>& h) { return all_plus_zero(h.data(), h.size()); };
   const bool pairs_in_place = !list_->double_buffered;
   const bool pairs_zero = !pairs_in_place || zero(list_->history_old);
   const bool walls_zero = zero(wall_history_);

@@ -1,9 +1,8 @@
 // Wall motion and wall contacts of a Simulation: the law's wall loop over the wall candidates.
 #include <algorithm>
-#include <bit>
 #include <cstdint>
-#include <type_traits>
 
+#include "engine/core/math.hpp"
 #include "engine/sim/simulation.hpp"
 
 namespace grainflow {
@@ -125,20 +124,17 @@ void SimulationT<D>::remap_wall_rows(std::vector<std::uint32_t>& next) {
     }
     arr.swap(scratch);
   };
-  using T = typename std::remove_reference_t<decltype(wall_scratch_)>::value_type;
-  auto zeros = [](T* to, std::size_t per) { std::fill_n(to, per, 0.0); };
-  move_rows(wall_history_, wall_scratch_, hs * walls, [&](double* to, std::uint32_t) { zeros(to, hs * walls); });
+  auto zeros = [](std::size_t per) { return [per](double* to, std::uint32_t) { std::fill_n(to, per, 0.0); }; };
+  move_rows(wall_history_, wall_scratch_, hs * walls, zeros(hs * walls));
   move_rows(wall_constants_, wall_scratch_, cs * walls, [&](double* to, std::uint32_t i) {
     for (int w = 0; w < walls; ++w)
       law_->pair_constants(w, p_.material[i], p_.mass[i], p_.radius[i], to + cs * static_cast<std::size_t>(w));
   });
   move_rows(wall_force_, wall_scratch_, static_cast<std::size_t>(D) * walls,
-            [&](double* to, std::uint32_t) { zeros(to, static_cast<std::size_t>(D) * walls); });
+            zeros(static_cast<std::size_t>(D) * walls));
   if (cfg_.simulation.energy_budget) {
-    for (auto* a : {&wall_bud_dn_, &wall_bud_ds_, &wall_bud_delta_})
-      move_rows(*a, wall_scratch_, walls, [&](double* to, std::uint32_t) { zeros(to, walls); });
-    if (law_->wall_rolls())
-      move_rows(wall_bud_dr_, wall_scratch_, walls, [&](double* to, std::uint32_t) { zeros(to, walls); });
+    for (auto* a : {&wall_bud_dn_, &wall_bud_ds_, &wall_bud_delta_}) move_rows(*a, wall_scratch_, walls, zeros(walls));
+    if (law_->wall_rolls()) move_rows(wall_bud_dr_, wall_scratch_, walls, zeros(walls));
     move_rows(wall_bud_ft_, wall_scratch_v_, walls, [&](V* to, std::uint32_t) { std::fill_n(to, walls, V::Zero()); });
   }
   for (std::uint32_t i : old) wall_row_[i] = -1;
@@ -152,11 +148,7 @@ void SimulationT<D>::set_wall_state(const std::vector<double>& history, const st
   const std::size_t per = law_->wall_history_stride() * walls;
   constexpr std::size_t fper = static_cast<std::size_t>(D) * walls;
   auto row_set = [&](std::size_t i) {
-    if (wall_active_[i] != 0) return true;
-    if (history.size() != per * n) return false;
-    std::uint64_t bits = 0;
-    for (std::size_t k = 0; k < per; ++k) bits |= std::bit_cast<std::uint64_t>(history[per * i + k]);
-    return bits != 0;
+    return wall_active_[i] != 0 || (history.size() == per * n && !all_plus_zero(history.data() + per * i, per));
   };
   if (!wall_list_all_) {
     // The grains with a spring or a contact, until update_wall_list builds the list (it keeps
