@@ -45,6 +45,7 @@ enum LoopSite : int {
   site_adjacency,
   site_detect,
   site_forces,
+  site_tiles,
   site_correct,
   site_reduce,
   site_other,

@@ -16,6 +16,10 @@ bool slot_forces_base(const SlotForceArgs<D>& a, const typename Law::Params* p, 
   return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
 }
 template <class Law, int D, bool Multi>
+bool cross_forces_base(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
+  return kernels::cross_forces_body<Law, D, Multi>(a, p, b, e);
+}
+template <class Law, int D, bool Multi>
 void pair_twice_base(const PairTwiceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
   kernels::pair_twice_body<Law, D, Multi>(a, p, b, e);
 }
@@ -29,8 +33,14 @@ GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typ
                                             std::size_t e) {
   if constexpr (!Multi && law_packs<Law, D>)
     if (a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
-      return kernels::slot_forces_packed<Law, D>(a, p, b, e);
+      return a.cross_f ? kernels::slot_forces_packed<Law, D, true>(a, p, b, e)
+                       : kernels::slot_forces_packed<Law, D, false>(a, p, b, e);
   return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
+}
+template <class Law, int D, bool Multi>
+GRAINFLOW_TARGET_AVX2 bool cross_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
+                                             std::size_t e) {
+  return kernels::cross_forces_body<Law, D, Multi>(a, p, b, e);
 }
 template <class Law, int D, bool Multi>
 GRAINFLOW_TARGET_AVX2 void pair_twice_avx2(const PairTwiceArgs<D>& a, const typename Law::Params* p, std::size_t b,
@@ -100,12 +110,14 @@ class ContactModelFor final : public ContactModel<D> {
         }
       });
     k_ = {{slot_forces_base<Law, D, false>, slot_forces_base<Law, D, true>},
+          {cross_forces_base<Law, D, false>, cross_forces_base<Law, D, true>},
           {pair_twice_base<Law, D, false>, pair_twice_base<Law, D, true>},
           {wall_forces_base<Law, D, false>, wall_forces_base<Law, D, true>},
           {wall_forces_mixed_base<D, false>, wall_forces_mixed_base<D, true>}};
 #if GRAINFLOW_AVX2_KERNELS
     if (avx2)
       k_ = {{slot_forces_avx2<Law, D, false>, slot_forces_avx2<Law, D, true>},
+            {cross_forces_avx2<Law, D, false>, cross_forces_avx2<Law, D, true>},
             {pair_twice_avx2<Law, D, false>, pair_twice_avx2<Law, D, true>},
             {wall_forces_avx2<Law, D, false>, wall_forces_avx2<Law, D, true>},
             {wall_forces_mixed_avx2<D, false>, wall_forces_mixed_avx2<D, true>}};
@@ -169,6 +181,9 @@ class ContactModelFor final : public ContactModel<D> {
   }
   bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {
     return k_.slot_forces[nm_ > 1](a, pairs_.data(), b, e);
+  }
+  bool cross_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const override {
+    return k_.cross_forces[nm_ > 1](a, pairs_.data(), b, e);
   }
   void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const override {
     k_.pair_twice[nm_ > 1](a, pairs_.data(), b, e);

@@ -46,6 +46,8 @@ class ContactModel {
   virtual std::size_t wall_constant_stride() const = 0;
   virtual const char* wall_law_name(int w) const = 0;
   virtual bool slot_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
+  // A tiled step's crossings [b, e) (SlotForceArgs::cross_slot), before slot_forces of the tiles.
+  virtual bool cross_forces(const SlotForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual void pair_twice(const PairTwiceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
   virtual int wall_forces(const WallForceArgs<D>& a, std::size_t b, std::size_t e) const = 0;
 };

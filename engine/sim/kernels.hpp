@@ -59,6 +59,20 @@ struct SlotForceArgs {
   // force and tau_hi are then not written (memory: 48 B per slot in 3D, 400 B per sphere).
   double* u_f = nullptr;
   double* u_t = nullptr;
+  // Tiled direct sums (several threads; see SimulationT::stage_forces): a call's rows [b, e) are
+  // one tile, and U is summed directly for the partners inside it. A candidate whose partner is
+  // at or beyond e crosses into a later tile: cross_forces evaluated it before (one per cross
+  // index, in slot order within the tile: results at cross_f / cross_tlo / cross_thi, from
+  // cross_at on for this call), and the row only adds its stored force and torque to L. The
+  // partner's tile starts its U from those crossings (ascending lower id, all below its rows).
+  // Null cross_f: one tile, no crossing.
+  double* cross_f = nullptr;    // D per cross index: force on the lower id (+0 when open)
+  double* cross_tlo = nullptr;  // rot_dofs: torque on the lower id (+0 when open)
+  double* cross_thi = nullptr;  // rot_dofs: torque on the higher id (-0 when open)
+  std::size_t cross_at = 0;
+  // cross_forces: the cross index c names slot cross_slot[c] of row cross_row[c].
+  const std::uint32_t* cross_slot = nullptr;
+  const std::uint32_t* cross_row = nullptr;
   std::uint8_t* active;
   double* pf;  // per particle: L, the sum over its own row
   double* pt;
@@ -200,6 +214,8 @@ struct StateKernels {
 template <class Law, int D>
 struct ContactKernels {
   bool (*slot_forces[2])(const SlotForceArgs<D>&, const typename Law::Params* pairs, std::size_t b, std::size_t e);
+  // The cross slots [b, e) of a tiled step (SlotForceArgs::cross_slot), before the tiles' rows.
+  bool (*cross_forces[2])(const SlotForceArgs<D>&, const typename Law::Params* pairs, std::size_t b, std::size_t e);
   void (*pair_twice[2])(const PairTwiceArgs<D>&, const typename Law::Params* pairs, std::size_t b, std::size_t e);
   int (*wall_forces[2])(const WallForceArgs<D>&, const typename Law::Params* walls, std::size_t b, std::size_t e);
   int (*wall_forces_mixed[2])(const WallForceArgs<D>&, const ContactParams* walls, std::size_t b, std::size_t e);

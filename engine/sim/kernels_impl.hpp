@@ -204,6 +204,28 @@ GRAINFLOW_INLINE double distance(const double d[D]) {
   return std::sqrt(s);
 }
 
+// The slots kernels' contact test of a candidate at separation d = x_i - x_j: a candidate
+// clearly out of reach is open without the square root (d2 above reach^2 (1 + 2^-50), rounded,
+// is above the exact reach^2, so sqrt(d2) >= reach as well: the same answer as the test,
+// bit for bit); else touching when the distance is below the reach.
+template <int D>
+struct SlotTest {
+  double d[D];
+  double dist;  // (reach when clearly apart)
+  bool touching;
+};
+template <int D>
+GRAINFLOW_INLINE SlotTest<D> slot_test(const double* xi, const double* xj, double reach) {
+  SlotTest<D> t;
+  for (int c = 0; c < D; ++c) t.d[c] = xi[c] - xj[c];
+  double d2 = t.d[0] * t.d[0];  // the sum distance() takes the root of
+  for (int c = 1; c < D; ++c) d2 += t.d[c] * t.d[c];
+  const bool far = d2 > reach * reach * (1.0 + 0x1p-50);
+  t.dist = far ? reach : std::sqrt(d2);
+  t.touching = !far && t.dist < reach;
+  return t;
+}
+
 // Slots mode: each row's own contacts are summed at once (L); each slot keeps what its higher
 // id gathers in correct (U). The contact test is fused in (same test as the detect stage).
 template <class Law, int D, bool Multi>
@@ -224,6 +246,11 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
   double* __restrict u_f = a.u_f;
   double* __restrict u_t = a.u_t;
   const bool direct = u_f != nullptr;
+  // Tiled: a partner at or beyond e is a crossing, evaluated by cross_forces (none without tiles).
+  const std::size_t cross_from = a.cross_f ? e : ~std::size_t{0};
+  const double* __restrict cross_f = a.cross_f;
+  const double* __restrict cross_tlo = a.cross_tlo;
+  std::size_t cx = a.cross_at;
   std::uint8_t* __restrict active = a.active;
   double* __restrict pf = a.pf;
   double* __restrict pt = a.pt;
@@ -241,18 +268,18 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
     const typename Law::Params* row_table = Multi ? table + nm * mat[i] : table;
     for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
       const std::uint32_t j = partner[k];
+      if (j >= cross_from) [[unlikely]] {  // (an open crossing stored +0: adding it changes no sum)
+        for (int c = 0; c < D; ++c) fl[c] += cross_f[D * cx + c];
+        for (int c = 0; c < R<D>; ++c) tl[c] += cross_tlo[R<D> * cx + c];
+        ++cx;
+        continue;
+      }
       const typename Law::Params& law = Multi ? row_table[mat[j]] : law0;
-      double d[D];
-      for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
       const double reach = ri + r[j];
-      double d2 = d[0] * d[0];  // the sum distance() takes the root of
-      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
-      // A candidate clearly out of reach is open without the square root: d2 above reach^2
-      // (1 + 2^-50), rounded, is above the exact reach^2, so sqrt(d2) >= reach as well (the
-      // same answer as the test below, bit for bit).
-      const bool far = d2 > reach * reach * (1.0 + 0x1p-50);
-      const double dist = far ? reach : std::sqrt(d2);
-      const bool touching = !far && dist < reach;
+      const SlotTest<D> st = slot_test<D>(xi, x + D * j, reach);
+      const double* d = st.d;
+      const double dist = st.dist;
+      const bool touching = st.touching;
       active[k] = touching;
       const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
       if (!touching) {
@@ -284,6 +311,56 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
   return bad;
 }
 
+// A tiled step's crossings [b, e) (SlotForceArgs::cross_slot): each evaluated as
+// slot_forces_body evaluates it (the same test and law, the same history and outputs), its
+// force and torques kept for the two tiles that sum them; an open one keeps +0, +0 and -0,
+// which change no sum.
+template <class Law, int D, bool Multi>
+GRAINFLOW_INLINE bool cross_forces_body(const SlotForceArgs<D>& a, const typename Law::Params* table, std::size_t b,
+                                        std::size_t e) {
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  const double* __restrict x = a.x;
+  const double* __restrict r = a.r;
+  const std::uint32_t* __restrict partner = a.partner;
+  const double* __restrict constants = a.constants;
+  const double* h_old = a.h_old;  // (updated in place)
+  const SlotOutputs<D> out = a.out;
+  const std::size_t nm = static_cast<std::size_t>(a.materials);
+  const double h = a.dt, overlap_limit = a.max_overlap;
+  bool bad = false;
+  for (std::size_t cx = b; cx < e; ++cx) {
+    const std::size_t k = a.cross_slot[cx], i = a.cross_row[cx];
+    const std::uint32_t j = partner[k];
+    const typename Law::Params& law = Multi ? table[nm * a.material[i] + a.material[j]] : table[0];
+    double* __restrict f = a.cross_f + D * cx;
+    double* __restrict tlo = a.cross_tlo + R<D> * cx;
+    double* __restrict thi = a.cross_thi + R<D> * cx;
+    const double reach = r[i] + r[j];
+    const SlotTest<D> st = slot_test<D>(x + D * i, x + D * j, reach);
+    const double dist = st.dist;
+    const bool touching = st.touching;
+    a.active[k] = touching;
+    const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
+    if (!touching) {
+      for (int c = 0; c < D; ++c) f[c] = 0.0;
+      for (int c = 0; c < R<D>; ++c) tlo[c] = 0.0;
+      for (int c = 0; c < R<D>; ++c) thi[c] = -0.0;
+      book_open<Law, D>(out, law, constants + cs * k, k, old);
+      continue;
+    }
+    bad |= reach - dist > overlap_limit * std::min(r[i], r[j]);
+    History<Law, D> next;
+    const typename Law::PairConstants pc = load_constants<Law>(constants + cs * k);
+    const PairEval<D> pe = pair_eval<Law, D>(a.v, a.w, r, law, pc, i, j, st.d, dist, old, next, h);
+    for (int c = 0; c < D; ++c) f[c] = pe.c.f[c];
+    for (int c = 0; c < R<D>; ++c) tlo[c] = pe.tau_lo[c];
+    for (int c = 0; c < R<D>; ++c) thi[c] = pe.tau_hi[c];
+    book_contact<Law, D>(out, law, pc, k, pe, old, next, h);
+  }
+  return bad;
+}
+
 #if GRAINFLOW_LANES_PACK4
 // Slots mode, four contacts at once (AVX2; a law written for any lanes type, one material, on a
 // step that writes no contact state and no budget: every fused step of a run without the
@@ -299,7 +376,9 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
 // - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's.
 // Why: one contact is a chain of dependent roots and divisions (about 100 cycles) that the next
 // contact cannot overlap; four in the lanes of one register share the chain.
-template <class Law, int D>
+// Tiled (a.cross_f set): a crossing (partner at or beyond e) joins the queue with the force and
+// torque cross_forces stored, for L in slot order, but is not evaluated (qe lists those that are).
+template <class Law, int D, bool Tiled = false>
 GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typename Law::Params* table, std::size_t b,
                                          std::size_t e) {
   using lanes::Pack4;
@@ -328,6 +407,9 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
   double* __restrict pt = a.pt;
   const typename Law::Params law = table[0];
   const double h = a.dt, overlap_limit = a.max_overlap;
+  const double* __restrict cross_f = a.cross_f;
+  const double* __restrict cross_tlo = a.cross_tlo;
+  std::size_t cx = a.cross_at;
   if (b >= e) return false;
   std::fill(pf + D * b, pf + D * e, 0.0);
   std::fill(pt + RD * b, pt + RD * e, 0.0);
@@ -336,16 +418,20 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
   // open ones: slot. Together at most cap candidates between two evaluations.
   constexpr int cap = 64;
   std::uint32_t qk[cap + 1], qi[cap + 1], qo[cap + 1];
+  int qe[Tiled ? cap + 1 : 1];  // Tiled: the queue positions to evaluate (the others are crossings)
   double qf[D][cap], qt[RD][cap];
-  int n = 0, no = 0;
+  int n = 0, no = 0, ne = 0;
   auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
-    for (int s = 0; s < n; s += 4) {
-      const int m = std::min(4, n - s);
+    const int evaluated = Tiled ? ne : n;
+    for (int s = 0; s < evaluated; s += 4) {
+      const int m = std::min(4, evaluated - s);
       std::size_t lo[4], hi[4], k[4];
+      int pos[4];
       for (int q = 0; q < 4; ++q) {
         const int l = s + std::min(q, m - 1);  // a short tail repeats its last contact
-        k[q] = qk[l];
-        lo[q] = qi[l];
+        pos[q] = Tiled ? qe[l] : l;
+        k[q] = qk[pos[q]];
+        lo[q] = qi[pos[q]];
         hi[q] = partner[k[q]];
       }
       auto at = [&](const double* base, const std::size_t idx[4], std::size_t stride, std::size_t c)
@@ -377,8 +463,8 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       const Pack4* nextv = reinterpret_cast<const Pack4*>(&next);
       for (int q = 0; q < m; ++q) {
         const std::size_t kq = k[q];
-        for (int c = 0; c < D; ++c) qf[c][s + q] = pe.c.f[c][q];
-        for (int c = 0; c < RD; ++c) qt[c][s + q] = pe.tau_lo[c][q];
+        for (int c = 0; c < D; ++c) qf[c][pos[q]] = pe.c.f[c][q];
+        for (int c = 0; c < RD; ++c) qt[c][pos[q]] = pe.tau_lo[c][q];
         if (direct) {  // (in slot order: each particle's U in ascending lower id)
           for (int c = 0; c < D; ++c) u_f[D * hi[q] + c] += -pe.c.f[c][q];
           for (int c = 0; c < RD; ++c) u_t[RD * hi[q] + c] += pe.tau_hi[c][q];
@@ -402,7 +488,7 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       }
       for (std::size_t c = 0; c < hs; ++c) h_new[hs * ko + c] = 0.0;
     }
-    n = no = 0;
+    n = no = ne = 0;
   };
   // The candidates of row i from slot ka to kb (the queue has room for all of them): a tight
   // loop with nothing else inside, so its pointers stay in registers.
@@ -410,9 +496,20 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
     double xi[D];
     for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
     const double ri = r[i];
-    int m = n, mo = no;
+    int m = n, mo = no, me = ne;
     for (std::uint32_t k = ka; k < kb; ++k) {
       const std::uint32_t j = partner[k];
+      if constexpr (Tiled) {
+        if (j >= e) [[unlikely]] {  // a crossing: its stored results, for L in slot order
+          for (int c = 0; c < D; ++c) qf[c][m] = cross_f[D * cx + c];
+          for (int c = 0; c < RD; ++c) qt[c][m] = cross_tlo[RD * cx + c];
+          ++cx;
+          qi[m] = static_cast<std::uint32_t>(i);
+          ++m;
+          continue;
+        }
+        qe[me] = m;
+      }
       double d[D];
       for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
       const double reach = ri + r[j];
@@ -429,9 +526,11 @@ GRAINFLOW_INLINE bool slot_forces_packed(const SlotForceArgs<D>& a, const typena
       qo[mo] = k;
       m += touching;
       mo += !touching;
+      if constexpr (Tiled) me += touching;
     }
     n = m;
     no = mo;
+    if constexpr (Tiled) ne = me;
   };
   std::size_t i = b;
   std::uint32_t k = row[b];

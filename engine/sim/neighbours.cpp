@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
+#include <stdexcept>
 
 #include "engine/sim/simulation.hpp"
 
@@ -37,6 +39,7 @@ void SimulationT<D>::rebuild(double skin) {
   set_pair_constants(next);
   build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
   std::swap(list_, next_);
+  build_tiles();
   if (skin > 0) {
     exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
       std::copy(p_.x.begin() + static_cast<long>(b), p_.x.begin() + static_cast<long>(e),
@@ -46,6 +49,84 @@ void SimulationT<D>::rebuild(double skin) {
     ++st_.rebuilds;
   }
   wall_list_stale_ = true;
+}
+
+// The tiles of a step with direct sums on several threads (see tile_forces): one per thread,
+// cut where the rows' candidates plus rows (a row's own work) reach each thread's share; then
+// each tile's crossings (candidates whose partner lies in a later tile) in row and slot order,
+// counted and listed by the tiles in parallel, and the same crossings by higher id (`into`).
+// None of this changes a sum's order, so the bits are the single block's whatever the cut.
+template <int D>
+void SimulationT<D>::build_tiles() {
+  Tiles& tl = tiles_;
+  const std::size_t tiles = direct_sums() ? static_cast<std::size_t>(exec_->threads()) : 1;
+  const std::size_t n = p_.size();
+  if (tiles <= 1 || n == 0) {
+    tl.row.clear();
+    return;
+  }
+  const std::uint32_t* row = list_->row.data();
+  const std::uint32_t* partner = list_->partner.data();
+  tl.row.resize(tiles + 1);
+  tl.cross.assign(tiles + 1, 0);
+  tl.in.resize(tiles + 1);
+  const std::uint64_t total = std::uint64_t{row[n]} + n;
+  for (std::size_t t = 0; t <= tiles; ++t) {  // the first row at which row[i] + i reaches t / tiles of the total
+    const std::uint64_t target = total * t / tiles;
+    std::size_t lo = 0, hi = n;
+    while (lo < hi) {
+      const std::size_t mid = (lo + hi) / 2;
+      if (std::uint64_t{row[mid]} + mid < target)
+        lo = mid + 1;
+      else
+        hi = mid;
+    }
+    tl.row[t] = static_cast<std::uint32_t>(lo);
+  }
+  tl.row[tiles] = static_cast<std::uint32_t>(n);
+  auto scan = [&](bool fill) {
+    exec_->for_blocks(tiles, 1, site_tiles, [&](std::size_t b, std::size_t e) {
+      for (std::size_t t = b; t < e; ++t) {
+        const std::uint32_t end = tl.row[t + 1];
+        std::uint32_t c = fill ? tl.cross[t] : 0;
+        for (std::uint32_t i = tl.row[t]; i < end; ++i)
+          for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
+            if (partner[k] < end) continue;
+            if (fill) {
+              tl.slot[c] = k;
+              tl.from_row[c] = i;
+              tl.into[c] = std::uint64_t{partner[k]} << 32 | c;
+            }
+            ++c;
+          }
+        if (!fill) tl.cross[t + 1] = c;
+      }
+    });
+  };
+  scan(false);
+  for (std::size_t t = 0; t < tiles; ++t) tl.cross[t + 1] += tl.cross[t];
+  const std::size_t crossings = tl.cross[tiles];
+  if (crossings > std::numeric_limits<std::uint32_t>::max())
+    throw std::length_error("grainflow: more than 2^32 tile crossings");
+  tl.slot.resize(crossings);
+  tl.from_row.resize(crossings);
+  tl.into.resize(crossings);
+  scan(true);
+  std::sort(tl.into.begin(), tl.into.end());
+  for (std::size_t t = 0; t <= tiles; ++t)
+    tl.in[t] = static_cast<std::uint32_t>(
+        std::lower_bound(tl.into.begin(), tl.into.end(), std::uint64_t{tl.row[t]} << 32) - tl.into.begin());
+  constexpr std::size_t R = static_cast<std::size_t>(rot_dofs<D>);
+  tl.f.resize(D * crossings);
+  tl.tlo.resize(R * crossings);
+  tl.thi.resize(R * crossings);
+  // Parts of at least 16 crossings (a claim costs a cache line's trip), about 8 per tile.
+  tl.part = std::max<std::size_t>(16, crossings / (8 * tiles));
+  const std::size_t parts = (crossings + tl.part - 1) / tl.part;
+  if (parts > tl.states) {  // (zeros: free in every epoch)
+    tl.states = std::max(parts, 2 * tl.states);
+    tl.state = std::make_unique<std::atomic<std::uint64_t>[]>(tl.states);
+  }
 }
 
 template <int D>

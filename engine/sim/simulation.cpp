@@ -8,6 +8,7 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "engine/core/errors.hpp"
 #include "engine/core/math.hpp"
@@ -365,13 +366,12 @@ bool SimulationT<D>::keeps_slot_forces() const {
   return (cfg_.parallel.force_mode == ForceMode::slots && !direct_sums()) || cfg_.output.vtk;
 }
 
-// One thread (and no frame reads the slots' forces, no domain): the slots mode sums U at once in
-// one block over every row (SlotForceArgs::u_f), with the gather's bits, and keeps no slot
-// forces and no transpose.
+// No frame reads the slots' forces and no domain: the slots mode sums U in the force loop
+// (SlotForceArgs::u_f), with the gather's bits, and keeps no slot forces and no transpose. One
+// thread: one block over every row; several: one tile per thread (stage_forces).
 template <int D>
 bool SimulationT<D>::direct_sums() const {
-  return cfg_.parallel.force_mode == ForceMode::slots && exec_ && exec_->threads() == 1 && !cfg_.output.vtk &&
-         hooks_ == nullptr;
+  return cfg_.parallel.force_mode == ForceMode::slots && exec_ && !cfg_.output.vtk && hooks_ == nullptr;
 }
 
 template <int D>
@@ -465,17 +465,96 @@ void SimulationT<D>::stage_forces() {
       u_f_.resize(n);
       u_t_.resize(n);
     }
-    std::fill(u_f_.begin(), u_f_.end(), V::Zero());
-    std::fill(u_t_.begin(), u_t_.end(), SpinTraits<D>::zero());
     a.u_f = flat(u_f_);
     a.u_t = flat(u_t_);
-    if (law.slot_forces(a, 0, n)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
-    wall_forces_of(wa, 0, n);
+    if (tile_count() == 1) {
+      std::fill(u_f_.begin(), u_f_.end(), V::Zero());
+      std::fill(u_t_.begin(), u_t_.end(), SpinTraits<D>::zero());
+      if (law.slot_forces(a, 0, n)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+      wall_forces_of(wa, 0, n);
+      return;
+    }
+    a.cross_f = tiles_.f.data();
+    a.cross_tlo = tiles_.tlo.data();
+    a.cross_thi = tiles_.thi.data();
+    a.cross_slot = tiles_.slot.data();
+    a.cross_row = tiles_.from_row.data();
+    ++tiles_.epoch;
+    exec_->for_blocks(tile_count(), 1, site_tiles, [&](std::size_t b, std::size_t e) {
+      for (std::size_t t = b; t < e; ++t)
+        if (tile_forces(a, wa, t)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+    });
     return;
   }
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
     if (law.slot_forces(a, b, e)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
     wall_forces_of(wa, b, e);
+  });
+}
+
+namespace {
+// A short wait for another thread's part (it is running: a claimed part is being computed).
+inline void spin_pause(int& spins) {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+  if (++spins > 4096) std::this_thread::yield();  // (over-subscribed: the claimer may be descheduled)
+}
+}  // namespace
+
+// Tile t of a tiled step (several threads; direct_sums): the grains [b, e) of its rows get
+// exactly the serial sums. U of a grain adds its pairs in ascending lower id from +0: first the
+// crossings into the tile (lower ids in earlier tiles, below every row of the tile), then the
+// tile's own rows in order, as the single block does. So the tile needs every crossing of the
+// tiles up to itself evaluated first (the crossings out of its own rows too, whose L it adds in
+// slot order): it claims the free parts among those, starting at its share so that the tiles
+// rarely meet, computes them, and waits for the parts others claimed. Each part is computed
+// once per step, whoever does it, with the same bits; a wait is only ever on a part being
+// computed, so it cannot deadlock, whatever the backend runs concurrently.
+template <int D>
+bool SimulationT<D>::tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<D>& wa, std::size_t t) {
+  Tiles& tl = tiles_;
+  const ContactModel<D>& law = *law_;
+  bool bad = false;
+  const std::size_t all = tl.slot.size(), need = tl.cross[t + 1], parts = (need + tl.part - 1) / tl.part;
+  const std::uint64_t claimed = 2 * tl.epoch, done = claimed + 1;
+  const std::size_t first = parts * t / tile_count();
+  for (std::size_t q = 0; q < parts; ++q) {
+    const std::size_t p = (first + q) % parts;
+    std::uint64_t v = tl.state[p].load(std::memory_order_relaxed);
+    if (v < claimed && tl.state[p].compare_exchange_strong(v, claimed, std::memory_order_relaxed)) {
+      bad |= law.cross_forces(a, p * tl.part, std::min(all, (p + 1) * tl.part));
+      tl.state[p].store(done, std::memory_order_release);
+    }
+  }
+  for (std::size_t p = 0; p < parts; ++p) {
+    int spins = 0;
+    while (tl.state[p].load(std::memory_order_acquire) != done) spin_pause(spins);
+  }
+  const std::size_t b = tl.row[t], e = tl.row[t + 1];
+  std::fill(u_f_.begin() + static_cast<long>(b), u_f_.begin() + static_cast<long>(e), V::Zero());
+  std::fill(u_t_.begin() + static_cast<long>(b), u_t_.begin() + static_cast<long>(e), SpinTraits<D>::zero());
+  constexpr int R = rot_dofs<D>;
+  for (std::size_t s = tl.in[t]; s < tl.in[t + 1]; ++s) {
+    const std::size_t j = tl.into[s] >> 32, c = tl.into[s] & 0xffffffffu;
+    for (int k = 0; k < D; ++k) a.u_f[D * j + k] += -tl.f[D * c + k];
+    for (int k = 0; k < R; ++k) a.u_t[R * j + k] += tl.thi[R * c + k];
+  }
+  SlotForceArgs<D> at = a;
+  at.cross_at = tl.cross[t];
+  bad |= law.slot_forces(at, b, e);
+  wall_forces_of(wa, b, e);
+  return bad;
+}
+
+// A pass over every grain: with tiles, one block per tile (the grains whose forces that tile's
+// thread summed, so that with a static schedule their data stays in one core's cache); else
+// the executor's blocks.
+template <int D>
+void SimulationT<D>::for_grains(LoopSite site, FunctionRef<void(std::size_t, std::size_t)> body) {
+  if (tile_count() == 1) return exec_->for_blocks(p_.size(), grain_, site, body);
+  exec_->for_blocks(tile_count(), 1, site_tiles, [&](std::size_t b, std::size_t e) {
+    for (std::size_t t = b; t < e; ++t) body(tiles_.row[t], tiles_.row[t + 1]);
   });
 }
 
@@ -511,7 +590,7 @@ template <int D>
 void SimulationT<D>::correct_blocks(double dt) {
   const CorrectArgs<D> a = correct_args(dt);
   const auto kernel = state_kernels_->correct;
-  exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+  for_grains(site_correct, [&](std::size_t b, std::size_t e) {
     if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
   });
 }
@@ -536,7 +615,7 @@ void SimulationT<D>::stage_correct() {
       w_seen_.resize(p_.size());
     }
   }
-  exec_->for_blocks(p_.size(), grain_, site_correct, [&](std::size_t b, std::size_t e) {
+  for_grains(site_correct, [&](std::size_t b, std::size_t e) {
     if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
     if constexpr (D == 3)
       state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
@@ -617,6 +696,7 @@ void SimulationT<D>::after_restore() {
   ahead_ = false;
   set_pair_constants(*list_);
   build_adjacency(*list_, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
+  build_tiles();
   wall_list_stale_ = true;
   if (list_->double_buffered) list_->history_new.resize(list_->history_old.size());
   st_.time = static_cast<double>(st_.step) * d_.dt;

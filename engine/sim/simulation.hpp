@@ -213,8 +213,10 @@ class SimulationT {
   // module's contacts()): from the next step on.
   bool keeps_contact_forces() const;
   void keep_contact_forces();
-  // One thread: U summed by the forces, no slot forces, no transpose (see the .cpp).
+  // U summed by the forces (one tile per thread), no slot forces, no transpose (see the .cpp).
   bool direct_sums() const;
+  std::size_t tile_count() const { return tiles_.row.empty() ? 1 : tiles_.row.size() - 1; }
+  std::size_t tile_crossings() const { return tiles_.slot.size(); }
 
   // Observers (observers.cpp).
   Observables observe() const;
@@ -288,6 +290,9 @@ class SimulationT {
   void reset_displacement_box();
   void predict_block(const PredictArgs& a, std::size_t b, std::size_t e);
   void rebuild(double skin);
+  void build_tiles();  // after each new list: the tiles and their crossings (direct sums, threads > 1)
+  bool tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<D>& wa, std::size_t t);
+  void for_grains(LoopSite site, FunctionRef<void(std::size_t, std::size_t)> body);
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
   void update_wall_list();                   // in stage_neighbours: grains that may touch a wall
@@ -325,6 +330,24 @@ class SimulationT {
   std::vector<Spin<D>> tau_wall_;
   std::vector<V> u_f_;  // direct_sums: U of the step per particle
   std::vector<Spin<D>> u_t_;
+  // Direct sums with several threads: the rows cut into one tile per thread (balanced by
+  // candidates), each summing U itself for the pairs inside it. A pair whose higher id is in a
+  // later tile (a crossing) is evaluated first, in parts that any tile may claim (state: 2 epoch
+  // claimed, 2 epoch + 1 done in the epoch-th forces stage), and each tile waits for the parts
+  // it reads; see stage_forces. Rebuilt with the list (build_tiles).
+  struct Tiles {
+    std::vector<std::uint32_t> row;       // T + 1 row boundaries (empty: one tile)
+    std::vector<std::uint32_t> cross;     // T + 1: the first crossing (cross index) of each tile's rows
+    std::vector<std::uint32_t> in;        // T + 1: each tile's range of `into`
+    std::vector<std::uint32_t> slot;      // per crossing, in row and slot order: its slot
+    std::vector<std::uint32_t> from_row;  // and its row (the lower id)
+    std::vector<std::uint64_t> into;      // (higher id << 32 | cross index), ascending
+    std::vector<double> f, tlo, thi;      // per crossing: D, rot_dofs, rot_dofs (SlotForceArgs::cross_f)
+    std::size_t part = 1;                 // crossings per part
+    std::unique_ptr<std::atomic<std::uint64_t>[]> state;
+    std::size_t states = 0;
+    std::uint64_t epoch = 0;
+  } tiles_;
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
   std::vector<double> wall_force_;         // D per (candidate, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w

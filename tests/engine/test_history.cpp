@@ -78,8 +78,8 @@ rebuild_every = 1
 
 TEST_CASE("a run keeps per slot and per grain only what it reads, with the same bits", "[history][memory]") {
   // What the memory plan (docs/bench/memory_3d.md) drops, each where nothing reads it: the slots
-  // mode updates the springs in place (no history_new); one thread sums U in the force loop (no
-  // slot forces, no transpose); without frames no fn / ft2; velocity Verlet holds no Gear
+  // mode updates the springs in place (no history_new); U is summed in the force loop, in one block
+  // or a tile per thread (no slot forces, no transpose); without frames no fn / ft2; velocity Verlet holds no Gear
   // derivatives. Every variant must give the gather's and the double buffer's bits.
   const char* toml = frictional_bed;
   const std::string no_frames = "output.vtk=false";
@@ -100,8 +100,13 @@ TEST_CASE("a run keeps per slot and per grain only what it reads, with the same 
   CHECK(l1.force.empty());
   CHECK(l1.in_slot.empty());
   CHECK(l1.fn.empty());
-  CHECK(two->pairs().force.size() == two->pairs().slots());
-  CHECK(two->pairs().in_slot.size() == two->pairs().slots());
+  // Two threads: a tile each, the same sums (SimulationT::tile_forces), no slot forces either;
+  // frames read the slot forces, so they keep them and the gather.
+  CHECK(two->tile_count() == 2);
+  CHECK(two->pairs().force.empty());
+  CHECK(two->pairs().in_slot.empty());
+  CHECK(frames->pairs().force.size() == frames->pairs().slots());
+  CHECK(frames->pairs().in_slot.size() == frames->pairs().slots());
   CHECK(twice->pairs().history_new.size() == twice->pairs().history_old.size());
   CHECK(frames->pairs().fn.size() == frames->pairs().slots());
   CHECK(one->particles().d3.empty());

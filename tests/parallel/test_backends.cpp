@@ -26,6 +26,33 @@ std::uint64_t run_sample(const std::vector<std::string>& extra, long steps) {
 
 long sample_steps() { return std::getenv("GRAINFLOW_SHORT") ? 1500 : 5000; }
 
+// A shaken, polydisperse bed of 400 grains with an intruder, thrown in with random velocities:
+// contacts open, close, slide and turn from the first steps.
+std::string shaken_random_bed(int dim, int seed) {
+  return std::string(R"(
+[simulation]
+integrator = "verlet"
+dimension = )") +
+         std::to_string(dim) + R"(
+[particles]
+count = 400
+polydispersity = 0.1
+layout = "random"
+seed = )" +
+         std::to_string(seed) + R"(
+intruder_factor = 2.5
+velocity_spread = 0.2
+[box]
+width = 12.0
+height = 60.0
+)" + (dim == 3 ? "depth = 10.0\n" : "") +
+         R"(
+[shaking]
+gamma = 1.5
+period = 5.0
+)";
+}
+
 }  // namespace
 
 TEST_CASE("the Brazil-nut sample has one state hash on every backend and thread count", "[parallel][hash]") {
@@ -263,29 +290,7 @@ TEST_CASE("the packed pair kernel gives the scalar kernel's bits for every packe
   }
   const std::string law = GENERATE("linear", "hertz");
   const int dim = GENERATE(2, 3);
-  // A shaken, polydisperse bed with an intruder, thrown in with random velocities: contacts
-  // open, close, slide and turn from the first steps.
-  const std::string bed = std::string(R"(
-[simulation]
-integrator = "verlet"
-dimension = )") + std::to_string(dim) +
-                          R"(
-[particles]
-count = 400
-polydispersity = 0.1
-layout = "random"
-seed = 5
-intruder_factor = 2.5
-velocity_spread = 0.2
-[box]
-width = 12.0
-height = 60.0
-)" + (dim == 3 ? "depth = 10.0\n" : "") +
-                          R"(
-[shaking]
-gamma = 1.5
-period = 5.0
-)";
+  const std::string bed = shaken_random_bed(dim, 5);
   auto run = [&](const std::string& simd) {
     const std::vector<std::string> ov = {"material.law=\"" + law + "\"", "walls.law=\"" + law + "\"",
                                          "simulation.energy_budget=false", "parallel.simd=\"" + simd + "\""};
@@ -303,4 +308,53 @@ period = 5.0
   CAPTURE(law, dim, io::hex64(a.first), io::hex64(b.first), a.second);
   CHECK(a.second > 0);
   CHECK(a.first == b.first);
+}
+
+// Tiled direct sums (SimulationT::tile_forces): with several threads each thread's tile of rows
+// sums U for the pairs inside it, and the pairs that cross into a later tile are evaluated
+// first, in parts that any tile may claim. The sums keep the single block's order, so every
+// thread count (a tile per thread: 2, 3, 4), backend, law, dimension and kernel (the packed one
+// without the budget, the scalar one with it) must give the one-thread state and energy budget
+// bit for bit. The crossings here are tens per tile boundary (the layout fills the box from the
+// bottom, so ids follow height): 14 to 88, in one to six parts of 16.
+TEST_CASE("tiled direct sums give the single block's bits, crossings included", "[parallel][hash][tiles]") {
+  const std::string law = GENERATE("linear", "hertz");
+  const int dim = GENERATE(2, 3);
+  const bool budget = GENERATE(false, true);
+  const std::string bed = shaken_random_bed(dim, 7);
+  struct Result {
+    std::uint64_t hash;
+    EnergyBudget energy;
+    std::size_t tiles, crossings, contacts;
+  };
+  auto run = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> ov = {"material.law=\"" + law + "\"", "walls.law=\"" + law + "\"", "output.vtk=false",
+                                   std::string("simulation.energy_budget=") + (budget ? "true" : "false")};
+    ov.insert(ov.end(), extra.begin(), extra.end());
+    auto go = [&](auto sim) {
+      testkit::run(*sim, 2500);
+      REQUIRE(sim->check_guards().empty());
+      REQUIRE(sim->direct_sums());
+      return Result{sim->state_hash(), sim->observe().energy, sim->tile_count(), sim->tile_crossings(),
+                    sim->observe().contacts};
+    };
+    const Config c = testkit::config(bed, ov);
+    return dim == 2 ? go(testkit::simulation(c)) : go(testkit::simulation_d<3>(c));
+  };
+  const Result ref = run({});
+  CHECK(ref.tiles == 1);
+  CHECK(ref.contacts > 200);
+  for (const char* backend : {"tbb", "openmp"})
+    for (int threads : {2, 3, 4}) {
+      const Result r =
+          run({std::string("parallel.backend=\"") + backend + "\"", "parallel.threads=" + std::to_string(threads)});
+      CAPTURE(law, dim, budget, backend, threads, r.crossings, ref.contacts, io::hex64(ref.hash), io::hex64(r.hash));
+      CHECK(r.tiles == static_cast<std::size_t>(threads));
+      CHECK(r.crossings > 10);
+      CHECK(r.hash == ref.hash);
+      CHECK(r.energy.normal_damping == ref.energy.normal_damping);
+      CHECK(r.energy.tangential_damping == ref.energy.tangential_damping);
+      CHECK(r.energy.sliding == ref.energy.sliding);
+      CHECK(r.energy.wall_work == ref.energy.wall_work);
+    }
 }
