@@ -1,6 +1,6 @@
 #!/bin/sh
 # Installs grainflow's Debian build and test dependencies, only those still missing (a second
-# run does nothing). --with-lammps adds LAMMPS and Open MPI for the peer benchmarks
+# run does nothing). --with-lammps adds LAMMPS, Open MPI and GNU time (peak RSS) for the peer benchmarks
 # (tools/bench.py peer, tools/bench_3d.py); they may be combined. --with-paraview also installs
 # ParaView for the rendering test and the viewer: python3-paraview conflicts with libvtk9-dev in Debian 12, so its Python modules are
 # unpacked into /opt/grainflow-pvpy instead of installed (tools/paraview/pvbatch.sh uses them).
@@ -10,7 +10,7 @@ with_pv=0
 for arg in "$@"; do
   case "$arg" in
     --with-paraview) with_pv=1; pkgs="$pkgs paraview xvfb ffmpeg" ;;
-    --with-lammps) pkgs="$pkgs lammps openmpi-bin" ;;
+    --with-lammps) pkgs="$pkgs lammps openmpi-bin time" ;;
     *) echo "setup: unknown option '$arg' (expected --with-paraview or --with-lammps)" >&2; exit 2 ;;
   esac
 done

@@ -67,16 +67,43 @@ void SimulationT<D>::build_tiles() {
   }
   const std::uint32_t* row = list_->row.data();
   const std::uint32_t* partner = list_->partner.data();
+  // A row's weight is its candidates + 1; each tile of the last cut has a measured time per unit
+  // of weight (uniform for the first cut, or when a tile has no measured step). The predicted
+  // time of rows [0, i) is then a monotone function, and the new cut puts each boundary where
+  // it reaches t / tiles of the whole (binary search).
+  auto weight_below = [&](std::size_t i) { return static_cast<double>(std::uint64_t{row[i]} + i); };
+  bool measured = tl.row.size() == tiles + 1 && tl.best.size() == tiles && tl.step.size() == tiles;
+  for (std::size_t t = 0; measured && t < tiles; ++t) {
+    tl.best[t] = std::min(tl.best[t], tl.step[t]);  // (the last step before this build)
+    measured = tl.best[t] > 0 && tl.best[t] < std::numeric_limits<double>::infinity();
+  }
+  std::vector<double>& rate = tl.weight;  // (the old tiles' weights become their rates)
+  std::vector<std::uint32_t>& old = tl.old_row;
+  if (measured) {
+    old = tl.row;
+    for (std::size_t t = 0; t < tiles; ++t) rate[t] = tl.best[t] / std::max(rate[t], 1.0);
+  }
+  auto predicted = [&](std::size_t i) {
+    if (!measured) return weight_below(i);
+    double s = 0;
+    for (std::size_t t = 0; t < tiles; ++t) {
+      const std::size_t b = std::min<std::size_t>(old[t], n), e = std::min<std::size_t>(old[t + 1], n);
+      const std::size_t c = std::clamp(i, b, std::max(b, e));
+      s += rate[t] * (weight_below(c) - weight_below(b));
+    }
+    return s;
+  };
   tl.row.resize(tiles + 1);
   tl.cross.assign(tiles + 1, 0);
   tl.in.resize(tiles + 1);
-  const std::uint64_t total = std::uint64_t{row[n]} + n;
-  for (std::size_t t = 0; t <= tiles; ++t) {  // the first row at which row[i] + i reaches t / tiles of the total
-    const std::uint64_t target = total * t / tiles;
-    std::size_t lo = 0, hi = n;
+  const double total = predicted(n);
+  tl.row[0] = 0;
+  for (std::size_t t = 1; t < tiles; ++t) {
+    const double target = total * static_cast<double>(t) / static_cast<double>(tiles);
+    std::size_t lo = tl.row[t - 1], hi = n;
     while (lo < hi) {
       const std::size_t mid = (lo + hi) / 2;
-      if (std::uint64_t{row[mid]} + mid < target)
+      if (predicted(mid) < target)
         lo = mid + 1;
       else
         hi = mid;
@@ -84,22 +111,33 @@ void SimulationT<D>::build_tiles() {
     tl.row[t] = static_cast<std::uint32_t>(lo);
   }
   tl.row[tiles] = static_cast<std::uint32_t>(n);
+  tl.weight.resize(tiles);
+  for (std::size_t t = 0; t < tiles; ++t) tl.weight[t] = weight_below(tl.row[t + 1]) - weight_below(tl.row[t]);
+  // (+inf: the first step of the cut folds nothing into best; see tile_forces)
+  tl.step.assign(tiles, std::numeric_limits<double>::infinity());
+  tl.best.assign(tiles, std::numeric_limits<double>::infinity());
+  // A tile's rows are one range of slots: counted without a branch (the loop vectorises), then
+  // listed with one rarely taken branch per slot (the row found by walking on from the last one).
   auto scan = [&](bool fill) {
     exec_->for_blocks(tiles, 1, site_tiles, [&](std::size_t b, std::size_t e) {
       for (std::size_t t = b; t < e; ++t) {
-        const std::uint32_t end = tl.row[t + 1];
-        std::uint32_t c = fill ? tl.cross[t] : 0;
-        for (std::uint32_t i = tl.row[t]; i < end; ++i)
-          for (std::uint32_t k = row[i]; k < row[i + 1]; ++k) {
-            if (partner[k] < end) continue;
-            if (fill) {
-              tl.slot[c] = k;
-              tl.from_row[c] = i;
-              tl.into[c] = std::uint64_t{partner[k]} << 32 | c;
-            }
-            ++c;
-          }
-        if (!fill) tl.cross[t + 1] = c;
+        const std::uint32_t end = tl.row[t + 1], k0 = row[tl.row[t]], k1 = row[end];
+        if (!fill) {
+          std::uint32_t c = 0;
+          for (std::uint32_t k = k0; k < k1; ++k) c += partner[k] >= end;
+          tl.cross[t + 1] = c;
+          continue;
+        }
+        std::uint32_t c = tl.cross[t], i = tl.row[t];
+        for (std::uint32_t k = k0; k < k1; ++k) {
+          if (partner[k] < end) [[likely]]
+            continue;
+          while (row[i + 1] <= k) ++i;
+          tl.slot[c] = k;
+          tl.from_row[c] = i;
+          tl.into[c] = std::uint64_t{partner[k]} << 32 | c;
+          ++c;
+        }
       }
     });
   };
@@ -247,7 +285,7 @@ void SimulationT<D>::stage_neighbours() {
 // every wall was >= 1.5 skin at the build cannot touch one before the next; grains touching a
 // wall at the previous step always stay in (so their springs are released by the wall
 // kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on when
-// the list was built. Serial: O(N) at builds only.
+// the list was built. O(N) at builds only.
 template <int D>
 void SimulationT<D>::update_wall_list() {
   if (wall_list_all_) return;
@@ -265,16 +303,23 @@ void SimulationT<D>::update_wall_list() {
   }
   if (!need) return;
   const double margin = wall_list_margin_skins * d_.skin;
+  // Each grain's test in parallel (a flag per grain), then the list in ascending id.
+  std::vector<std::uint8_t>& near = wall_near_;
+  near.resize(p_.size());
+  exec_->for_blocks(p_.size(), grain_, site_walls, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) {
+      bool in = wall_active_[i] != 0;
+      for (int w = 0; w < walls && !in; ++w) {
+        const auto wu = static_cast<std::size_t>(w);
+        in = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
+      }
+      near[i] = in;
+    }
+  });
   std::vector<std::uint32_t>& next = wall_list_next_;
   next.clear();
-  for (std::size_t i = 0; i < p_.size(); ++i) {
-    bool near = wall_active_[i] != 0;
-    for (int w = 0; w < walls && !near; ++w) {
-      const auto wu = static_cast<std::size_t>(w);
-      near = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
-    }
-    if (near) next.push_back(static_cast<std::uint32_t>(i));
-  }
+  for (std::size_t i = 0; i < p_.size(); ++i)
+    if (near[i]) next.push_back(static_cast<std::uint32_t>(i));
   // A grain that leaves had its springs released at its last evaluation (and booked): its rows
   // go, and it books nothing from now on.
   remap_wall_rows(next);

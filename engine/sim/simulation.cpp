@@ -233,7 +233,8 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
   start_accelerations_ = cfg_.simulation.integrator == IntegratorKind::verlet;
   initial_contacts();
-  update_wall_list();  // (the candidates' rows exist from the start: the observers of step 0 read them)
+  exec_->execute(
+      [&] { update_wall_list(); });  // (the candidates' rows exist from the start: step 0's observers read them)
 }
 
 template <int D>
@@ -532,6 +533,8 @@ bool SimulationT<D>::tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<
     while (tl.state[p].load(std::memory_order_acquire) != done) spin_pause(spins);
   }
   const std::size_t b = tl.row[t], e = tl.row[t + 1];
+  const auto start = std::chrono::steady_clock::now();
+  tl.best[t] = std::min(tl.best[t], tl.step[t]);  // (the previous step's; +inf for the first of a build)
   std::fill(u_f_.begin() + static_cast<long>(b), u_f_.begin() + static_cast<long>(e), V::Zero());
   std::fill(u_t_.begin() + static_cast<long>(b), u_t_.begin() + static_cast<long>(e), SpinTraits<D>::zero());
   constexpr int R = rot_dofs<D>;
@@ -544,6 +547,7 @@ bool SimulationT<D>::tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<
   at.cross_at = tl.cross[t];
   bad |= law.slot_forces(at, b, e);
   wall_forces_of(wa, b, e);
+  tl.step[t] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return bad;
 }
 
@@ -554,7 +558,11 @@ template <int D>
 void SimulationT<D>::for_grains(LoopSite site, FunctionRef<void(std::size_t, std::size_t)> body) {
   if (tile_count() == 1) return exec_->for_blocks(p_.size(), grain_, site, body);
   exec_->for_blocks(tile_count(), 1, site_tiles, [&](std::size_t b, std::size_t e) {
-    for (std::size_t t = b; t < e; ++t) body(tiles_.row[t], tiles_.row[t + 1]);
+    for (std::size_t t = b; t < e; ++t) {
+      const auto start = std::chrono::steady_clock::now();
+      body(tiles_.row[t], tiles_.row[t + 1]);
+      tiles_.step[t] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
   });
 }
 

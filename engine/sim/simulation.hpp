@@ -324,6 +324,7 @@ class SimulationT {
   std::vector<std::int32_t> wall_row_;         // per grain: its row (index in wall_list_), or -1
   std::vector<double> wall_zeros_;             // one grain's zero springs or forces (wall_history_of)
   std::vector<std::uint32_t> wall_list_next_;  // update_wall_list's scratch
+  std::vector<std::uint8_t> wall_near_;
   std::vector<double> wall_scratch_;
   std::vector<V> wall_scratch_v_;
   std::vector<V> f_wall_;
@@ -343,7 +344,13 @@ class SimulationT {
     std::vector<std::uint32_t> from_row;  // and its row (the lower id)
     std::vector<std::uint64_t> into;      // (higher id << 32 | cross index), ascending
     std::vector<double> f, tlo, thi;      // per crossing: D, rot_dofs, rot_dofs (SlotForceArgs::cross_f)
-    std::size_t part = 1;                 // crossings per part
+    // The balance: each tile's own work (its rows' forces and their correct) in seconds, summed
+    // over a step (`step`), the fastest step since the last build kept (`best`: a step in which
+    // the VM took the core away counts for nothing); the next build cuts the rows so that the
+    // tiles' predicted times (each tile's time per unit of weight, candidates + rows) agree.
+    std::vector<double> step, best, weight;
+    std::vector<std::uint32_t> old_row;  // build_tiles' scratch: the last cut
+    std::size_t part = 1;                // crossings per part
     std::unique_ptr<std::atomic<std::uint64_t>[]> state;
     std::size_t states = 0;
     std::uint64_t epoch = 0;
