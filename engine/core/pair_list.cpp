@@ -71,7 +71,8 @@ namespace {
 // The merge with the history length known at compile time (H > 0) or not (H = 0): a runtime
 // length made every copy a memmove call (+33 % instructions in the merge, measured).
 template <std::size_t H, int D>
-void merge_rows(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain) {
+void merge_rows(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain,
+                const Executor::Body* also) {
   const std::size_t n = new_list.rows();
   const std::size_t h = H ? H : new_list.history_stride;
   const bool have_old = old_list.rows() == n;
@@ -94,20 +95,22 @@ void merge_rows(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& 
         }
       }
     }
+    if (also) (*also)(b, e);
   });
 }
 
 }  // namespace
 
 template <int D>
-void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain) {
+void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain,
+                   const Executor::Body* also) {
   switch (new_list.history_stride) {
     case 2:
-      return merge_rows<2>(old_list, new_list, exec, grain);
+      return merge_rows<2>(old_list, new_list, exec, grain, also);
     case 3:
-      return merge_rows<3>(old_list, new_list, exec, grain);
+      return merge_rows<3>(old_list, new_list, exec, grain, also);
     default:
-      return merge_rows<0>(old_list, new_list, exec, grain);
+      return merge_rows<0>(old_list, new_list, exec, grain, also);
   }
 }
 
@@ -204,8 +207,8 @@ void build_adjacency(PairListT<D>& list, Executor& exec, std::size_t grain, bool
 
 template struct PairListT<2>;
 template struct PairListT<3>;
-template void merge_history(const PairListT<2>&, PairListT<2>&, Executor&, std::size_t);
-template void merge_history(const PairListT<3>&, PairListT<3>&, Executor&, std::size_t);
+template void merge_history(const PairListT<2>&, PairListT<2>&, Executor&, std::size_t, const Executor::Body*);
+template void merge_history(const PairListT<3>&, PairListT<3>&, Executor&, std::size_t, const Executor::Body*);
 template void compact_history(PairListT<2>&, PairListT<2>&, Executor&, std::size_t);
 template void compact_history(PairListT<3>&, PairListT<3>&, Executor&, std::size_t);
 template void build_adjacency(PairListT<2>&, Executor&, std::size_t, bool, bool);

@@ -78,9 +78,11 @@ struct PairListT {
 using PairList = PairListT<2>;
 
 // Copies history_old of pairs present in both lists (rows matched by particle, partners by a
-// merge of the two ascending rows); new pairs start with a zero history.
+// merge of the two ascending rows); new pairs start with a zero history. also (optional): more
+// per-row work of the rebuild, called on each block of rows after its merge (one loop, not two).
 template <int D>
-void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain);
+void merge_history(const PairListT<D>& old_list, PairListT<D>& new_list, Executor& exec, std::size_t grain,
+                   const Executor::Body* also = nullptr);
 
 // The pairs of `from` whose history is not all +0 (the touching ones; an open slot's history is
 // +0), with their histories, into `into` (row, partner, history_old); then frees from's row,

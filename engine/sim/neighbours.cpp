@@ -35,16 +35,23 @@ void SimulationT<D>::rebuild(double skin) {
     build_all_pairs(p_, skin, *exec_, grain_, next);
   next.take_step_buffers(*list_);  // (memory: one set of step buffers, not two)
   next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
-  merge_history(merge_from, next, *exec_, grain_);
-  set_pair_constants(next);
+  // The merge's blocks also set the law's pair constants and the reference positions of their
+  // rows: one loop instead of three (a 2-thread loop's fork and join took ~2 us here, against a
+  // 2-thread rebuild of the shaken sample of ~150 us).
+  const ContactModel<D>& law = *law_;
+  const auto rows_too = [&](std::size_t b, std::size_t e) {
+    law.pair_constants_rows(next.row.data(), next.partner.data(), p_.mass.data(), p_.radius.data(), p_.material.data(),
+                            b, e, next.constants.data());
+    if (skin > 0)
+      std::copy(p_.x.begin() + static_cast<long>(b), p_.x.begin() + static_cast<long>(e),
+                x_ref_.begin() + static_cast<long>(b));
+  };
+  const Executor::Body also(rows_too);
+  merge_history(merge_from, next, *exec_, grain_, &also);
   build_adjacency(next, *exec_, grain_, cfg_.parallel.force_mode == ForceMode::pair_twice, !direct_sums());
   std::swap(list_, next_);
   build_tiles();
   if (skin > 0) {
-    exec_->for_blocks(p_.size(), grain_, site_displacement, [&](std::size_t b, std::size_t e) {
-      std::copy(p_.x.begin() + static_cast<long>(b), p_.x.begin() + static_cast<long>(e),
-                x_ref_.begin() + static_cast<long>(b));
-    });
     st_.steps_since_rebuild = 0;
     ++st_.rebuilds;
   }
