@@ -292,7 +292,8 @@ void SimulationT<D>::stage_neighbours() {
 // every wall was >= 1.5 skin at the build cannot touch one before the next; grains touching a
 // wall at the previous step always stay in (so their springs are released by the wall
 // kernel). Non-candidates keep zero springs and zero wall forces: results do not depend on when
-// the list was built. O(N) at builds only.
+// the list was built. Serial: O(N) at builds only (a parallel test of the grains took the same
+// time at 2 threads on the shaken sample, and twice the CPU: perf).
 template <int D>
 void SimulationT<D>::update_wall_list() {
   if (wall_list_all_) return;
@@ -310,23 +311,16 @@ void SimulationT<D>::update_wall_list() {
   }
   if (!need) return;
   const double margin = wall_list_margin_skins * d_.skin;
-  // Each grain's test in parallel (a flag per grain), then the list in ascending id.
-  std::vector<std::uint8_t>& near = wall_near_;
-  near.resize(p_.size());
-  exec_->for_blocks(p_.size(), grain_, site_walls, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      bool in = wall_active_[i] != 0;
-      for (int w = 0; w < walls && !in; ++w) {
-        const auto wu = static_cast<std::size_t>(w);
-        in = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
-      }
-      near[i] = in;
-    }
-  });
   std::vector<std::uint32_t>& next = wall_list_next_;
   next.clear();
-  for (std::size_t i = 0; i < p_.size(); ++i)
-    if (near[i]) next.push_back(static_cast<std::uint32_t>(i));
+  for (std::size_t i = 0; i < p_.size(); ++i) {
+    bool near = wall_active_[i] != 0;
+    for (int w = 0; w < walls && !near; ++w) {
+      const auto wu = static_cast<std::size_t>(w);
+      near = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
+    }
+    if (near) next.push_back(static_cast<std::uint32_t>(i));
+  }
   // A grain that leaves had its springs released at its last evaluation (and booked): its rows
   // go, and it books nothing from now on.
   remap_wall_rows(next);

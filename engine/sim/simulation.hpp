@@ -324,7 +324,6 @@ class SimulationT {
   std::vector<std::int32_t> wall_row_;         // per grain: its row (index in wall_list_), or -1
   std::vector<double> wall_zeros_;             // one grain's zero springs or forces (wall_history_of)
   std::vector<std::uint32_t> wall_list_next_;  // update_wall_list's scratch
-  std::vector<std::uint8_t> wall_near_;
   std::vector<double> wall_scratch_;
   std::vector<V> wall_scratch_v_;
   std::vector<V> f_wall_;
