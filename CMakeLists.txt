@@ -137,6 +137,11 @@ target_link_libraries(grainflow_all INTERFACE grainflow_app)
 add_executable(grainflow tools/grainflow_main.cpp)
 target_link_libraries(grainflow PRIVATE grainflow::app grainflow_flags)
 
+# The core-to-core round trip that the 2-thread benchmarks quote (tools/core_latency.cpp).
+find_package(Threads REQUIRED)
+add_executable(grainflow_core_latency tools/core_latency.cpp)
+target_link_libraries(grainflow_core_latency PRIVATE Threads::Threads grainflow_flags)
+
 # The MPI backend (issue 19): `mpirun -np R grainflow run CONFIG`, one domain per rank. AUTO
 # builds it when Open MPI is found (Debian libopenmpi-dev); without it everything else is as
 # before. Only the grainflow binary links MPI (not the installed libraries).

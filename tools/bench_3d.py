@@ -52,6 +52,9 @@ import time
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from gfbench.common import core_round_trip  # noqa: E402
+
 SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 IN_BED3D = os.path.join(SRC, "tools", "lammps", "in.bed3d")
 
@@ -634,7 +637,7 @@ def main(argv=None):
     info = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_start": os.getloadavg(),
             "lammps": lammps_version(),
             "command": " ".join([os.path.relpath(sys.argv[0], SRC) if argv is None else "tools/bench_3d.py"] + (sys.argv[1:] if argv is None else argv)),
-            "steps": a.steps, "repeats": a.repeats}
+            "steps": a.steps, "repeats": a.repeats, "core_rtt_start": core_round_trip(gf)}
     if a.memory:
         return memory_main(gf, cache, out, a.memory, threads, a.steps, info)
 
@@ -683,6 +686,7 @@ def main(argv=None):
             log("round %d/%d %-9s N=%d T=%d: loop %.3f s, %.3g particle-steps/s, RSS %.0f MiB" % (
                 rep + 1, a.repeats, j[2], j[0], j[1], r["loop"], j[0] * a.steps / r["loop"], r["rss"] / 1024))
     info["load_end"] = os.getloadavg()
+    info["core_rtt_end"] = core_round_trip(gf)
     res = [{"grains": n, "threads": t, "grainflow": summarise(runs[(n, t, "grainflow")], n, a.steps),
             "lammps": summarise(runs[(n, t, "lammps")], n, a.steps)} for n in grains for t in threads]
 
@@ -691,6 +695,7 @@ def main(argv=None):
     lines = ["# grainflow vs LAMMPS, 3D settled bed (tools/bench_3d.py)", "",
              "- command: `%s`" % info["command"], "- date: %s; LAMMPS %s (%s)" % (info["date"], info["lammps"], shutil.which("lmp")),
              "- load (1/5/15 min): %.2f %.2f %.2f at start, %.2f %.2f %.2f at end" % (tuple(info["load_start"]) + tuple(info["load_end"])),
+             "- core-to-core round trip: %s ns at start, %s ns at end (tools/core_latency.cpp)" % (info["core_rtt_start"], info["core_rtt_end"]),
              "- %d steps per run, median of %d interleaved rounds; rate = spheres x steps / wall time of the step loop" % (a.steps, a.repeats), ""]
     lines += fmt_bench(res) + [""] + fmt_validation(validation)
     with open(os.path.join(out, "report.md"), "w") as f:

@@ -31,6 +31,8 @@ import subprocess
 import sys
 import tempfile
 
+from gfbench.common import core_round_trip
+
 SRC = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SAMPLE = os.path.join(SRC, "samples", "brazil_nut.toml")
 
@@ -67,6 +69,7 @@ def main(argv=None):
     except (IndexError, ValueError):
         print(f"bench_shaken: --runs {a.runs}: expected backend:threads,...", file=sys.stderr)
         return 2
+    rtt_start = core_round_trip(a.grainflow[0])
     out = a.out or tempfile.mkdtemp(prefix="bench_shaken_")
     os.makedirs(out, exist_ok=True)
     settle = os.path.join(out, "settle")
@@ -84,8 +87,10 @@ def main(argv=None):
                 sm = run(b, d, sets, backend, threads, a.steps)
                 res.setdefault((label, backend, threads), []).append(sm)
                 print(f"round {rnd + 1}: {label} {backend} x{threads}: {sm['wall_seconds']:.3f} s", file=sys.stderr)
+    rtt_end = core_round_trip(a.grainflow[0])
     lines = [f"Shaken sample, {a.steps} steps from the settled bed, {a.rounds} interleaved rounds "
-             f"(median, min..max of the step loop's wall seconds).", "",
+             f"(median, min..max of the step loop's wall seconds); core-to-core round trip {rtt_start} ns at "
+             f"start, {rtt_end} ns at end (tools/core_latency.cpp).", "",
              "| binary | backend | threads | wall s | min..max | speed-up over serial | predict | neighbours | forces "
              "| correct | rebuilds | ms per rebuild | state_hash |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"]

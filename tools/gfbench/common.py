@@ -101,8 +101,24 @@ def sh(cmd, default=""):
         return default
 
 
+def core_round_trip(grainflow):
+    """The core-to-core round trip in ns (tools/core_latency.cpp, built beside grainflow), or None.
+
+    The 2-thread results on this shared VM follow where the host puts the two vCPUs, which this
+    number shows and the load average does not (docs/performance.md, session 12)."""
+    for d in (os.path.dirname(os.path.abspath(grainflow)), os.path.join(SRC, "build")):
+        exe = os.path.join(d, "grainflow_core_latency")
+        if os.access(exe, os.X_OK):
+            out = sh([exe])
+            try:
+                return int(out.strip())
+            except ValueError:
+                return None
+    return None
+
+
 def machine_info(grainflow, peer=None):
-    info = {}
+    info = {"grainflow_path": grainflow}
     lscpu = sh(["lscpu"])
     kv = {}
     for line in lscpu.splitlines():
@@ -177,6 +193,7 @@ def machine_info(grainflow, peer=None):
     info["date"] = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     info["load_start"] = "%.2f %.2f %.2f" % os.getloadavg()
     info["uptime_start"] = sh(["uptime"])
+    info["core_rtt_start"] = core_round_trip(grainflow)
     if peer:
         info["lammps"] = peer
     return info
@@ -196,6 +213,10 @@ def header_lines(info, title, extra=()):
         ("date", info["date"]),
         ("load (1/5/15 min)", "%s at start, %s at end (`uptime`: %s)" % (info["load_start"], info["load_end"], info["uptime_start"])),
     ]
+    if info.get("core_rtt_start") is not None:
+        end = core_round_trip(info["grainflow_path"])
+        rows.append(("core-to-core round trip", "%s ns at start, %s ns at end (tools/core_latency.cpp: two threads "
+                     "on CPUs 0 and 1 handing one cache line back and forth)" % (info["core_rtt_start"], end)))
     if info.get("lammps"):
         rows.append(("LAMMPS", info["lammps"]))
     if info.get("rebuild_every"):
