@@ -66,8 +66,12 @@ void SimulationT<D>::rebuild(double skin) {
 template <int D>
 void SimulationT<D>::build_tiles() {
   Tiles& tl = tiles_;
-  const std::size_t tiles = direct_sums() ? static_cast<std::size_t>(exec_->threads()) : 1;
+  // One tile per thread, but no tile smaller than the executor's grain: a bed the executor would
+  // run as one block (n <= grain) stays one tile, as before the tiles (100 grains at 2 threads:
+  // 3.5 times slower with two tiles, their fork, join and waits in a 4.5 us step).
   const std::size_t n = p_.size();
+  const std::size_t tiles =
+      direct_sums() ? std::clamp<std::size_t>(n / std::max<std::size_t>(grain_, 1), 1, exec_->threads()) : 1;
   if (tiles <= 1 || n == 0) {
     tl.row.clear();
     return;

@@ -84,7 +84,9 @@ TEST_CASE("a run keeps per slot and per grain only what it reads, with the same 
   const char* toml = frictional_bed;
   const std::string no_frames = "output.vtk=false";
   auto one = testkit::simulation(testkit::config(toml, {no_frames}));
-  auto two = testkit::simulation(testkit::config(toml, {no_frames, "parallel.backend=\"tbb\"", "parallel.threads=2"}));
+  // (grain 32: 250 grains at the default 256 would be one tile)
+  auto two = testkit::simulation(
+      testkit::config(toml, {no_frames, "parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.grain=32"}));
   auto twice = testkit::simulation(testkit::config(toml, {no_frames, "parallel.force_mode=\"pair-twice\""}));
   auto frames = testkit::simulation(testkit::config(toml));
   auto gear = testkit::simulation(testkit::config(toml, {no_frames, "simulation.integrator=\"gear\""}));

@@ -328,8 +328,11 @@ TEST_CASE("tiled direct sums give the single block's bits, crossings included", 
     std::size_t tiles, crossings, contacts;
   };
   auto run = [&](const std::vector<std::string>& extra) {
+    // (parallel.grain = 32: a tile is never smaller than the grain, and 400 grains at the default
+    // 256 would be one tile)
     std::vector<std::string> ov = {"material.law=\"" + law + "\"", "walls.law=\"" + law + "\"", "output.vtk=false",
-                                   std::string("simulation.energy_budget=") + (budget ? "true" : "false")};
+                                   std::string("simulation.energy_budget=") + (budget ? "true" : "false"),
+                                   "parallel.grain=32"};
     ov.insert(ov.end(), extra.begin(), extra.end());
     auto go = [&](auto sim) {
       testkit::run(*sim, 2500);
