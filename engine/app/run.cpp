@@ -52,14 +52,15 @@ class Log {
 // and per-slot results (about 6 candidates per grain in 2D, ~8 in 3D), wall contacts, outputs.
 // 2D: 592 MiB measured for 10^6 disks (docs/bench/memory.md, Gear, 2 threads, no frames). 3D:
 // what the run keeps (session 11, peak RSS of the settled bed, 20 steps; docs/bench/peer_3d.md):
-// 804 B per sphere at 10^6 (1 thread, Verlet, no budget, no frames); at 10^5 a second thread
-// added 180 B, the energy budget 390, Gear's derivatives 160, VTK frames 1380 (a frame's copies
-// and its writer's). Each term is rounded up: the estimate errs high.
+// 804 B per sphere at 10^6 (1 thread, Verlet, no budget, no frames); at 10^5 the energy budget
+// added 390, Gear's derivatives 160, VTK frames 1380 (a frame's copies and its writer's, and the
+// slot forces that frames read); a second thread 32 B at 10^6 (session 12: the tiles' crossings
+// and U; docs/bench/memory_3d.md). Each term is rounded up: the estimate errs high.
 constexpr double bytes_per_grain_2d = 700.0;
 double bytes_per_grain(const Config& c) {
   if (c.simulation.dimension != 3) return bytes_per_grain_2d;
   double b = 1000.0;
-  if (c.parallel.threads > 1) b += 350.0;  // the slot forces and the transpose (one thread sums at once)
+  if (c.parallel.threads > 1) b += 100.0;  // the tiles' crossings (SimulationT::tile_forces)
   if (c.simulation.energy_budget) b += 700.0;
   if (c.simulation.integrator == IntegratorKind::gear) b += 200.0;
   if (c.output.vtk) b += 1600.0;

@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <exception>
+#include <thread>
 
 #include <omp.h>
 #include <oneapi/tbb/blocked_range.h>
@@ -105,11 +107,16 @@ class TbbExecutor final : public Executor {
 
 // OpenMP: a loop outside execute() is its own `omp parallel for`. Inside execute() (a whole
 // step, a rebuild) one team lives for all of f: the calling thread runs f, and each for_blocks
-// it calls hands the loop to the team, which waits at a barrier in between (one parallel region
-// per step instead of one per loop; the blocks and their order are the same, so are the bits).
+// it calls hands the loop to the team (one parallel region per step instead of one per loop;
+// the blocks and their order are the same, so are the bits). The hand-off is one counter the
+// team waits on and one it counts its finished threads on, instead of a barrier before and after
+// each loop: two barriers per loop cost the 2-thread shaken sample ~8 % against TBB's one fork
+// and join (docs/performance.md, session 12).
 class OpenMpExecutor final : public Executor {
  public:
-  OpenMpExecutor(int threads, const std::string& schedule, int chunk) : threads_(threads) {
+  OpenMpExecutor(int threads, const std::string& schedule, int chunk)
+      : threads_(threads),
+        spin_limit_(static_cast<unsigned>(threads) > std::max(1u, std::thread::hardware_concurrency()) ? 64 : 100000) {
     omp_sched_t kind = omp_sched_static;
     if (schedule == "dynamic")
       kind = omp_sched_dynamic;
@@ -127,8 +134,10 @@ class OpenMpExecutor final : public Executor {
     }
     if (team_) {
       job_ = {n, grain, blocks, &body};
-#pragma omp barrier
+      const int job = posted_.load(std::memory_order_relaxed) + 1;
+      post(posted_, job);
       share();
+      wait_until(finished_, job * threads_);
       return;
     }
 #pragma omp parallel for schedule(runtime) num_threads(threads_)
@@ -148,15 +157,18 @@ class OpenMpExecutor final : public Executor {
         }
         team_ = false;
         job_ = {};  // no blocks: the team's end
-#pragma omp barrier
+        post(posted_, posted_.load(std::memory_order_relaxed) + 1);
       } else {
-        for (;;) {
-#pragma omp barrier
+        for (int seen = 0;; ++seen) {  // (posted_ is 0 when the region starts)
+          wait_until(posted_, seen + 1);
           if (job_.blocks == 0) break;
           share();
         }
       }
     }
+    // (the region's end joined the team: every thread has seen the end)
+    posted_.store(0, std::memory_order_relaxed);
+    finished_.store(0, std::memory_order_relaxed);
     if (error) std::rethrow_exception(error);
   }
   BackendKind kind() const override { return BackendKind::openmp; }
@@ -174,18 +186,43 @@ class OpenMpExecutor final : public Executor {
     const std::size_t end = begin + grain < n ? begin + grain : n;
     body(begin, end);
   }
-  // Every thread of the team: the posted loop's blocks, shared by the run's schedule (its
-  // implicit barrier ends the loop for all).
+  // Every thread of the team: the posted loop's blocks, shared by the run's schedule, then one
+  // count in finished_ (the thread that posted waits for all of them).
   void share() {
     const Job j = job_;
     in_body_ = true;
-#pragma omp for schedule(runtime)
+#pragma omp for schedule(runtime) nowait
     for (long b = 0; b < j.blocks; ++b) run_block(j.n, j.grain, b, *j.body);
     in_body_ = false;
+    finished_.fetch_add(1, std::memory_order_release);
+    finished_.notify_all();
+  }
+  // Until c reaches at least v: spins (pause), then sleeps in the futex (std::atomic::wait).
+  // As GOMP's own barrier: a team with more threads than CPUs sleeps almost at once (the thread
+  // it waits for may need this CPU), else it spins for ~1e5 pauses (a rebuild's serial
+  // sections between two loops last ~20 us).
+  void wait_until(const std::atomic<int>& c, int v) const {
+    for (int spins = 0; spins < spin_limit_; ++spins) {
+      if (c.load(std::memory_order_acquire) >= v) return;
+#if defined(__x86_64__) || defined(__i386__)
+      __builtin_ia32_pause();
+#endif
+    }
+    for (int cur = c.load(std::memory_order_acquire); cur < v; cur = c.load(std::memory_order_acquire))
+      c.wait(cur, std::memory_order_acquire);
+  }
+  static void post(std::atomic<int>& c, int v) {
+    c.store(v, std::memory_order_release);
+    c.notify_all();
   }
   int threads_;
   bool team_ = false;  // read by the thread that runs execute's f only
-  Job job_;            // written by that thread before a barrier, read by the team after it
+  Job job_;            // written by that thread before posting a loop, read by the team after
+  // Loops posted to the team (release: job_ is written) and threads done with them (cumulative:
+  // the n-th loop is done when finished_ reaches n x threads_); zero outside execute().
+  alignas(64) std::atomic<int> posted_{0};
+  alignas(64) std::atomic<int> finished_{0};
+  int spin_limit_;
   static thread_local bool in_body_;
 };
 thread_local bool OpenMpExecutor::in_body_ = false;
