@@ -6,10 +6,21 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <cctype>
+#include <condition_variable>
+#include <cstdlib>
 #include <exception>
+#include <limits>
+#include <mutex>
+#include <string>
 #include <thread>
 
 #include <omp.h>
+#if defined(__linux__)
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
@@ -116,7 +127,9 @@ class OpenMpExecutor final : public Executor {
  public:
   OpenMpExecutor(int threads, const std::string& schedule, int chunk)
       : threads_(threads),
-        spin_limit_(static_cast<unsigned>(threads) > std::max(1u, std::thread::hardware_concurrency()) ? 64 : 100000) {
+        spin_limit_(passive_wait() || static_cast<unsigned>(threads) > std::max(1u, std::thread::hardware_concurrency())
+                        ? 64
+                        : 100000) {
     omp_sched_t kind = omp_sched_static;
     if (schedule == "dynamic")
       kind = omp_sched_dynamic;
@@ -137,7 +150,7 @@ class OpenMpExecutor final : public Executor {
       const int job = posted_.load(std::memory_order_relaxed) + 1;
       post(posted_, job);
       share();
-      wait_until(finished_, job * threads_);
+      wait_until(finished_, job * team_size_);
       return;
     }
 #pragma omp parallel for schedule(runtime) num_threads(threads_)
@@ -149,6 +162,7 @@ class OpenMpExecutor final : public Executor {
 #pragma omp parallel num_threads(threads_)
     {
       if (omp_get_thread_num() == 0) {
+        team_size_ = omp_get_num_threads();  // (the runtime may give fewer than asked)
         team_ = true;
         try {
           f();
@@ -194,35 +208,72 @@ class OpenMpExecutor final : public Executor {
 #pragma omp for schedule(runtime) nowait
     for (long b = 0; b < j.blocks; ++b) run_block(j.n, j.grain, b, *j.body);
     in_body_ = false;
-    finished_.fetch_add(1, std::memory_order_release);
-    finished_.notify_all();
+    post(finished_, 0, true);
   }
-  // Until c reaches at least v: spins (pause), then sleeps in the futex (std::atomic::wait).
-  // As GOMP's own barrier: a team with more threads than CPUs sleeps almost at once (the thread
-  // it waits for may need this CPU), else it spins for ~1e5 pauses (a rebuild's serial
-  // sections between two loops last ~20 us).
-  void wait_until(const std::atomic<int>& c, int v) const {
+  // OMP_WAIT_POLICY=passive: the user asked the team not to spin.
+  static bool passive_wait() {
+    const char* p = std::getenv("OMP_WAIT_POLICY");
+    if (!p) return false;
+    std::string v(p);
+    for (char& c : v) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return v == "passive";
+  }
+  // Until c reaches at least v: spins (pause), then sleeps in the kernel (Linux: a futex on c;
+  // elsewhere a condition variable). Not std::atomic::wait: GCC 12's lost a notification here
+  // (a 2-thread run under OMP_WAIT_POLICY=passive hung, both threads asleep in it). As GOMP's
+  // own barrier: a team with more threads than CPUs, or under OMP_WAIT_POLICY=passive, sleeps
+  // almost at once (the thread it waits for may need this CPU), else it spins for ~1e5 pauses (a
+  // rebuild's serial sections between two loops last ~20 us).
+  //
+  // A sleeper counts itself in sleepers_, then reads c; post writes c, then reads sleepers_ (all
+  // seq_cst): one of the two sees the other's write, so either the thread does not sleep or post
+  // wakes it (a futex wait returns at once when c is no longer the value it read).
+  void wait_until(const std::atomic<int>& c, int v) {
     for (int spins = 0; spins < spin_limit_; ++spins) {
       if (c.load(std::memory_order_acquire) >= v) return;
 #if defined(__x86_64__) || defined(__i386__)
       __builtin_ia32_pause();
 #endif
     }
-    for (int cur = c.load(std::memory_order_acquire); cur < v; cur = c.load(std::memory_order_acquire))
-      c.wait(cur, std::memory_order_acquire);
+#if defined(__linux__)
+    sleepers_.fetch_add(1, std::memory_order_seq_cst);
+    for (int cur = c.load(std::memory_order_seq_cst); cur < v; cur = c.load(std::memory_order_seq_cst))
+      syscall(SYS_futex, reinterpret_cast<const int*>(&c), FUTEX_WAIT_PRIVATE, cur, nullptr, nullptr, 0);
+    sleepers_.fetch_sub(1, std::memory_order_seq_cst);
+#else
+    std::unique_lock<std::mutex> lock(sleep_mutex_);
+    sleepers_.fetch_add(1, std::memory_order_seq_cst);
+    while (c.load(std::memory_order_seq_cst) < v) sleep_cv_.wait(lock);
+    sleepers_.fetch_sub(1, std::memory_order_relaxed);
+#endif
   }
-  static void post(std::atomic<int>& c, int v) {
-    c.store(v, std::memory_order_release);
-    c.notify_all();
+  // c = v (or c += 1 with add), then a wake-up for the sleeping threads.
+  void post(std::atomic<int>& c, int v, bool add = false) {
+    if (add)
+      c.fetch_add(1, std::memory_order_seq_cst);
+    else
+      c.store(v, std::memory_order_seq_cst);
+    if (sleepers_.load(std::memory_order_seq_cst) == 0) return;
+#if defined(__linux__)
+    syscall(SYS_futex, reinterpret_cast<int*>(&c), FUTEX_WAKE_PRIVATE, std::numeric_limits<int>::max(), nullptr,
+            nullptr, 0);
+#else
+    const std::lock_guard<std::mutex> lock(sleep_mutex_);
+    sleep_cv_.notify_all();
+#endif
   }
   int threads_;
   bool team_ = false;  // read by the thread that runs execute's f only
   Job job_;            // written by that thread before posting a loop, read by the team after
   // Loops posted to the team (release: job_ is written) and threads done with them (cumulative:
-  // the n-th loop is done when finished_ reaches n x threads_); zero outside execute().
+  // the n-th loop is done when finished_ reaches n x the team's size); zero outside execute().
   alignas(64) std::atomic<int> posted_{0};
   alignas(64) std::atomic<int> finished_{0};
   int spin_limit_;
+  std::mutex sleep_mutex_;
+  std::condition_variable sleep_cv_;
+  std::atomic<int> sleepers_{0};
+  int team_size_ = 1;  // the running team's threads (set by thread 0 before it posts a loop)
   static thread_local bool in_body_;
 };
 thread_local bool OpenMpExecutor::in_body_ = false;

@@ -6,6 +6,10 @@ add_test(NAME parallel COMMAND test_parallel)
 # Passive OpenMP waiting: the 4-thread cases over-subscribe 2 cores, where spinning threads
 # would only slow each other down.
 set_tests_properties(parallel PROPERTIES LABELS "unit" ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+# A smaller OpenMP team than asked (OMP_THREAD_LIMIT=1 under --threads 2..4): the team's hand-off
+# must count the threads it got (it waited for two and hung before 37c21f3's fix), with the same bits.
+add_test(NAME parallel_omp_small_team COMMAND test_parallel "[tiles]")
+set_tests_properties(parallel_omp_small_team PROPERTIES LABELS "unit" ENVIRONMENT "OMP_THREAD_LIMIT=1" TIMEOUT 300)
 add_test(NAME parallel_tsan COMMAND test_parallel "[stress]")
 set_tests_properties(parallel_tsan PROPERTIES LABELS "tsan")
 if(GRAINFLOW_WITH_TSAN)
