@@ -347,10 +347,9 @@ TEST_CASE("tiled direct sums give the single block's bits, crossings included", 
   const Result ref = run({});
   CHECK(ref.tiles == 1);
   CHECK(ref.contacts > 200);
-  for (const char* backend : {"tbb", "openmp"})
+  for (const auto& backend : testkit::backends({"tbb", "openmp"}))
     for (int threads : {2, 3, 4}) {
-      const Result r =
-          run({std::string("parallel.backend=\"") + backend + "\"", "parallel.threads=" + std::to_string(threads)});
+      const Result r = run(testkit::backend_overrides(backend, threads));
       CAPTURE(law, dim, budget, backend, threads, r.crossings, ref.contacts, io::hex64(ref.hash), io::hex64(r.hash));
       CHECK(r.tiles == static_cast<std::size_t>(threads));
       CHECK(r.crossings > 10);
