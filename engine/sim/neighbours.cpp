@@ -127,8 +127,8 @@ void SimulationT<D>::build_tiles() {
   // (+inf: the first step of the cut folds nothing into best; see tile_forces)
   tl.step.assign(tiles, std::numeric_limits<double>::infinity());
   tl.best.assign(tiles, std::numeric_limits<double>::infinity());
-  // A tile's rows are one range of slots: counted without a branch (the loop vectorises), then
-  // listed with one rarely taken branch per slot (the row found by walking on from the last one).
+  // A tile's rows are one range of slots: counted without a branch, then listed with one rarely
+  // taken branch per slot (the row found by walking on from the last one).
   auto scan = [&](bool fill) {
     exec_->for_blocks(tiles, 1, site_tiles, [&](std::size_t b, std::size_t e) {
       for (std::size_t t = b; t < e; ++t) {

@@ -233,8 +233,7 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
   for (int w = 0; w < walls; ++w) walls_[static_cast<std::size_t>(w)] = box_.wall(w, 0.0);
   start_accelerations_ = cfg_.simulation.integrator == IntegratorKind::verlet;
   initial_contacts();
-  exec_->execute(
-      [&] { update_wall_list(); });  // (the candidates' rows exist from the start: step 0's observers read them)
+  update_wall_list();  // (the candidates' rows exist from the start: the observers of step 0 read them)
 }
 
 template <int D>
