@@ -19,10 +19,25 @@ command -v "$PVBATCH" >/dev/null 2>&1 || skip "$PVBATCH not installed"
 # Without a display, the whole script runs under one `xvfb-run -a` (one X server for the probe,
 # the render and its retry: starting a server per command raced with the previous one's exit
 # under load, "bad X server connection. DISPLAY=:99", twice in a row in CI).
+# Each test searches for a free display from its own number (from its output directory): the 2D
+# and the 3D render run one after the other, and the second one's `xvfb-run -a` took :99 while
+# the first one's server was still going away, then rendered against no server ("bad X server
+# connection. DISPLAY=:99" twice, CI of 22 Dec 2026).
 if [ -z "${DISPLAY:-}" ]; then
   command -v xvfb-run >/dev/null 2>&1 || skip "no DISPLAY and no xvfb-run"
   [ -n "${GRAINFLOW_IN_XVFB:-}" ] && skip "xvfb-run gave no DISPLAY"
-  GRAINFLOW_IN_XVFB=1 exec xvfb-run -a -s "-screen 0 1600x1200x24" sh "$0" "$@"
+  # A render that fails twice under one server (exit 75 from the inner run) gets one more try
+  # under a new server; a third failure is real.
+  num=$(( $(printf '%s' "$out_dir" | cksum | cut -d' ' -f1) % 500 + 100 ))
+  GRAINFLOW_IN_XVFB=1 xvfb-run -a -n "$num" -s "-screen 0 1600x1200x24" sh "$0" "$@"
+  rc=$?
+  [ $rc -eq 75 ] || exit $rc
+  echo "render failed twice under display :$num or after it; once more under a new X server"
+  sleep 2
+  GRAINFLOW_IN_XVFB=1 GRAINFLOW_XVFB_LAST=1 xvfb-run -a -n "$((num + 37))" -s "-screen 0 1600x1200x24" sh "$0" "$@"
+  rc=$?
+  [ $rc -eq 75 ] && rc=1
+  exit $rc
 fi
 run=""
 probe=$(mktemp /tmp/pvprobe.XXXXXX.py)
@@ -52,7 +67,11 @@ if [ $rc -ne 0 ]; then
   echo "render failed once (exit $rc), retrying"
   sleep 2
   rm -rf "$out_dir"
-  $run "$PVBATCH" "$script" "$run_dir" --png "$out_dir" --contacts ${movie:+--movie "$movie"} || { echo "FAIL: $script"; exit 1; }
+  if ! $run "$PVBATCH" "$script" "$run_dir" --png "$out_dir" --contacts ${movie:+--movie "$movie"}; then
+    echo "FAIL: $script"
+    [ -n "${GRAINFLOW_IN_XVFB:-}" ] && [ -z "${GRAINFLOW_XVFB_LAST:-}" ] && exit 75
+    exit 1
+  fi
 fi
 
 /usr/bin/python3 - "$run_dir" "$out_dir" "$movie" <<'EOF'
