@@ -231,9 +231,7 @@ class OpenMpExecutor final : public Executor {
   void wait_until(const std::atomic<int>& c, int v) {
     for (int spins = 0; spins < spin_limit_; ++spins) {
       if (c.load(std::memory_order_acquire) >= v) return;
-#if defined(__x86_64__) || defined(__i386__)
-      __builtin_ia32_pause();
-#endif
+      cpu_pause();
     }
 #if defined(__linux__)
     sleepers_.fetch_add(1, std::memory_order_seq_cst);

@@ -69,4 +69,12 @@ class Executor {
 
 std::unique_ptr<Executor> make_executor(const ExecutorOptions& options);
 
+// One step of a spin wait: the CPU's pause hint (x86), nothing elsewhere. Shared by the OpenMP
+// team's hand-off and the tiles' waits for a part (engine/sim/simulation.cpp).
+inline void cpu_pause() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#endif
+}
+
 }  // namespace grainflow

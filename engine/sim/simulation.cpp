@@ -495,9 +495,7 @@ void SimulationT<D>::stage_forces() {
 namespace {
 // A short wait for another thread's part (it is running: a claimed part is being computed).
 inline void spin_pause(int& spins) {
-#if defined(__x86_64__) || defined(__i386__)
-  __builtin_ia32_pause();
-#endif
+  cpu_pause();
   if (++spins > 4096) std::this_thread::yield();  // (over-subscribed: the claimer may be descheduled)
 }
 }  // namespace
