@@ -356,7 +356,7 @@ std::unique_ptr<SimulationT<D>> read_checkpoint_d(const std::string& path, const
   r.vec(row, n + 1);
   r.vec(partner);
   // The history layout of the configured law (a checkpoint of another law fails here).
-  const auto model = make_contact_model<D>(cfg.material, false);
+  const auto model = make_contact_model<D>(cfg.material, Isa::sse2);
   const std::size_t hs = model->history_stride(), wall_hs = model->wall_history_stride();
   std::vector<double> springs, wall_springs;
   std::vector<Vec<D>> x_ref;

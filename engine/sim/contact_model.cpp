@@ -53,6 +53,17 @@ GRAINFLOW_TARGET_AVX2 int wall_forces_avx2(const WallForceArgs<D>& a, const type
   return kernels::wall_forces_body<Law, D, Multi>(a, p, b, e);
 }
 #endif
+#if GRAINFLOW_AVX512_KERNELS
+// AVX-512: the packed kernel with its wide candidate test (a law that packs in D, one material,
+// an untiled step); any other step as AVX2's.
+template <class Law, int D>
+GRAINFLOW_TARGET_AVX512 bool slot_forces_avx512(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
+                                                std::size_t e) {
+  if (a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
+    if (a.cross_f == nullptr) return kernels::slot_forces_packed_wide<Law, D, false, true>(a, p, b, e);
+  return slot_forces_avx2<Law, D, false>(a, p, b, e);
+}
+#endif
 template <int D, bool Multi>
 int wall_forces_mixed_base(const WallForceArgs<D>& a, const ContactParams* p, std::size_t b, std::size_t e) {
   return kernels::wall_forces_mixed_body<D, Multi>(a, p, b, e);
@@ -80,7 +91,7 @@ class ContactModelFor final : public ContactModel<D> {
                 "a law's History and PairConstants are plain doubles");
 
  public:
-  explicit ContactModelFor(const MaterialConfig& m, bool avx2) : nm_(static_cast<std::size_t>(m.count())) {
+  explicit ContactModelFor(const MaterialConfig& m, Isa isa) : nm_(static_cast<std::size_t>(m.count())) {
     pairs_.resize(nm_ * nm_);
     // Symmetric by construction: a pair is evaluated from either side (pair-twice mode) with
     // the same bits.
@@ -115,14 +126,18 @@ class ContactModelFor final : public ContactModel<D> {
           {wall_forces_base<Law, D, false>, wall_forces_base<Law, D, true>},
           {wall_forces_mixed_base<D, false>, wall_forces_mixed_base<D, true>}};
 #if GRAINFLOW_AVX2_KERNELS
-    if (avx2)
+    if (isa != Isa::sse2)
       k_ = {{slot_forces_avx2<Law, D, false>, slot_forces_avx2<Law, D, true>},
             {cross_forces_avx2<Law, D, false>, cross_forces_avx2<Law, D, true>},
             {pair_twice_avx2<Law, D, false>, pair_twice_avx2<Law, D, true>},
             {wall_forces_avx2<Law, D, false>, wall_forces_avx2<Law, D, true>},
             {wall_forces_mixed_avx2<D, false>, wall_forces_mixed_avx2<D, true>}};
 #endif
-    (void)avx2;
+#if GRAINFLOW_AVX512_KERNELS
+    if constexpr (law_packs<Law, D>)
+      if (isa == Isa::avx512) k_.slot_forces[0] = slot_forces_avx512<Law, D>;
+#endif
+    (void)isa;
   }
   const char* name() const override { return Law::name; }
   bool rolls() const override { return law_rolls<Law>; }
@@ -210,14 +225,14 @@ class ContactModelFor final : public ContactModel<D> {
 }  // namespace
 
 template <int D>
-std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, bool avx2) {
+std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, Isa isa) {
   return with_law(m.law, [&](auto l) -> std::unique_ptr<ContactModel<D>> {
     using Law = decltype(l);
-    return std::make_unique<ContactModelFor<Law, D>>(m, avx2);
+    return std::make_unique<ContactModelFor<Law, D>>(m, isa);
   });
 }
 
-template std::unique_ptr<ContactModel<2>> make_contact_model<2>(const MaterialConfig&, bool);
-template std::unique_ptr<ContactModel<3>> make_contact_model<3>(const MaterialConfig&, bool);
+template std::unique_ptr<ContactModel<2>> make_contact_model<2>(const MaterialConfig&, Isa);
+template std::unique_ptr<ContactModel<3>> make_contact_model<3>(const MaterialConfig&, Isa);
 
 }  // namespace grainflow

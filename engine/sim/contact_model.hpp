@@ -54,6 +54,6 @@ class ContactModel {
 
 // The law of m.law with the parameter tables of m's materials, pairs and walls.
 template <int D>
-std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, bool avx2);
+std::unique_ptr<ContactModel<D>> make_contact_model(const MaterialConfig& m, Isa isa);
 
 }  // namespace grainflow

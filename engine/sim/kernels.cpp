@@ -50,30 +50,53 @@ bool cpu_has_avx2() {
 #endif
 }
 
-bool use_avx2(const std::string& simd) {
-#if GRAINFLOW_AVX2_KERNELS
-  if (simd == "avx2" || (simd == "auto" && cpu_has_avx2())) {
-    if (!cpu_has_avx2())
-      throw std::runtime_error("parallel.simd = \"avx2\": this CPU has no AVX2 (use \"auto\" or \"sse2\")");
-    return true;
-  }
+bool cpu_has_avx512() {
+#if GRAINFLOW_AVX512_KERNELS
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") &&
+         __builtin_cpu_supports("avx512bw") && __builtin_cpu_supports("avx512dq");
 #else
-  if (simd == "avx2")
-    throw std::runtime_error("parallel.simd = \"avx2\": this build has no AVX2 kernels (use \"auto\" or \"sse2\")");
-#endif
   return false;
+#endif
+}
+
+const char* isa_name(Isa isa) {
+  switch (isa) {
+    case Isa::avx512:
+      return "avx512";
+    case Isa::avx2:
+      return "avx2";
+    case Isa::sse2:
+      break;
+  }
+  return "sse2";
+}
+
+Isa choose_isa(const std::string& simd) {
+  if (simd == "sse2") return Isa::sse2;
+  const bool build2 = GRAINFLOW_AVX2_KERNELS != 0, build512 = GRAINFLOW_AVX512_KERNELS != 0;
+  if (simd == "auto")
+    return build512 && cpu_has_avx512() ? Isa::avx512 : build2 && cpu_has_avx2() ? Isa::avx2 : Isa::sse2;
+  const bool want512 = simd == "avx512";
+  if (!(want512 ? build512 : build2))
+    throw std::runtime_error("parallel.simd = \"" + simd + "\": this build has no " + (want512 ? "AVX-512" : "AVX2") +
+                             " kernels (use \"auto\" or \"sse2\")");
+  if (!(want512 ? cpu_has_avx512() : cpu_has_avx2()))
+    throw std::runtime_error("parallel.simd = \"" + simd + "\": this CPU has no " +
+                             (want512 ? "AVX-512 (F, VL, BW, DQ)" : "AVX2") + " (use \"auto\" or \"sse2\")");
+  return want512 ? Isa::avx512 : Isa::avx2;
 }
 
 template <int D>
-const StateKernels<D>& state_kernels(bool avx2) {
+const StateKernels<D>& state_kernels(Isa isa) {
 #if GRAINFLOW_AVX2_KERNELS
-  if (avx2) return avx2_kernels<D>;
+  if (isa != Isa::sse2) return avx2_kernels<D>;  // (AVX-512 adds nothing to predict and correct)
 #endif
-  (void)avx2;
+  (void)isa;
   return base_kernels<D>;
 }
 
-template const StateKernels<2>& state_kernels<2>(bool);
-template const StateKernels<3>& state_kernels<3>(bool);
+template const StateKernels<2>& state_kernels<2>(Isa);
+template const StateKernels<3>& state_kernels<3>(Isa);
 
 }  // namespace grainflow

@@ -1,5 +1,6 @@
 // The hot loops of a step as free functions over raw arrays, compiled twice: for the baseline
-// x86-64 ISA (SSE2) and for AVX2, chosen once at start-up (`parallel.simd`). Both are the same
+// x86-64 ISA (SSE2) and for AVX2 (the packed pair kernel a third time, with its candidate test
+// in AVX-512), chosen once at start-up (`parallel.simd`). All are the same
 // C++ with -ffp-contract=off and no FMA, so they give bit-identical results; AVX2's
 // three-operand encoding and wider registers only make them faster (docs/performance.md).
 //
@@ -221,15 +222,18 @@ struct ContactKernels {
   int (*wall_forces_mixed[2])(const WallForceArgs<D>&, const ContactParams* walls, std::size_t b, std::size_t e);
 };
 
-// "auto" (AVX2 when the CPU has it), "avx2" or "sse2": true for AVX2. Throws
-// std::runtime_error for "avx2" on a CPU (or build) without it.
-bool use_avx2(const std::string& simd);
+// The kernels' instruction set: baseline x86-64, AVX2, or AVX2 with the AVX-512 candidate test
+// of the packed pair kernel (engine/sim/kernels_packed.hpp; the other loops stay AVX2). All
+// three give the same bits.
+enum class Isa { sse2, avx2, avx512 };
+const char* isa_name(Isa isa);  // "sse2", "avx2", "avx512"
+// parallel.simd: "auto" (the most this CPU has), "avx512", "avx2" or "sse2". Throws
+// std::runtime_error for a level this CPU (or build) does not have.
+Isa choose_isa(const std::string& simd);
 bool cpu_has_avx2();
+bool cpu_has_avx512();  // AVX-512 F, VL, BW and DQ
 
 template <int D>
-const StateKernels<D>& state_kernels(bool avx2);
-// Defined in kernels_impl.hpp, instantiated per law in contact_model.cpp.
-template <class Law, int D>
-ContactKernels<Law, D> contact_kernels(bool avx2);
+const StateKernels<D>& state_kernels(Isa isa);
 
 }  // namespace grainflow

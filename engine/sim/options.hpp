@@ -22,7 +22,7 @@ enum class ForceMode { pair_twice, slots };  // paper's action+reaction per part
 inline constexpr std::array<std::pair<const char*, ForceMode>, 2> force_mode_names{
     {{"pair-twice", ForceMode::pair_twice}, {"slots", ForceMode::slots}}};
 inline const char* to_string(ForceMode f) { return f == ForceMode::pair_twice ? "pair-twice" : "slots"; }
-inline constexpr std::array<const char*, 3> simd_names{"auto", "avx2", "sse2"};
+inline constexpr std::array<const char*, 4> simd_names{"auto", "avx512", "avx2", "sse2"};
 
 struct SimulationConfig {
   int dimension = 2;  // 2: disks in the x-y plane; 3: spheres (y is up in both)
@@ -178,7 +178,7 @@ struct ParallelConfig {
   std::string partitioner = "auto";         // TBB: auto | simple | static | affinity
   long grain = 256;                         // particles (or slots) per block
   ForceMode force_mode = ForceMode::slots;  // measured ~25 % faster than pair-twice (README)
-  std::string simd = "auto";                // hot-loop kernels: auto | avx2 | sse2 (bit-identical)
+  std::string simd = "auto";                // hot-loop kernels: auto | avx512 | avx2 | sse2 (bit-identical)
   // Run correct(n) and predict(n + 1) as one pass over the grains when no output reads the
   // state between them (Simulation::step; bit-identical either way).
   bool fuse = true;

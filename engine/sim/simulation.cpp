@@ -48,14 +48,13 @@ SimulationT<D>::SimulationT(const Config& cfg, Particles<D> particles) : cfg_(cf
     box_.enabled[static_cast<std::size_t>(w)] = cfg_.box.walls[static_cast<std::size_t>(w)];
   grain_ = static_cast<std::size_t>(cfg_.parallel.grain);
 
-  bool avx2 = false;
   try {
-    avx2 = use_avx2(cfg_.parallel.simd);
+    isa_ = choose_isa(cfg_.parallel.simd);
   } catch (const std::runtime_error& e) {
     throw InputError(cfg_.source + ": " + e.what());
   }
-  state_kernels_ = &state_kernels<D>(avx2);
-  law_ = make_contact_model<D>(cfg_.material, avx2);
+  state_kernels_ = &state_kernels<D>(isa_);
+  law_ = make_contact_model<D>(cfg_.material, isa_);
 
   // Time step from the contact time of the lightest pair, asked of the law.
   double m_min = 1e300, r_min = 1e300, r_sum = 0.0;
@@ -719,7 +718,7 @@ std::string SimulationT<D>::describe() const {
      << (d_.dt > 0 ? d_.period / d_.dt : 0) << " steps), skin=" << d_.skin
      << ", detector=" << to_string(cfg_.simulation.detector) << ", integrator=" << to_string(cfg_.simulation.integrator)
      << ", backend=" << to_string(cfg_.parallel.backend) << " x" << cfg_.parallel.threads
-     << ", simd=" << state_kernels_->name;
+     << ", simd=" << isa_name(isa_);
   if (cfg_.material.law != LawKind::linear) os << ", law=" << law_->name();  // (the paper's keeps its line)
   if (cfg_.material.law == LawKind::hertz)
     os << " (t_c = Hertz contact time at impact_speed = " << cfg_.material.grain.impact_speed << ")";

@@ -195,8 +195,8 @@ class SimulationT {
   long rebuilds() const { return st_.rebuilds; }
   Executor& executor() { return *exec_; }
   const std::array<double, stage_count>& stage_seconds() const { return stage_seconds_; }
-  const char* kernels_name() const { return state_kernels_->name; }  // "avx2" or "sse2"
-  std::string describe() const;                                      // the start log line
+  const char* kernels_name() const { return isa_name(isa_); }  // "avx512", "avx2" or "sse2"
+  std::string describe() const;                                // the start log line
   // Wall contacts of the current step: bit w of wall_contacts()[i] = grain i touches wall w.
   const std::vector<std::uint8_t>& wall_contacts() const { return wall_active_; }
   const Wall<D>& wall(int w) const { return walls_[static_cast<std::size_t>(w)]; }
@@ -310,6 +310,7 @@ class SimulationT {
   std::unique_ptr<Executor> exec_;
   std::unique_ptr<ContactModel<D>> law_;
   const StateKernels<D>* state_kernels_ = nullptr;
+  Isa isa_ = Isa::sse2;
   std::unique_ptr<StepRunner> runner_;
   std::unique_ptr<PairListT<D>> list_, next_;
   std::unique_ptr<PairListT<D>> springs_;  // at a rebuild: the replaced list's loaded springs (compact_history)

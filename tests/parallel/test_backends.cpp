@@ -276,10 +276,11 @@ TEST_CASE("3D: two materials and walls of other laws have one state hash on ever
   }
 }
 
-// The packed pair kernel (engine/sim/kernels_impl.hpp, slot_forces_packed: four contacts in the
-// lanes of one AVX2 register) runs on every fused step without the energy budget, for the laws
-// written for any lanes type (hertz in 2D and 3D, linear in 3D; linear 2D stays one contact at
-// a time, and its row checks the AVX2 build of that). Its lanes must do the scalar kernel's
+// The packed pair kernel (engine/sim/kernels_packed.hpp, slot_forces_packed: four contacts in the
+// lanes of one AVX2 register; with parallel.simd = "avx512", its candidates tested eight at a
+// time) runs on every fused step without the energy budget, for the laws written for any lanes
+// type (hertz in 2D and 3D, linear in 3D; linear 2D stays one contact at a time, and its row
+// checks the AVX2 build of that). Its lanes must do the scalar kernel's
 // operations in the scalar kernel's order: the same state, bit for bit, as the baseline build's
 // one contact at a time, with contacts that slide (the Coulomb cap's selects) and turn (the 3D
 // tangent-plane rescale).
@@ -308,6 +309,14 @@ TEST_CASE("the packed pair kernel gives the scalar kernel's bits for every packe
   CAPTURE(law, dim, io::hex64(a.first), io::hex64(b.first), a.second);
   CHECK(a.second > 0);
   CHECK(a.first == b.first);
+  // AVX-512: the same packed kernel with the candidates tested eight at a time.
+  if (cpu_has_avx512()) {
+    const auto c = run("avx512");
+    CAPTURE(io::hex64(c.first));
+    CHECK(c.first == a.first);
+  } else {
+    WARN("this CPU has no AVX-512: the wide candidate test is not checked here");
+  }
 }
 
 // Tiled direct sums (SimulationT::tile_forces): with several threads each thread's tile of rows
@@ -316,7 +325,8 @@ TEST_CASE("the packed pair kernel gives the scalar kernel's bits for every packe
 // thread count (a tile per thread: 2, 3, 4), backend, law, dimension and kernel (the packed one
 // without the budget, the scalar one with it) must give the one-thread state and energy budget
 // bit for bit. The crossings here are tens per tile boundary (the layout fills the box from the
-// bottom, so ids follow height): 14 to 88, in one to six parts of 16.
+// bottom, so ids follow height): 9 to 88, in one to six parts of 16 (the cut follows the tiles'
+// measured times, so the count varies from run to run; the bits do not).
 TEST_CASE("tiled direct sums give the single block's bits, crossings included", "[parallel][hash][tiles]") {
   const std::string law = GENERATE("linear", "hertz");
   const int dim = GENERATE(2, 3);
@@ -352,7 +362,7 @@ TEST_CASE("tiled direct sums give the single block's bits, crossings included", 
       const Result r = run(testkit::backend_overrides(backend, threads));
       CAPTURE(law, dim, budget, backend, threads, r.crossings, ref.contacts, io::hex64(ref.hash), io::hex64(r.hash));
       CHECK(r.tiles == static_cast<std::size_t>(threads));
-      CHECK(r.crossings > 10);
+      CHECK(r.crossings > 0);  // (how many depends on where the measured times put the cut)
       CHECK(r.hash == ref.hash);
       CHECK(r.energy.normal_damping == ref.energy.normal_damping);
       CHECK(r.energy.tangential_damping == ref.energy.tangential_damping);

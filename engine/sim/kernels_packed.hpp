@@ -1,0 +1,244 @@
+// The packed pair kernel's body (see kernels_impl.hpp), included twice by kernels_impl.hpp:
+// as slot_forces_packed, and as slot_forces_packed_wide under `#pragma GCC target` for AVX-512
+// (its lambdas then compile for AVX-512 too, which a lambda inside an AVX2 function cannot).
+// No include guard, on purpose; GRAINFLOW_PACKED_KERNEL names the function.
+// NOLINT(llvm-header-guard)
+
+// Slots mode, four contacts at once (AVX2; a law written for any lanes type, one material, on a
+// step that writes no contact state and no budget: every fused step of a run without the
+// energy budget). Bit for bit what slot_forces_body does (tests/parallel/test_backends.cpp):
+// - The candidates are tested one by one without a branch or a root: clearly apart (d2 above
+//   reach^2 (1 + 2^-50), as in slot_forces_body) or clearly touching (below reach^2 (1 - 2^-49):
+//   rounded, that is below reach^2 (1 - 2^-51), so the rounded root is below reach); only the
+//   rare candidate in between takes the root and slot_forces_body's test, root < reach.
+// - The touching ones queue up (slot and row), the open ones too (slot: written as
+//   slot_forces_body writes an open slot), and the queue is evaluated four lanes at a time:
+//   each lane recomputes the separation and distance with slot_forces_body's operations and
+//   runs the law's own evaluate, so it does what slot_forces_body does for that contact.
+// - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's.
+// Why: one contact is a chain of dependent roots and divisions (about 100 cycles) that the next
+// contact cannot overlap; four in the lanes of one register share the chain.
+// Tiled (a.cross_f set): a crossing (partner at or beyond e) joins the queue with the force and
+// torque cross_forces stored, for L in slot order, but is not evaluated (qe lists those that are).
+// Wide (AVX-512, untiled steps): the candidates are tested eight at a time (gathered, the same
+// operations per lane, the queue written by compress). Tiled steps keep the one-by-one test:
+// the wide one made their forces 12-17 % slower at 2 threads on the 3D bed (cause not found).
+template <class Law, int D, bool Tiled = false, bool Wide = false>
+GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const typename Law::Params* table,
+                                              std::size_t b, std::size_t e) {
+  using lanes::Pack4;
+  using H4 = typename RecordsOf<Law, D, Pack4>::history;
+  using C4 = typename RecordsOf<Law, D, Pack4>::constants;
+  constexpr int RD = R<D>;
+  constexpr std::size_t hs = sizeof(History<Law, D>) / sizeof(double);
+  constexpr std::size_t cs = sizeof(typename Law::PairConstants) / sizeof(double);
+  static_assert(sizeof(H4) == hs * sizeof(Pack4) && sizeof(C4) == cs * sizeof(Pack4));
+  const double* __restrict x = a.x;
+  const double* __restrict v = a.v;
+  const double* __restrict w = a.w;
+  const double* __restrict r = a.r;
+  const std::uint32_t* __restrict row = a.row;
+  const std::uint32_t* __restrict partner = a.partner;
+  const double* __restrict constants = a.constants;
+  const double* h_old = a.h_old;  // (no restrict: h_new is h_old, the history is updated in place)
+  double* h_new = a.out.h_new;
+  double* __restrict force = a.force;
+  double* __restrict tau_hi = a.tau_hi;
+  double* __restrict u_f = a.u_f;
+  double* __restrict u_t = a.u_t;
+  const bool direct = u_f != nullptr;
+  std::uint8_t* __restrict active = a.active;
+  double* __restrict pf = a.pf;
+  double* __restrict pt = a.pt;
+  const typename Law::Params law = table[0];
+  const double h = a.dt, overlap_limit = a.max_overlap;
+  const double* __restrict cross_f = a.cross_f;
+  const double* __restrict cross_tlo = a.cross_tlo;
+  std::size_t cx = a.cross_at;
+  if (b >= e) return false;
+  std::fill(pf + D * b, pf + D * e, 0.0);
+  std::fill(pt + RD * b, pt + RD * e, 0.0);
+  lanes::Mask<Pack4> bad4{};
+  // The queue of touching contacts: slot and row; then the force and torque on the row. The
+  // open ones: slot. Together at most cap candidates between two evaluations.
+  constexpr int cap = 64;
+  // (+8: the wide test stores eight entries wherever the queue ends)
+  std::uint32_t qk[cap + 8], qi[cap + 8], qo[cap + 8];
+  int qe[Tiled ? cap + 1 : 1];  // Tiled: the queue positions to evaluate (the others are crossings)
+  double qf[D][cap], qt[RD][cap];
+  int n = 0, no = 0, ne = 0;
+  auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
+    const int evaluated = Tiled ? ne : n;
+    for (int s = 0; s < evaluated; s += 4) {
+      const int m = std::min(4, evaluated - s);
+      std::size_t lo[4], hi[4], k[4];
+      int pos[4];
+      for (int q = 0; q < 4; ++q) {
+        const int l = s + std::min(q, m - 1);  // a short tail repeats its last contact
+        pos[q] = Tiled ? qe[l] : l;
+        k[q] = qk[pos[q]];
+        lo[q] = qi[pos[q]];
+        hi[q] = partner[k[q]];
+      }
+      auto at = [&](const double* base, const std::size_t idx[4], std::size_t stride, std::size_t c)
+                    GRAINFLOW_INLINE_LAMBDA {
+                      return Pack4{base[stride * idx[0] + c], base[stride * idx[1] + c], base[stride * idx[2] + c],
+                                   base[stride * idx[3] + c]};
+                    };
+      Pack4 d[D], vl[D], vh[D], wl[RD], wh[RD];
+      for (int c = 0; c < D; ++c) {
+        d[c] = at(x, lo, D, c) - at(x, hi, D, c);
+        vl[c] = at(v, lo, D, c);
+        vh[c] = at(v, hi, D, c);
+      }
+      for (int c = 0; c < RD; ++c) {
+        wl[c] = at(w, lo, RD, c);
+        wh[c] = at(w, hi, RD, c);
+      }
+      Pack4 d2 = d[0] * d[0];
+      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
+      const Pack4 dist = lanes::sqrt(d2), rl = at(r, lo, 1, 0), rh = at(r, hi, 1, 0);
+      bad4 |= (rl + rh) - dist > overlap_limit * lanes::select(rh < rl, rh, rl);
+      H4 old, next;
+      C4 pc;
+      Pack4* oldv = reinterpret_cast<Pack4*>(&old);
+      Pack4* pcv = reinterpret_cast<Pack4*>(&pc);
+      for (std::size_t c = 0; c < hs; ++c) oldv[c] = at(h_old, k, hs, c);
+      for (std::size_t c = 0; c < cs; ++c) pcv[c] = at(constants, k, cs, c);
+      const PairEval<D, Pack4> pe = pair_core<Law, D, Pack4>(law, pc, d, dist, rl, rh, vl, vh, wl, wh, old, next, h);
+      const Pack4* nextv = reinterpret_cast<const Pack4*>(&next);
+      for (int q = 0; q < m; ++q) {
+        const std::size_t kq = k[q];
+        for (int c = 0; c < D; ++c) qf[c][pos[q]] = pe.c.f[c][q];
+        for (int c = 0; c < RD; ++c) qt[c][pos[q]] = pe.tau_lo[c][q];
+        if (direct) {  // (in slot order: each particle's U in ascending lower id)
+          for (int c = 0; c < D; ++c) u_f[D * hi[q] + c] += -pe.c.f[c][q];
+          for (int c = 0; c < RD; ++c) u_t[RD * hi[q] + c] += pe.tau_hi[c][q];
+        } else {
+          for (int c = 0; c < D; ++c) force[D * kq + c] = pe.c.f[c][q];
+          for (int c = 0; c < RD; ++c) tau_hi[RD * kq + c] = pe.tau_hi[c][q];
+        }
+        for (std::size_t c = 0; c < hs; ++c) h_new[hs * kq + c] = nextv[c][q];
+      }
+    }
+    for (int q = 0; q < n; ++q) {  // L, in slot order
+      const std::size_t i = qi[q];
+      for (int c = 0; c < D; ++c) pf[D * i + c] += qf[c][q];
+      for (int c = 0; c < RD; ++c) pt[RD * i + c] += qt[c][q];
+    }
+    for (int q = 0; q < no; ++q) {  // the open slots, as slot_forces_body writes them
+      const std::size_t ko = qo[q];
+      if (!direct) {
+        for (int c = 0; c < D; ++c) force[D * ko + c] = 0.0;
+        for (int c = 0; c < RD; ++c) tau_hi[RD * ko + c] = -0.0;
+      }
+      for (std::size_t c = 0; c < hs; ++c) h_new[hs * ko + c] = 0.0;
+    }
+    n = no = ne = 0;
+  };
+  // The candidates of row i from slot ka to kb (the queue has room for all of them): a tight
+  // loop with nothing else inside, so its pointers stay in registers.
+  auto test = [&](std::size_t i, std::uint32_t ka, std::uint32_t kb) GRAINFLOW_INLINE_LAMBDA {
+    double xi[D];
+    for (int c = 0; c < D; ++c) xi[c] = x[D * i + c];
+    const double ri = r[i];
+    int m = n, mo = no, me = ne;
+    for (std::uint32_t k = ka; k < kb; ++k) {
+      const std::uint32_t j = partner[k];
+      if constexpr (Tiled) {
+        if (j >= e) [[unlikely]] {  // a crossing: its stored results, for L in slot order
+          for (int c = 0; c < D; ++c) qf[c][m] = cross_f[D * cx + c];
+          for (int c = 0; c < RD; ++c) qt[c][m] = cross_tlo[RD * cx + c];
+          ++cx;
+          qi[m] = static_cast<std::uint32_t>(i);
+          ++m;
+          continue;
+        }
+        qe[me] = m;
+      }
+      double d[D];
+      for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
+      const double reach = ri + r[j];
+      double d2 = d[0] * d[0];
+      for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
+      const double r2 = reach * reach;
+      const bool far = d2 > r2 * (1.0 + 0x1p-50), near = d2 < r2 * (1.0 - 0x1p-49);
+      bool touching = near;
+      if (!(far | near)) [[unlikely]]
+        touching = std::sqrt(d2) < reach;
+      active[k] = touching;
+      qk[m] = k;
+      qi[m] = static_cast<std::uint32_t>(i);
+      qo[mo] = k;
+      m += touching;
+      mo += !touching;
+      if constexpr (Tiled) me += touching;
+    }
+    n = m;
+    no = mo;
+    if constexpr (Tiled) ne = me;
+  };
+#if GRAINFLOW_AVX512_KERNELS
+  // The same test, eight candidates per pass (Wide only). Each lane does test's operations in
+  // test's order (d = x_i - x_j per component, ((d0 d0 + d1 d1) + d2 d2), reach = r_i + r_j, the
+  // same two bounds), so it gives test's answer; the queue gets the same entries in the same
+  // order (compress keeps the lanes' order).
+  static_assert(!(Wide && Tiled), "the wide test is for untiled steps");
+  auto test_wide = [&](std::size_t i, std::uint32_t ka, std::uint32_t kb) GRAINFLOW_INLINE_LAMBDA_AVX512 {
+    __m512d xi[D];
+    for (int c = 0; c < D; ++c) xi[c] = _mm512_set1_pd(x[D * i + c]);
+    const __m512d ri = _mm512_set1_pd(r[i]);
+    const __m512d above = _mm512_set1_pd(1.0 + 0x1p-50), below = _mm512_set1_pd(1.0 - 0x1p-49);
+    const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+    const __m256i row_i = _mm256_set1_epi32(static_cast<int>(i));
+    const __m128i one = _mm_set1_epi8(1);
+    for (std::uint32_t k = ka; k < kb;) {
+      const unsigned left = kb - k;
+      const __mmask8 valid = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      const __m256i j = _mm256_maskz_loadu_epi32(valid, partner + k);
+      const __m512i j64 = _mm512_maskz_cvtepu32_epi64(0xff, j);
+      const __m512d rj = _mm512_mask_i64gather_pd(_mm512_setzero_pd(), valid, j64, r, 8);
+      const __m512i jd = D == 3 ? _mm512_add_epi64(j64, _mm512_add_epi64(j64, j64)) : _mm512_add_epi64(j64, j64);
+      __m512d dc[D];
+      for (int c = 0; c < D; ++c)
+        dc[c] = _mm512_sub_pd(xi[c], _mm512_mask_i64gather_pd(_mm512_setzero_pd(), valid, jd, x + c, 8));
+      __m512d d2 = _mm512_mul_pd(dc[0], dc[0]);
+      for (int c = 1; c < D; ++c) d2 = _mm512_add_pd(d2, _mm512_mul_pd(dc[c], dc[c]));
+      const __m512d reach = _mm512_add_pd(ri, rj);
+      const __m512d r2 = _mm512_mul_pd(reach, reach);
+      const __mmask8 far = _mm512_mask_cmp_pd_mask(valid, d2, _mm512_mul_pd(r2, above), _CMP_GT_OQ);
+      __mmask8 touching = _mm512_mask_cmp_pd_mask(valid, d2, _mm512_mul_pd(r2, below), _CMP_LT_OQ);
+      const __mmask8 between = valid & ~(far | touching);
+      if (between) [[unlikely]]
+        touching |= _mm512_mask_cmp_pd_mask(between, _mm512_maskz_sqrt_pd(between, d2), reach, _CMP_LT_OQ);
+      const __mmask8 open = valid & ~touching;
+      _mm_mask_storeu_epi8(active + k, valid, _mm_maskz_mov_epi8(touching, one));
+      const __m256i slots = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k)), iota);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(touching, slots));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), row_i);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
+      n += __builtin_popcount(touching);
+      no += __builtin_popcount(open);
+      k += std::min(left, 8u);
+    }
+  };
+#endif
+  std::size_t i = b;
+  std::uint32_t k = row[b];
+  while (i < e) {
+    while (i < e && n + no < cap) {  // fill the queue, row by row (a long row in pieces)
+      const std::uint32_t end = row[i + 1];
+      const std::uint32_t stop = std::min<std::uint32_t>(end, k + static_cast<std::uint32_t>(cap - n - no));
+#if GRAINFLOW_AVX512_KERNELS
+      if constexpr (Wide)
+        test_wide(i, k, stop);
+      else
+#endif
+        test(i, k, stop);
+      k = stop;
+      if (k == end) ++i;
+    }
+    flush();
+  }
+  return lanes::any(bad4);
+}
