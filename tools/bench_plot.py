@@ -145,8 +145,8 @@ def figure4(rows, v, detectors, threads, grains, out, shaken=()):
     """Speedup and efficiency vs threads for variant v, one column per detector; the shaken
     sample's curve in its detector's column."""
     with_shaken = any(r["variant"] == v and r["speedup"] for r in shaken)
-    fig = plt.figure(figsize=(WIDTH, 4.1 if with_shaken else 3.9), layout="constrained")
-    gs = fig.add_gridspec(3, len(detectors), height_ratios=[1, 1, 0.42 if with_shaken else 0.3])
+    fig = plt.figure(figsize=(WIDTH, 4.3 if with_shaken else 3.9), layout="constrained")
+    gs = fig.add_gridspec(3, len(detectors), height_ratios=[1, 1, 0.56 if with_shaken else 0.3])
     axes = [[], []]
     for c in range(len(detectors)):
         for row in (0, 1):
