@@ -268,6 +268,11 @@ void SimulationT<D>::run_stage(Stage s) {
       break;
     case Stage::forces:
       stage_forces();
+      if (moved_to_correct_ > 0) {  // (the tiles' correct ran inside the forces stage)
+        stage_seconds_[static_cast<std::size_t>(Stage::correct)] += moved_to_correct_;
+        stage_seconds_[static_cast<std::size_t>(Stage::forces)] -= moved_to_correct_;
+        moved_to_correct_ = 0.0;
+      }
       break;
     case Stage::correct:
       stage_correct();
@@ -479,10 +484,46 @@ void SimulationT<D>::stage_forces() {
     a.cross_slot = tiles_.slot.data();
     a.cross_row = tiles_.from_row.data();
     ++tiles_.epoch;
+    // A fused step without the energy budget: each tile corrects and predicts its own grains as
+    // soon as its forces are in (tile_rest), in the same parallel loop: one fork and join per
+    // step instead of two, and no thread waits at the end of the forces for a tile with more
+    // pairs while its own grains' correct could run. Nothing else in the step reads a tile's
+    // grains once its forces are done (the crossings into and out of it are evaluated before
+    // its rows), and a grain's correct and predict are the same kernels on the same data: the
+    // same bits.
+    const bool rest = fuse_ && !cfg_.simulation.energy_budget && guard_flag_.load(std::memory_order_relaxed) == 0;
+    CorrectArgs<D> ca{};
+    PredictArgs pa{};
+    if (rest) {
+      ca = correct_args(d_.dt);
+      pa = predict_args();
+      reset_displacement_box();
+      tiles_.started.store(0, std::memory_order_relaxed);
+      tiles_.forced.store(0, std::memory_order_relaxed);
+      tiles_.pending.assign(tile_count(), 0);
+      tiles_.rest_seconds.assign(tile_count(), 0.0);
+    }
     exec_->for_blocks(tile_count(), 1, site_tiles, [&](std::size_t b, std::size_t e) {
-      for (std::size_t t = b; t < e; ++t)
+      for (std::size_t t = b; t < e; ++t) {
+        if (rest) tiles_.started.fetch_add(1, std::memory_order_relaxed);
         if (tile_forces(a, wa, t)) guard_flag_.fetch_or(guard_overlap, std::memory_order_relaxed);
+        if (!rest) continue;
+        tiles_.forced.fetch_add(1, std::memory_order_release);  // (after its guard bits)
+        tile_rest(ca, pa, t);
+      }
     });
+    if (rest) {
+      // The step's force guards are all in: predict the tiles that could not wait, unless one
+      // tripped (then the run stops with this step's corrected state, as stage_correct does).
+      const bool predict = (guard_flag_.load(std::memory_order_acquire) & ~guard_nan) == 0;
+      if (predict)
+        for (std::size_t t = 0; t < tile_count(); ++t)
+          if (tiles_.pending[t]) predict_block(pa, tiles_.row[t], tiles_.row[t + 1]);
+      ahead_ = predict;
+      fused_steps_ += predict ? 1 : 0;
+      corrected_in_tiles_ = true;
+      moved_to_correct_ = *std::max_element(tiles_.rest_seconds.begin(), tiles_.rest_seconds.end());
+    }
     return;
   }
   exec_->for_blocks(p_.size(), grain_, site_forces, [&](std::size_t b, std::size_t e) {
@@ -547,6 +588,39 @@ bool SimulationT<D>::tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<
   return bad;
 }
 
+// The rest of tile t's fused step (stage_forces): correct its grains (and turn their
+// orientations), then predict them for the next step once every tile's forces are in: a force
+// guard tripped anywhere stops the run with this step's corrected state, so no grain may be
+// predicted before the last tile's guards are known. A tile waits for that only while every
+// tile is running (started: then the wait ends); otherwise (a thread ran several tiles, or the
+// backend has fewer threads than tiles) its predict is left to stage_forces (pending), so no
+// tile waits for one that has not begun.
+template <int D>
+void SimulationT<D>::tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, std::size_t t) {
+  Tiles& tl = tiles_;
+  const std::size_t b = tl.row[t], e = tl.row[t + 1], tiles = tile_count();
+  auto start = std::chrono::steady_clock::now();
+  if (state_kernels_->correct(ca, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+  if constexpr (D == 3)
+    state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
+  double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  bool all_in = tl.forced.load(std::memory_order_acquire) == tiles;
+  if (!all_in && tl.started.load(std::memory_order_relaxed) == tiles) {
+    int spins = 0;
+    while (tl.forced.load(std::memory_order_acquire) != tiles) spin_pause(spins);
+    all_in = true;
+  }
+  if (!all_in) {
+    tl.pending[t] = 1;
+  } else if ((guard_flag_.load(std::memory_order_relaxed) & ~guard_nan) == 0) {
+    start = std::chrono::steady_clock::now();
+    predict_block(pa, b, e);
+    spent += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  tl.step[t] += spent;  // (the balance: this tile's own work, not its wait)
+  tl.rest_seconds[t] = spent;
+}
+
 // A pass over every grain: with tiles, one block per tile (the grains whose forces that tile's
 // thread summed, so that with a static schedule their data stays in one core's cache); else
 // the executor's blocks.
@@ -601,6 +675,10 @@ void SimulationT<D>::correct_blocks(double dt) {
 
 template <int D>
 void SimulationT<D>::stage_correct() {
+  if (corrected_in_tiles_) {  // stage_forces did it (tile_rest)
+    corrected_in_tiles_ = false;
+    return;
+  }
   const CorrectArgs<D> a = correct_args(d_.dt);
   const auto kernel = state_kernels_->correct;
   // step(true): the next step's predict on the same block, unless a force stage of this step

@@ -292,6 +292,7 @@ class SimulationT {
   void rebuild(double skin);
   void build_tiles();  // after each new list: the tiles and their crossings (direct sums, threads > 1)
   bool tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<D>& wa, std::size_t t);
+  void tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, std::size_t t);
   void for_grains(LoopSite site, FunctionRef<void(std::size_t, std::size_t)> body);
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
@@ -354,7 +355,16 @@ class SimulationT {
     std::unique_ptr<std::atomic<std::uint64_t>[]> state;
     std::size_t states = 0;
     std::uint64_t epoch = 0;
+    // A fused tiled step (tile_rest): the tiles that began their forces and finished them; a
+    // tile whose predict could not wait for the others (pending, see tile_rest); each tile's
+    // correct-and-predict seconds (booked to the correct stage).
+    std::atomic<std::size_t> started{0}, forced{0};
+    std::vector<std::uint8_t> pending;
+    std::vector<double> rest_seconds;
   } tiles_;
+  // stage_forces ran this step's correct and predict inside its tiles (stage_correct: nothing left).
+  bool corrected_in_tiles_ = false;
+  double moved_to_correct_ = 0.0;          // seconds of the forces stage that were the tiles' correct
   std::vector<double> wall_power_;         // per particle: F_wall . v_wall (energy budget)
   std::vector<double> wall_force_;         // D per (candidate, wall) contact, for the outputs only
   std::vector<std::uint8_t> wall_active_;  // bit w: touching wall w

@@ -370,3 +370,48 @@ TEST_CASE("tiled direct sums give the single block's bits, crossings included", 
       CHECK(r.energy.wall_work == ref.energy.wall_work);
     }
 }
+
+// A fused tiled step corrects and predicts each tile's grains inside the forces loop
+// (SimulationT::tile_rest). A force guard tripped in any tile must still stop the run with that
+// step's corrected state, none of it predicted (as the untiled step does): the same step, the
+// same state hash and the same message at 1, 2 and 3 threads. The bed falls onto the floor
+// and the guard's limit is set below the overlaps it reaches there.
+TEST_CASE("a guard tripped in a fused tiled step stops with that step's corrected state", "[parallel][tiles]") {
+  const int dim = GENERATE(2, 3);
+  const std::string bed = shaken_random_bed(dim, 7);
+  struct Result {
+    std::uint64_t hash;
+    long steps;
+    std::string guard;
+    std::size_t tiles;
+  };
+  auto run = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> ov = {"output.vtk=false", "simulation.energy_budget=false", "parallel.grain=32",
+                                   "simulation.max_overlap=0.03"};
+    ov.insert(ov.end(), extra.begin(), extra.end());
+    auto go = [&](auto sim) {
+      long steps = 0;
+      std::string guard;
+      while (guard.empty() && steps < 4000) {
+        sim->step(true);
+        ++steps;
+        guard = sim->check_guards();
+      }
+      return Result{sim->state_hash(), steps, guard, sim->tile_count()};
+    };
+    const Config c = testkit::config(bed, ov);
+    return dim == 2 ? go(testkit::simulation(c)) : go(testkit::simulation_d<3>(c));
+  };
+  const Result ref = run({});
+  REQUIRE_FALSE(ref.guard.empty());
+  CHECK(ref.steps > 100);  // (the tiles have been cut by measured times by then)
+  for (const auto& backend : testkit::backends({"tbb", "openmp"}))
+    for (int threads : {2, 3}) {
+      const Result r = run(testkit::backend_overrides(backend, threads));
+      CAPTURE(dim, backend, threads, ref.steps, r.steps, ref.guard, io::hex64(ref.hash), io::hex64(r.hash));
+      CHECK(r.tiles == static_cast<std::size_t>(threads));
+      CHECK(r.steps == ref.steps);
+      CHECK(r.guard == ref.guard);
+      CHECK(r.hash == ref.hash);
+    }
+}
