@@ -484,17 +484,21 @@ void SimulationT<D>::stage_forces() {
     a.cross_slot = tiles_.slot.data();
     a.cross_row = tiles_.from_row.data();
     ++tiles_.epoch;
-    // A fused step without the energy budget: each tile corrects and predicts its own grains as
+    // A fused step: each tile corrects and predicts its own grains as
     // soon as its forces are in (tile_rest), in the same parallel loop: one fork and join per
     // step instead of two, and no thread waits at the end of the forces for a tile with more
     // pairs while its own grains' correct could run. Nothing else in the step reads a tile's
     // grains once its forces are done (the crossings into and out of it are evaluated before
     // its rows), and a grain's correct and predict are the same kernels on the same data: the
     // same bits.
-    const bool rest = fuse_ && !cfg_.simulation.energy_budget && guard_flag_.load(std::memory_order_relaxed) == 0;
+    const bool rest = fuse_ && guard_flag_.load(std::memory_order_relaxed) == 0;
     CorrectArgs<D> ca{};
     PredictArgs pa{};
     if (rest) {
+      if (cfg_.simulation.energy_budget && v_seen_.size() != n) {  // once per run (the grain count is fixed)
+        v_seen_.resize(n);
+        w_seen_.resize(n);
+      }
       ca = correct_args(d_.dt);
       pa = predict_args();
       reset_displacement_box();
@@ -518,7 +522,7 @@ void SimulationT<D>::stage_forces() {
       const bool predict = (guard_flag_.load(std::memory_order_acquire) & ~guard_nan) == 0;
       if (predict)
         for (std::size_t t = 0; t < tile_count(); ++t)
-          if (tiles_.pending[t]) predict_block(pa, tiles_.row[t], tiles_.row[t + 1]);
+          if (tiles_.pending[t]) predict_tile(pa, t);
       ahead_ = predict;
       fused_steps_ += predict ? 1 : 0;
       corrected_in_tiles_ = true;
@@ -614,11 +618,23 @@ void SimulationT<D>::tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, 
     tl.pending[t] = 1;
   } else if ((guard_flag_.load(std::memory_order_relaxed) & ~guard_nan) == 0) {
     start = std::chrono::steady_clock::now();
-    predict_block(pa, b, e);
+    predict_tile(pa, t);
     spent += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   tl.step[t] += spent;  // (the balance: this tile's own work, not its wait)
   tl.rest_seconds[t] = spent;
+}
+
+// Tile t's predict of a fused step; with the energy budget, its grains' corrected velocities and
+// spins kept first (accumulate_budget reads them, as after stage_correct's fused pass).
+template <int D>
+void SimulationT<D>::predict_tile(const PredictArgs& pa, std::size_t t) {
+  const auto b = static_cast<long>(tiles_.row[t]), e = static_cast<long>(tiles_.row[t + 1]);
+  if (cfg_.simulation.energy_budget) {
+    std::copy(p_.v.begin() + b, p_.v.begin() + e, v_seen_.begin() + b);
+    std::copy(p_.w.begin() + b, p_.w.begin() + e, w_seen_.begin() + b);
+  }
+  predict_block(pa, tiles_.row[t], tiles_.row[t + 1]);
 }
 
 // A pass over every grain: with tiles, one block per tile (the grains whose forces that tile's
