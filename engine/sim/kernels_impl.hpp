@@ -19,8 +19,10 @@
 #define GRAINFLOW_AVX2_KERNELS 0
 #endif
 
-// AVX-512 (F, VL, BW, DQ): the packed pair kernel's candidate test, eight at a time.
-#if GRAINFLOW_AVX2_KERNELS && !defined(GRAINFLOW_NO_AVX512_KERNELS)
+// AVX-512 (F, VL, BW, DQ): the packed pair kernel's candidate test, eight at a time. GCC only:
+// the kernel compiles a second time under `#pragma GCC target`, which Clang ignores (the
+// fuzzing build is Clang's: it gets the AVX2 kernels, and "auto" picks AVX2 there).
+#if GRAINFLOW_AVX2_KERNELS && !defined(__clang__) && !defined(GRAINFLOW_NO_AVX512_KERNELS)
 #define GRAINFLOW_AVX512_KERNELS 1
 #define GRAINFLOW_AVX512_ISA "avx2,avx512f,avx512vl,avx512bw,avx512dq"
 #define GRAINFLOW_TARGET_AVX512 __attribute__((target(GRAINFLOW_AVX512_ISA)))
