@@ -495,13 +495,8 @@ void SimulationT<D>::stage_forces() {
     CorrectArgs<D> ca{};
     PredictArgs pa{};
     if (rest) {
-      if (cfg_.simulation.energy_budget && v_seen_.size() != n) {  // once per run (the grain count is fixed)
-        v_seen_.resize(n);
-        w_seen_.resize(n);
-      }
       ca = correct_args(d_.dt);
-      pa = predict_args();
-      reset_displacement_box();
+      pa = fused_predict_args();
       tiles_.started.store(0, std::memory_order_relaxed);
       tiles_.forced.store(0, std::memory_order_relaxed);
       tiles_.pending.assign(tile_count(), 0);
@@ -522,7 +517,7 @@ void SimulationT<D>::stage_forces() {
       const bool predict = (guard_flag_.load(std::memory_order_acquire) & ~guard_nan) == 0;
       if (predict)
         for (std::size_t t = 0; t < tile_count(); ++t)
-          if (tiles_.pending[t]) predict_tile(pa, t);
+          if (tiles_.pending[t]) predict_fused(pa, tiles_.row[t], tiles_.row[t + 1]);
       ahead_ = predict;
       fused_steps_ += predict ? 1 : 0;
       corrected_in_tiles_ = true;
@@ -604,9 +599,7 @@ void SimulationT<D>::tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, 
   Tiles& tl = tiles_;
   const std::size_t b = tl.row[t], e = tl.row[t + 1], tiles = tile_count();
   auto start = std::chrono::steady_clock::now();
-  if (state_kernels_->correct(ca, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
-  if constexpr (D == 3)
-    state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
+  correct_range(ca, b, e);
   double spent = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   bool all_in = tl.forced.load(std::memory_order_acquire) == tiles;
   if (!all_in && tl.started.load(std::memory_order_relaxed) == tiles) {
@@ -618,23 +611,43 @@ void SimulationT<D>::tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, 
     tl.pending[t] = 1;
   } else if ((guard_flag_.load(std::memory_order_relaxed) & ~guard_nan) == 0) {
     start = std::chrono::steady_clock::now();
-    predict_tile(pa, t);
+    predict_fused(pa, b, e);
     spent += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   tl.step[t] += spent;  // (the balance: this tile's own work, not its wait)
   tl.rest_seconds[t] = spent;
 }
 
-// Tile t's predict of a fused step; with the energy budget, its grains' corrected velocities and
-// spins kept first (accumulate_budget reads them, as after stage_correct's fused pass).
+// The corrector on [b, e), and the 3D orientations turned by the corrected spins.
 template <int D>
-void SimulationT<D>::predict_tile(const PredictArgs& pa, std::size_t t) {
-  const auto b = static_cast<long>(tiles_.row[t]), e = static_cast<long>(tiles_.row[t + 1]);
-  if (cfg_.simulation.energy_budget) {
-    std::copy(p_.v.begin() + b, p_.v.begin() + e, v_seen_.begin() + b);
-    std::copy(p_.w.begin() + b, p_.w.begin() + e, w_seen_.begin() + b);
+void SimulationT<D>::correct_range(const CorrectArgs<D>& a, std::size_t b, std::size_t e) {
+  if (state_kernels_->correct(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
+  if constexpr (D == 3)
+    state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
+}
+
+// A fused step's predict (the next step's, in the corrector's pass): the arguments, with the
+// displacement boxes reset (and, with the energy budget, room for the corrected velocities) ...
+template <int D>
+PredictArgs SimulationT<D>::fused_predict_args() {
+  if (cfg_.simulation.energy_budget && v_seen_.size() != p_.size()) {  // once per run (the grain count is fixed)
+    v_seen_.resize(p_.size());
+    w_seen_.resize(p_.size());
   }
-  predict_block(pa, tiles_.row[t], tiles_.row[t + 1]);
+  reset_displacement_box();
+  return predict_args();
+}
+
+// ... and the predict of [b, e), the corrected velocities and spins kept first with the energy
+// budget (accumulate_budget reads them).
+template <int D>
+void SimulationT<D>::predict_fused(const PredictArgs& pa, std::size_t b, std::size_t e) {
+  if (cfg_.simulation.energy_budget) {
+    const auto lb = static_cast<long>(b), le = static_cast<long>(e);
+    std::copy(p_.v.begin() + lb, p_.v.begin() + le, v_seen_.begin() + lb);
+    std::copy(p_.w.begin() + lb, p_.w.begin() + le, w_seen_.begin() + lb);
+  }
+  predict_block(pa, b, e);
 }
 
 // A pass over every grain: with tiles, one block per tile (the grains whose forces that tile's
@@ -696,35 +709,16 @@ void SimulationT<D>::stage_correct() {
     return;
   }
   const CorrectArgs<D> a = correct_args(d_.dt);
-  const auto kernel = state_kernels_->correct;
   // step(true): the next step's predict on the same block, unless a force stage of this step
   // tripped a guard (then the run stops here, with this step's corrected state for failed/). A
   // non-finite corrected state (guard_nan, found in this pass) still gets predicted: its
   // failed/ state is then the prediction of the step after, non-finite as well, and the
   // failure message says so (RunSession::finish).
   const bool fuse = fuse_ && guard_flag_.load(std::memory_order_relaxed) == 0;
-  const bool budget = fuse && cfg_.simulation.energy_budget;
-  PredictArgs pa{};
-  if (fuse) {
-    pa = predict_args();
-    reset_displacement_box();
-    if (budget && v_seen_.size() != p_.size()) {  // once per run (the grain count is fixed)
-      v_seen_.resize(p_.size());
-      w_seen_.resize(p_.size());
-    }
-  }
+  const PredictArgs pa = fuse ? fused_predict_args() : PredictArgs{};
   for_grains(site_correct, [&](std::size_t b, std::size_t e) {
-    if (kernel(a, b, e)) guard_flag_.fetch_or(guard_nan, std::memory_order_relaxed);
-    if constexpr (D == 3)
-      state_kernels_->orient(reinterpret_cast<double*>(p_.orientation.data()), flat(p_.w), b, e, d_.dt);
-    if (!fuse) return;
-    if (budget) {  // accumulate_budget reads the corrected velocities
-      std::copy(p_.v.begin() + static_cast<long>(b), p_.v.begin() + static_cast<long>(e),
-                v_seen_.begin() + static_cast<long>(b));
-      std::copy(p_.w.begin() + static_cast<long>(b), p_.w.begin() + static_cast<long>(e),
-                w_seen_.begin() + static_cast<long>(b));
-    }
-    predict_block(pa, b, e);
+    correct_range(a, b, e);
+    if (fuse) predict_fused(pa, b, e);
   });
   if (fuse) {
     ahead_ = true;

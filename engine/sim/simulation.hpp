@@ -293,7 +293,9 @@ class SimulationT {
   void build_tiles();  // after each new list: the tiles and their crossings (direct sums, threads > 1)
   bool tile_forces(const SlotForceArgs<D>& a, const WallForceArgs<D>& wa, std::size_t t);
   void tile_rest(const CorrectArgs<D>& ca, const PredictArgs& pa, std::size_t t);
-  void predict_tile(const PredictArgs& pa, std::size_t t);
+  void correct_range(const CorrectArgs<D>& a, std::size_t b, std::size_t e);
+  PredictArgs fused_predict_args();
+  void predict_fused(const PredictArgs& pa, std::size_t b, std::size_t e);
   void for_grains(LoopSite site, FunctionRef<void(std::size_t, std::size_t)> body);
   void set_pair_constants(PairListT<D>& l);  // the law's per-pair constants after a rebuild
   void accumulate_budget();                  // after correct: the step's wall work and dissipation
