@@ -8,7 +8,7 @@
 namespace grainflow {
 
 template <int D>
-void PairListT<D>::size_slots(bool energy, bool slot_results, bool contact_forces) {
+void PairListT<D>::size_slots(bool energy, bool slot_forces, bool slot_torques, bool contact_forces) {
   const std::size_t m = partner.size();
   active.assign(m, 0);
   sliding.assign(m, 0);
@@ -25,13 +25,14 @@ void PairListT<D>::size_slots(bool energy, bool slot_results, bool contact_force
     std::vector<double>().swap(fn);
     std::vector<double>().swap(ft2);
   }
-  if (slot_results) {
+  if (slot_forces)
     force.resize(m);
-    tau_hi.resize(m);
-  } else {
+  else
     std::vector<V>().swap(force);
+  if (slot_torques)
+    tau_hi.resize(m);
+  else
     std::vector<Spin<D>>().swap(tau_hi);
-  }
   if (energy) {
     bud_dn.assign(m, 0.0);
     bud_ds.assign(m, 0.0);

@@ -61,9 +61,10 @@ struct PairListT {
   double* history(std::size_t k) { return history_old.data() + history_stride * k; }
   const double* history(std::size_t k) const { return history_old.data() + history_stride * k; }
 
-  // Sizes the per-slot arrays after row/partner were filled; the slots-mode results, fn and ft2
-  // (contact_forces) and the energy terms only when used (memory: 10^6 grains must fit in 1 GiB).
-  void size_slots(bool energy, bool slot_results, bool contact_forces = true);
+  // Sizes the per-slot arrays after row/partner were filled; the slot forces (a frame's or the
+  // gather's), the slot torques (the gather's), fn and ft2 (contact_forces) and the energy terms
+  // only when used (memory: 10^6 grains must fit in 1 GiB).
+  void size_slots(bool energy, bool slot_forces, bool slot_torques, bool contact_forces = true);
 
   // At a rebuild: takes the step's buffers (everything but row, partner and history_old, the
   // merge's input) from the list being replaced, so that their capacity lives in the current

@@ -27,12 +27,19 @@ template <class Law, int D, bool Multi>
 int wall_forces_base(const WallForceArgs<D>& a, const typename Law::Params* p, std::size_t b, std::size_t e) {
   return kernels::wall_forces_body<Law, D, Multi>(a, p, b, e);
 }
+// The packed kernels write no per-contact output but the gather's slot forces (a step that
+// books contacts for a frame or the energy budget takes the scalar kernel).
+template <int D>
+bool packable(const SlotForceArgs<D>& a) {
+  return a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr &&
+         (a.u_f == nullptr || a.force == nullptr);
+}
 #if GRAINFLOW_AVX2_KERNELS
 template <class Law, int D, bool Multi>
 GRAINFLOW_TARGET_AVX2 bool slot_forces_avx2(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                             std::size_t e) {
   if constexpr (!Multi && law_packs<Law, D>)
-    if (a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
+    if (packable(a))
       return a.cross_f ? kernels::slot_forces_packed<Law, D, true>(a, p, b, e)
                        : kernels::slot_forces_packed<Law, D, false>(a, p, b, e);
   return kernels::slot_forces_body<Law, D, Multi>(a, p, b, e);
@@ -59,7 +66,7 @@ GRAINFLOW_TARGET_AVX2 int wall_forces_avx2(const WallForceArgs<D>& a, const type
 template <class Law, int D>
 GRAINFLOW_TARGET_AVX512 bool slot_forces_avx512(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                                 std::size_t e) {
-  if (a.out.fn == nullptr && a.out.sliding == nullptr && a.out.bud_dn == nullptr && a.out.force == nullptr)
+  if (packable(a))
     if (a.cross_f == nullptr) return kernels::slot_forces_packed_wide<Law, D, false, true>(a, p, b, e);
   return slot_forces_avx2<Law, D, false>(a, p, b, e);
 }

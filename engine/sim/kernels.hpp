@@ -57,7 +57,8 @@ struct SlotForceArgs {
   // higher id's sum (D and rot_dofs doubles, from +0), added to at once instead of kept per slot
   // for the gather. Rows in ascending order add each particle's terms in ascending lower id,
   // the gather's order, and an open slot's -0 changes no sum, so the bits are the gather's;
-  // force and tau_hi are then not written (memory: 48 B per slot in 3D, 400 B per sphere).
+  // tau_hi is then not written, and force only when non-null: on a step whose contacts a frame
+  // reads (the scalar kernel's; memory: 48 B per slot in 3D, 400 B per sphere, when no frame).
   double* u_f = nullptr;
   double* u_t = nullptr;
   // Tiled direct sums (several threads; see SimulationT::stage_forces): a call's rows [b, e) are

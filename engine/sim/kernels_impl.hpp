@@ -298,10 +298,10 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
       active[k] = touching;
       const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
       if (!touching) {
-        if (!direct) {
+        if (force)
           for (int c = 0; c < D; ++c) force[D * k + c] = 0.0;
+        if (!direct)
           for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = -0.0;
-        }
         book_open<Law, D>(out, law, constants + cs * k, k, old);
         continue;
       }
@@ -315,9 +315,10 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
         for (int c = 0; c < D; ++c) u_f[D * j + c] += -pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) u_t[R<D> * j + c] += pe.tau_hi[c];
       } else {
-        for (int c = 0; c < D; ++c) force[D * k + c] = pe.c.f[c];
         for (int c = 0; c < R<D>; ++c) tau_hi[R<D> * k + c] = pe.tau_hi[c];
       }
+      if (force)
+        for (int c = 0; c < D; ++c) force[D * k + c] = pe.c.f[c];
       book_contact<Law, D>(out, law, pc, k, pe, old, next, h);
     }
     for (int c = 0; c < D; ++c) pf[D * i + c] = fl[c];
@@ -329,7 +330,7 @@ GRAINFLOW_INLINE bool slot_forces_body(const SlotForceArgs<D>& a, const typename
 // A tiled step's crossings [b, e) (SlotForceArgs::cross_slot): each evaluated as
 // slot_forces_body evaluates it (the same test and law, the same history and outputs), its
 // force and torques kept for the two tiles that sum them; an open one keeps +0, +0 and -0,
-// which change no sum.
+// which change no sum. The slot's force too when a frame reads it (SlotForceArgs::force).
 template <class Law, int D, bool Multi>
 GRAINFLOW_INLINE bool cross_forces_body(const SlotForceArgs<D>& a, const typename Law::Params* table, std::size_t b,
                                         std::size_t e) {
@@ -358,6 +359,8 @@ GRAINFLOW_INLINE bool cross_forces_body(const SlotForceArgs<D>& a, const typenam
     a.active[k] = touching;
     const History<Law, D> old = load_history<Law, D>(h_old + hs * k);
     if (!touching) {
+      if (a.force)
+        for (int c = 0; c < D; ++c) a.force[D * k + c] = 0.0;
       for (int c = 0; c < D; ++c) f[c] = 0.0;
       for (int c = 0; c < R<D>; ++c) tlo[c] = 0.0;
       for (int c = 0; c < R<D>; ++c) thi[c] = -0.0;
@@ -369,6 +372,8 @@ GRAINFLOW_INLINE bool cross_forces_body(const SlotForceArgs<D>& a, const typenam
     const typename Law::PairConstants pc = load_constants<Law>(constants + cs * k);
     const PairEval<D> pe = pair_eval<Law, D>(a.v, a.w, r, law, pc, i, j, st.d, dist, old, next, h);
     for (int c = 0; c < D; ++c) f[c] = pe.c.f[c];
+    if (a.force)
+      for (int c = 0; c < D; ++c) a.force[D * k + c] = pe.c.f[c];
     for (int c = 0; c < R<D>; ++c) tlo[c] = pe.tau_lo[c];
     for (int c = 0; c < R<D>; ++c) thi[c] = pe.tau_hi[c];
     book_contact<Law, D>(out, law, pc, k, pe, old, next, h);

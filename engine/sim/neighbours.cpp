@@ -34,7 +34,7 @@ void SimulationT<D>::rebuild(double skin) {
   else
     build_all_pairs(p_, skin, *exec_, grain_, next);
   next.take_step_buffers(*list_);  // (memory: one set of step buffers, not two)
-  next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
+  next.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), gathers(), keeps_contact_forces());
   // The merge's blocks also set the law's pair constants and the reference positions of their
   // rows: one loop instead of three (a 2-thread loop's fork and join took ~2 us here, against a
   // 2-thread rebuild of the shaken sample of ~150 us).

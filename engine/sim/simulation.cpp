@@ -365,17 +365,24 @@ void SimulationT<D>::keep_contact_forces() {
   list_->ft2.resize(list_->slots());
 }
 
+// The slots mode without direct sums: correct gathers U from the slots' forces and torques.
 template <int D>
-bool SimulationT<D>::keeps_slot_forces() const {
-  return (cfg_.parallel.force_mode == ForceMode::slots && !direct_sums()) || cfg_.output.vtk;
+bool SimulationT<D>::gathers() const {
+  return cfg_.parallel.force_mode == ForceMode::slots && !direct_sums();
 }
 
-// No frame reads the slots' forces and no domain: the slots mode sums U in the force loop
-// (SlotForceArgs::u_f), with the gather's bits, and keeps no slot forces and no transpose. One
-// thread: one block over every row; several: one tile per thread (stage_forces).
+template <int D>
+bool SimulationT<D>::keeps_slot_forces() const {
+  return gathers() || cfg_.output.vtk;
+}
+
+// No domain reads the slots' results: the slots mode sums U in the force loop
+// (SlotForceArgs::u_f), with the gather's bits, and keeps no transpose. One thread: one block
+// over every row; several: one tile per thread (stage_forces). With frames (output.vtk) the
+// slot forces are kept, and written on the unfused steps only: a frame follows one of those.
 template <int D>
 bool SimulationT<D>::direct_sums() const {
-  return cfg_.parallel.force_mode == ForceMode::slots && exec_ && !cfg_.output.vtk && hooks_ == nullptr;
+  return cfg_.parallel.force_mode == ForceMode::slots && exec_ && hooks_ == nullptr;
 }
 
 template <int D>
@@ -471,6 +478,8 @@ void SimulationT<D>::stage_forces() {
     }
     a.u_f = flat(u_f_);
     a.u_t = flat(u_t_);
+    a.force = keeps_slot_forces() && !fuse_ ? flat(l.force) : nullptr;  // (for a frame)
+    a.tau_hi = nullptr;
     if (tile_count() == 1) {
       std::fill(u_f_.begin(), u_f_.end(), V::Zero());
       std::fill(u_t_.begin(), u_t_.end(), SpinTraits<D>::zero());
@@ -670,7 +679,7 @@ template <int D>
 CorrectArgs<D> SimulationT<D>::correct_args(double dt) {
   CorrectArgs<D> a{};
   const bool direct = direct_sums();
-  const bool gather = cfg_.parallel.force_mode == ForceMode::slots && !direct;
+  const bool gather = gathers();
   if (direct) {
     a.u_f = flat(u_f_);
     a.u_t = flat(u_t_);
@@ -774,7 +783,7 @@ void SimulationT<D>::restore(std::vector<std::uint32_t> row, std::vector<std::ui
   auto& l = *list_;
   l.row = std::move(row);
   l.partner = std::move(partner);
-  l.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), keeps_contact_forces());
+  l.size_slots(cfg_.simulation.energy_budget, keeps_slot_forces(), gathers(), keeps_contact_forces());
   l.history_old = std::move(history);
   set_wall_state(wall_history);
   x_ref_ = std::move(x_ref);

@@ -208,6 +208,7 @@ class SimulationT {
   std::vector<std::uint8_t>& wall_contacts_mut() { return wall_active_; }
   // Whether the pair list keeps each slot's force (slots mode, or frames in pair-twice mode).
   bool keeps_slot_forces() const;
+  bool gathers() const;
   // Whether the pair list keeps each slot's fn and ft2 (frames, or a domain's gathered view),
   // and a library user's request for them (io::make_frame without VTK output, the Python
   // module's contacts()): from the next step on.

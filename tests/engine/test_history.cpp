@@ -1,6 +1,8 @@
 // Tangential spring history survives neighbour rebuilds: rebuilding every step changes nothing,
 // and a frictional pile at rest under tilted gravity does not creep.
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 
 #include <catch2/catch.hpp>
 
@@ -103,12 +105,13 @@ TEST_CASE("a run keeps per slot and per grain only what it reads, with the same 
   CHECK(l1.in_slot.empty());
   CHECK(l1.fn.empty());
   // Two threads: a tile each, the same sums (SimulationT::tile_forces), no slot forces either;
-  // frames read the slot forces, so they keep them and the gather.
+  // frames read the slot forces, so they keep them, but not the gather's transpose.
   CHECK(two->tile_count() == 2);
   CHECK(two->pairs().force.empty());
   CHECK(two->pairs().in_slot.empty());
   CHECK(frames->pairs().force.size() == frames->pairs().slots());
-  CHECK(frames->pairs().in_slot.size() == frames->pairs().slots());
+  CHECK(frames->pairs().in_slot.empty());
+  CHECK(frames->pairs().tau_hi.empty());
   CHECK(twice->pairs().history_new.size() == twice->pairs().history_old.size());
   CHECK(frames->pairs().fn.size() == frames->pairs().slots());
   CHECK(one->particles().d3.empty());
@@ -123,4 +126,42 @@ TEST_CASE("a run keeps per slot and per grain only what it reads, with the same 
   CHECK(std::any_of(springs.begin(), springs.end(), [](double x) { return x != 0.0; }));
   CHECK(all_walls->wall_history() == springs);
   CHECK(two->wall_history() == springs);
+}
+
+TEST_CASE("frames read the slot forces of the step before them, whatever sums U", "[history][frames]") {
+  // With frames (output.vtk) U is summed in the force loop as without (direct sums, one block or
+  // a tile per thread), and the slot forces a frame reads are written on the unfused steps only,
+  // the ones a frame follows. Each touching slot must hold the force that the paper's pair-twice
+  // mode books for its lower id (the kernel's other path to the same slot), bit for bit, after
+  // fused steps as after unfused ones, with and without tiles; and the states stay equal.
+  const char* toml = frictional_bed;
+  auto one = testkit::simulation(testkit::config(toml));
+  auto two = testkit::simulation(
+      testkit::config(toml, {"parallel.backend=\"tbb\"", "parallel.threads=2", "parallel.grain=32"}));
+  auto twice = testkit::simulation(testkit::config(toml, {"parallel.force_mode=\"pair-twice\""}));
+  REQUIRE(one->direct_sums());
+  REQUIRE(two->tile_count() == 2);
+  for (int round = 0; round < 4; ++round) {
+    for (int s = 0; s < 499; ++s)
+      for (auto* sim : {one.get(), two.get(), twice.get()}) sim->step(true);
+    for (auto* sim : {one.get(), two.get(), twice.get()}) sim->step();  // (a frame would follow)
+    REQUIRE(one->state_hash() == twice->state_hash());
+    REQUIRE(two->state_hash() == twice->state_hash());
+    const auto& lt = twice->pairs();
+    std::size_t touching = 0, differ_one = 0, differ_two = 0;
+    for (std::size_t k = 0; k < lt.slots(); ++k) {
+      if (!lt.active[k]) continue;
+      ++touching;
+      for (int c = 0; c < 2; ++c) {
+        differ_one +=
+            std::bit_cast<std::uint64_t>(one->pairs().force[k][c]) != std::bit_cast<std::uint64_t>(lt.force[k][c]);
+        differ_two +=
+            std::bit_cast<std::uint64_t>(two->pairs().force[k][c]) != std::bit_cast<std::uint64_t>(lt.force[k][c]);
+      }
+    }
+    CAPTURE(round, touching);
+    CHECK(touching > (round < 2 ? 10u : 100u));  // (the bed falls in first)
+    CHECK(differ_one == 0);
+    CHECK(differ_two == 0);
+  }
 }
