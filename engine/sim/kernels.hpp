@@ -116,6 +116,10 @@ struct WallForceArgs {
   const double* w;
   const double* r;
   const std::uint32_t* ids;
+  // Per candidate c: bit w set for each wall it may touch before its list is rebuilt (null:
+  // every enabled wall). A wall without its bit has a zero spring and no contact with the grain
+  // (SimulationT::update_wall_list), so skipping it changes no result.
+  const std::uint8_t* near = nullptr;
   int walls = 0;         // enabled walls
   int wall_id[2 * D]{};  // their ids
   double point[2 * D][D]{};

@@ -544,8 +544,10 @@ GRAINFLOW_INLINE int wall_loop(const WallForceArgs<D>& a, const Params* laws, st
   for (std::size_t c = b; c < e; ++c) {
     const std::size_t i = a.ids ? a.ids[c] : c;
     WallSums<D> sum;
+    const unsigned near = a.near ? a.near[c] : ~0u;
     for (int m = 0; m < a.walls; ++m) {
       const auto wid = static_cast<std::size_t>(a.wall_id[m]);
+      if (!(near >> wid & 1u)) continue;
       const Params& law = Multi ? laws[wid * static_cast<std::size_t>(a.materials) + a.material[i]] : laws[wid];
       contact(m, i, c, law, sum);
     }

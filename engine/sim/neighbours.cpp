@@ -328,6 +328,23 @@ void SimulationT<D>::update_wall_list() {
   // A grain that leaves had its springs released at its last evaluation (and booked): its rows
   // go, and it books nothing from now on.
   remap_wall_rows(next);
+  // Each candidate's walls: those within the margin (the argument above holds wall by wall), the
+  // ones it touched at its last evaluation, and any whose spring is loaded (a restored one).
+  const std::size_t hs = law_->wall_history_stride();
+  wall_near_.resize(wall_list_.size());
+  for (std::size_t c = 0; c < wall_list_.size(); ++c) {
+    const std::uint32_t i = wall_list_[c];
+    unsigned bits = wall_active_[i];
+    for (int w = 0; w < walls; ++w) {
+      const auto wu = static_cast<std::size_t>(w);
+      if (!box_.enabled[wu]) continue;
+      const double* h = wall_history_.data() + hs * (walls * c + wu);
+      const bool loaded = std::any_of(h, h + hs, [](double v) { return v != 0.0; });
+      if (loaded || !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin)) bits |= 1u << w;
+    }
+    wall_near_[c] = static_cast<std::uint8_t>(bits);
+  }
+  wall_near_valid_ = true;
   wall_ref_offset_ = off;
   wall_ref_drift_ = drift_;
   wall_list_stale_ = false;

@@ -42,6 +42,8 @@ WallForceArgs<D> SimulationT<D>::wall_force_args() {
   a.w = flat(p_.w);
   a.r = p_.radius.data();
   a.ids = wall_list_all_ ? nullptr : wall_list_.data();
+  // (The energy budget reads every (candidate, wall) slot's terms each step: all are evaluated.)
+  if (!wall_list_all_ && wall_near_valid_ && !cfg_.simulation.energy_budget) a.near = wall_near_.data();
   a.constants = wall_constants_.data();
   a.history = wall_history_.data();
   a.f_wall = flat(f_wall_);
@@ -140,6 +142,7 @@ void SimulationT<D>::remap_wall_rows(std::vector<std::uint32_t>& next) {
   for (std::uint32_t i : old) wall_row_[i] = -1;
   for (std::size_t c = 0; c < m; ++c) wall_row_[next[c]] = static_cast<std::int32_t>(c);
   wall_list_.swap(next);
+  wall_near_valid_ = false;  // (update_wall_list sets it for its own builds)
 }
 
 template <int D>
