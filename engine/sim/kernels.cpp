@@ -26,6 +26,7 @@ const StateKernels<D> base_kernels{"sse2", correct_base<D>, predict_base<D>, D =
 #if GRAINFLOW_AVX2_KERNELS
 template <int D>
 GRAINFLOW_TARGET_AVX2 bool correct_avx2(const CorrectArgs<D>& a, std::size_t b, std::size_t e) {
+  if (!a.gear && a.u_f != nullptr && a.slot_f == nullptr) return kernels::correct_verlet_direct_packed<D>(a, b, e);
   return kernels::correct_body<D>(a, b, e);
 }
 template <int D>

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 
 #include "algorithms/integrators/integrators.hpp"
 #include "algorithms/laws/contact.hpp"
@@ -581,6 +582,85 @@ GRAINFLOW_INLINE int wall_forces_mixed_body(const WallForceArgs<D>& a, const Con
         });
       });
 }
+
+template <int D>
+GRAINFLOW_INLINE bool correct_body(const CorrectArgs<D>& a, std::size_t b, std::size_t e);
+
+#if GRAINFLOW_LANES_PACK4
+// lanes::Pack4 p's four per-particle values spread over the D packs that hold those particles'
+// D components each (lane l of pack q: particle (4 q + l) / D).
+template <int D>
+GRAINFLOW_INLINE void spread(lanes::Pack4 p, lanes::Pack4 out[D]) {
+  if constexpr (D == 1) {
+    out[0] = p;
+  } else if constexpr (D == 2) {
+    out[0] = __builtin_shufflevector(p, p, 0, 0, 1, 1);
+    out[1] = __builtin_shufflevector(p, p, 2, 2, 3, 3);
+  } else {
+    out[0] = __builtin_shufflevector(p, p, 0, 0, 0, 1);
+    out[1] = __builtin_shufflevector(p, p, 1, 1, 2, 2);
+    out[2] = __builtin_shufflevector(p, p, 2, 3, 3, 3);
+  }
+}
+
+// correct_body's velocity Verlet with direct sums (U summed by the forces: every fused step's
+// case), four particles per pass (AVX2): their D (and rot_dofs) components are D consecutive
+// packs of the flat arrays, each lane doing correct_body's operations on its component in its
+// order, with the per-particle factors spread to match, so the same bits; the finite test as
+// |value| <= DBL_MAX (false for NaN and infinities). The rest (fewer than four) by correct_body.
+template <int D>
+GRAINFLOW_INLINE bool correct_verlet_direct_packed(const CorrectArgs<D>& a, std::size_t b, std::size_t e) {
+  using lanes::Pack4;
+  constexpr int RD = R<D>;
+  constexpr double max_finite = std::numeric_limits<double>::max();
+  const double h = 0.5 * a.dt;
+  Pack4 g[D];
+  for (int q = 0; q < D; ++q)
+    for (int l = 0; l < 4; ++l) g[q][l] = a.g[(4 * q + l) % D];
+  // (Explicit loads and stores: no restrict pointers needed.)
+  const double *uf = a.u_f, *ut = a.u_t, *fw = a.f_wall, *tw = a.tau_wall, *x = a.s.x;
+  double *pf = a.pf, *pt = a.pt, *v = a.s.v, *acc = a.s.d2, *w = a.s.w, *alpha = a.s.q2;
+  const auto load = [](const double* p) GRAINFLOW_INLINE_LAMBDA {
+    Pack4 o;
+    __builtin_memcpy(&o, p, sizeof o);
+    return o;
+  };
+  const auto store = [](double* p, Pack4 o) GRAINFLOW_INLINE_LAMBDA { __builtin_memcpy(p, &o, sizeof o); };
+  const Pack4 top = lanes::splat<Pack4>(max_finite), bottom = lanes::splat<Pack4>(-max_finite);
+  const auto finite = [&](Pack4 o) GRAINFLOW_INLINE_LAMBDA { return (o <= top) & (o >= bottom); };
+  auto ok = finite(lanes::splat<Pack4>(0.0));
+  std::size_t i = b;
+  for (; i + 4 <= e; i += 4) {
+    Pack4 m[D], mi[D], ji[RD];
+    spread<D>(load(a.mass + i), m);
+    spread<D>(load(a.inv_mass + i), mi);
+    spread<RD>(load(a.inv_inertia + i), ji);
+    for (int q = 0; q < D; ++q) {
+      const std::size_t k = D * i + 4 * static_cast<std::size_t>(q);
+      const Pack4 f = ((load(uf + k) + load(pf + k)) + load(fw + k)) + m[q] * g[q];
+      store(pf + k, f);
+      const Pack4 an = f * mi[q];
+      store(acc + k, an);
+      const Pack4 vn = load(v + k) + an * h;
+      store(v + k, vn);
+      ok &= finite(load(x + k)) & finite(vn);
+    }
+    for (int q = 0; q < RD; ++q) {
+      const std::size_t k = RD * i + 4 * static_cast<std::size_t>(q);
+      const Pack4 t = (load(ut + k) + load(pt + k)) + load(tw + k);
+      store(pt + k, t);
+      const Pack4 an = t * ji[q];
+      store(alpha + k, an);
+      const Pack4 wn = load(w + k) + an * h;
+      store(w + k, wn);
+      ok &= finite(wn);
+    }
+  }
+  bool bad = !(ok[0] && ok[1] && ok[2] && ok[3]);
+  if (i < e) bad |= correct_body<D>(a, i, e);
+  return bad;
+}
+#endif
 
 // U (the gather of the slots in which i is the higher id, ascending lower id; open slots add
 // -0, which changes no sum), then contacts + walls + gravity, then the corrector.
