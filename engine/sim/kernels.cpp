@@ -31,7 +31,7 @@ GRAINFLOW_TARGET_AVX2 bool correct_avx2(const CorrectArgs<D>& a, std::size_t b, 
 }
 template <int D>
 GRAINFLOW_TARGET_AVX2 void predict_avx2(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
-  kernels::predict_body<D>(a, b, e, box);
+  kernels::predict_body<D, true>(a, b, e, box);
 }
 GRAINFLOW_TARGET_AVX2 void orient_avx2(double* q, const double* w, std::size_t b, std::size_t e, double dt) {
   kernels::orient_packed(q, w, b, e, dt);

@@ -825,7 +825,63 @@ GRAINFLOW_INLINE void orient_packed(double* __restrict q, const double* __restri
 }
 #endif
 
+#if GRAINFLOW_LANES_PACK4
+// predict_body's displacement box of particles [b, b + 4 n), four per pass (AVX2): the D packs
+// of four particles' flat components turned into one pack per component, each lane doing
+// predict_body's operations for its particle, then the lanes folded into the box with the same
+// operations. Only the order in which particles meet the box differs, which can change just the
+// sign of a zero bound (as the blocks of several threads already do); NaN propagates as there.
+// Returns the first particle not done.
 template <int D>
+GRAINFLOW_INLINE std::size_t displacement_box_packed(const double* x, const double* r, std::size_t b, std::size_t e,
+                                                     double* box) {
+  using lanes::Pack4;
+  if (e - b < 4) return b;
+  const auto load = [](const double* p) GRAINFLOW_INLINE_LAMBDA {
+    Pack4 o;
+    __builtin_memcpy(&o, p, sizeof o);
+    return o;
+  };
+  Pack4 lo[D], hi[D], d2 = lanes::splat<Pack4>(box[2 * D]);
+  for (int c = 0; c < D; ++c) {
+    lo[c] = lanes::splat<Pack4>(box[2 * c]);
+    hi[c] = lanes::splat<Pack4>(box[2 * c + 1]);
+  }
+  std::size_t i = b;
+  for (; i + 4 <= e; i += 4) {
+    Pack4 f[D], d[D];  // flat displacements, then one pack per component
+    for (int q = 0; q < D; ++q) f[q] = load(x + D * i + 4 * q) - load(r + D * i + 4 * q);
+    if constexpr (D == 2) {
+      d[0] = __builtin_shufflevector(f[0], f[1], 0, 2, 4, 6);
+      d[1] = __builtin_shufflevector(f[0], f[1], 1, 3, 5, 7);
+    } else {
+      d[0] = __builtin_shufflevector(__builtin_shufflevector(f[0], f[1], 0, 3, 6, 7), f[2], 0, 1, 2, 5);
+      d[1] = __builtin_shufflevector(__builtin_shufflevector(f[0], f[1], 1, 4, 7, 7), f[2], 0, 1, 2, 6);
+      d[2] = __builtin_shufflevector(__builtin_shufflevector(f[0], f[1], 2, 5, 5, 5), f[2], 0, 1, 4, 7);
+    }
+    Pack4 sq = d[0] * d[0];
+    for (int c = 1; c < D; ++c) sq += d[c] * d[c];
+    d2 = d2 < sq ? sq : d2;  // std::max(d2, s)
+    for (int c = 0; c < D; ++c) {
+      lo[c] = d[c] < lo[c] ? d[c] : (d[c] == d[c] ? lo[c] : d[c]);
+      hi[c] = d[c] > hi[c] ? d[c] : (d[c] == d[c] ? hi[c] : d[c]);
+    }
+  }
+  for (int l = 0; l < 4; ++l) {
+    box[2 * D] = std::max(box[2 * D], d2[l]);
+    for (int c = 0; c < D; ++c) {
+      double& bl = box[2 * c];
+      double& bh = box[2 * c + 1];
+      bl = lo[c][l] < bl ? lo[c][l] : (lo[c][l] == lo[c][l] ? bl : lo[c][l]);
+      bh = hi[c][l] > bh ? hi[c][l] : (hi[c][l] == hi[c][l] ? bh : hi[c][l]);
+    }
+  }
+  return i;
+}
+#endif
+
+// Packed: the displacement box four particles per pass (displacement_box_packed; AVX2 only).
+template <int D, bool Packed = false>
 GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::size_t e, double* box) {
   constexpr int RD = R<D>;
   const std::size_t m = e - b, o = D * b, orot = RD * b;
@@ -841,6 +897,9 @@ GRAINFLOW_INLINE void predict_body(const PredictArgs& a, std::size_t b, std::siz
   if (!a.x_ref) return;
   const double* __restrict x = st.x;
   const double* __restrict r = a.x_ref;
+#if GRAINFLOW_LANES_PACK4
+  if constexpr (Packed) b = displacement_box_packed<D>(x, r, b, e, box);
+#endif
   // A non-finite displacement makes the box non-finite (so the neighbour check rebuilds): the
   // comparisons are written so that NaN propagates instead of being skipped.
   double lo[D], hi[D], d2 = box[2 * D];

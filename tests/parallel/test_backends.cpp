@@ -3,7 +3,11 @@
 // both cell insertions; and 100 repeated 2-thread runs of a dense system give one hash.
 #include <catch2/catch.hpp>
 
+#include <cstring>
+#include <limits>
 #include <map>
+#include <random>
+#include <tuple>
 
 #include "engine/io/text_output.hpp"
 #include "engine/sim/kernels.hpp"
@@ -187,6 +191,126 @@ TEST_CASE("the wall candidate list changes no result", "[parallel][walls]") {
   CHECK(o_list.energy.tangential_damping == o_all.energy.tangential_damping);
   CHECK(o_list.energy.sliding == o_all.energy.sliding);
   CHECK(o_list.wall_contacts == o_all.wall_contacts);
+}
+
+// The AVX2 state kernels' packed passes (the velocity Verlet corrector with direct sums, four
+// particles per pass, and the displacement box) against the baseline's one-particle loops, on
+// random state: every output bit equal, the box's bounds equal as values (the order in which
+// particles meet the box may change only the sign of a zero bound), and the non-finite flag
+// raised by both for a NaN or an infinity anywhere in x, v or w. n = 4 k + 3 leaves a tail.
+template <int D>
+void compare_state_kernels() {
+  constexpr int RD = D == 2 ? 1 : 3;
+  const std::size_t n = 4 * 25 + 3;
+  std::mt19937_64 rng(17 + D);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  auto random = [&](std::size_t m) {
+    std::vector<double> a(m);
+    for (double& z : a) z = u(rng);
+    return a;
+  };
+  struct State {
+    std::vector<double> x, v, acc, angle, w, alpha, pf, pt;
+  };
+  const State start{random(D * n),  random(D * n),  random(D * n), random(RD * n),
+                    random(RD * n), random(RD * n), random(D * n), random(RD * n)};
+  const std::vector<double> uf = random(D * n), ut = random(RD * n), fw = random(D * n), tw = random(RD * n),
+                            ref = random(D * n);
+  std::vector<double> mass = random(n), inv_mass(n), inv_inertia = random(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    mass[i] = std::abs(mass[i]) + 0.5;
+    inv_mass[i] = 1.0 / mass[i];
+  }
+  // poison < n: that particle's last spin component (in_x: its last position component) is bad.
+  auto run = [&](Isa isa, State s, std::size_t poison, double bad, bool in_x = false) {
+    if (poison < n) (in_x ? s.x[D * poison + D - 1] : s.w[RD * poison + RD - 1]) = bad;
+    CorrectArgs<D> a{};
+    a.s.x = s.x.data();
+    a.s.v = s.v.data();
+    a.s.d2 = s.acc.data();
+    a.s.q = s.angle.data();
+    a.s.w = s.w.data();
+    a.s.q2 = s.alpha.data();
+    a.u_f = uf.data();
+    a.u_t = ut.data();
+    a.f_wall = fw.data();
+    a.tau_wall = tw.data();
+    a.mass = mass.data();
+    a.inv_mass = inv_mass.data();
+    a.inv_inertia = inv_inertia.data();
+    a.pf = s.pf.data();
+    a.pt = s.pt.data();
+    for (int c = 0; c < D; ++c) a.g[c] = c == 1 ? -1.0 : 0.25 * c;
+    a.dt = 0.01;
+    a.gear = false;
+    const bool flagged = state_kernels<D>(isa).correct(a, 0, n);
+    PredictArgs pa{};
+    pa.s = a.s;
+    pa.x_ref = ref.data();
+    pa.dt = 0.01;
+    pa.gear = false;
+    std::vector<double> box(2 * D + 1);
+    for (int c = 0; c < D; ++c) {  // (as SimulationT::predict_block)
+      box[2 * c] = std::numeric_limits<double>::infinity();
+      box[2 * c + 1] = -std::numeric_limits<double>::infinity();
+    }
+    box[2 * D] = 0.0;
+    state_kernels<D>(isa).predict(pa, 0, n, box.data());
+    return std::tuple{s, flagged, box};
+  };
+  const auto bits = [](const std::vector<double>& a) {
+    std::vector<std::uint64_t> o(a.size());
+    std::memcpy(o.data(), a.data(), a.size() * sizeof(double));
+    return o;
+  };
+  const auto [s0, f0, b0] = run(Isa::sse2, start, n, 0.0);
+  const auto [s1, f1, b1] = run(Isa::avx2, start, n, 0.0);
+  CHECK_FALSE(f0);
+  CHECK_FALSE(f1);
+  CHECK(bits(s1.x) == bits(s0.x));
+  CHECK(bits(s1.v) == bits(s0.v));
+  CHECK(bits(s1.acc) == bits(s0.acc));
+  CHECK(bits(s1.w) == bits(s0.w));
+  CHECK(bits(s1.angle) == bits(s0.angle));
+  CHECK(bits(s1.alpha) == bits(s0.alpha));
+  CHECK(bits(s1.pf) == bits(s0.pf));
+  CHECK(bits(s1.pt) == bits(s0.pt));
+  CHECK(b1 == b0);
+  CHECK(b0[2 * D] > 0.0);
+  // Each particle's each component in turn far out (+-10, beyond every other displacement):
+  // the box's bound and largest |d|^2 must be that particle's, whichever lane it is in.
+  for (std::size_t p = 0; p < 8; ++p)
+    for (int c = 0; c < D; ++c)
+      for (const double far : {10.0, -10.0}) {
+        State s = start;
+        s.x[D * p + c] = ref[D * p + c] + far;
+        const auto [sa, fa, ba] = run(Isa::sse2, s, n, 0.0);
+        const auto [sb, fb, bb] = run(Isa::avx2, s, n, 0.0);
+        CAPTURE(p, c, far);
+        CHECK(bb == ba);
+        CHECK(std::abs(ba[2 * c + (far > 0 ? 1 : 0)] - far) < 1.0);  // (the step moves it a little)
+        CHECK(ba[2 * D] > 80.0);
+      }
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()})
+    for (const std::size_t at : {std::size_t{0}, std::size_t{57}, n - 1}) {
+      CAPTURE(bad, at);
+      CHECK(std::get<1>(run(Isa::sse2, start, at, bad)));
+      CHECK(std::get<1>(run(Isa::avx2, start, at, bad)));
+      for (const Isa isa : {Isa::sse2, Isa::avx2}) {  // a bad position: flagged, and a non-finite box
+        const auto [s, flagged, box] = run(isa, start, at, bad, true);
+        CHECK(flagged);
+        CHECK_FALSE(std::isfinite(box[2 * (D - 1)] + box[2 * (D - 1) + 1]));
+      }
+    }
+}
+
+TEST_CASE("the AVX2 state kernels' packed passes give the baseline's bits", "[parallel][simd]") {
+  if (!cpu_has_avx2()) {
+    WARN("this CPU has no AVX2: only the baseline kernels exist here");
+    return;
+  }
+  compare_state_kernels<2>();
+  compare_state_kernels<3>();
 }
 
 TEST_CASE("the AVX2 and the baseline kernels give one hash", "[parallel][simd]") {
