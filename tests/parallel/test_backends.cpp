@@ -3,6 +3,8 @@
 // both cell insertions; and 100 repeated 2-thread runs of a dense system give one hash.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <map>
@@ -311,6 +313,26 @@ TEST_CASE("the AVX2 state kernels' packed passes give the baseline's bits", "[pa
   }
   compare_state_kernels<2>();
   compare_state_kernels<3>();
+  // 3D orientations, four per pass: random unit quaternions turned by random spins (one at
+  // rest, and one pass with a turn too large for the polynomial), bit for bit.
+  const std::size_t n = 4 * 8 + 3;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> q(4 * n), w(3 * n);
+  for (std::size_t i = 0; i < n; ++i) {
+    double s2 = 0.0;
+    for (int c = 0; c < 4; ++c) s2 += (q[4 * i + c] = u(rng)) * q[4 * i + c];
+    for (int c = 0; c < 4; ++c) q[4 * i + c] /= std::sqrt(s2);
+    for (int c = 0; c < 3; ++c) w[3 * i + c] = u(rng);
+  }
+  for (int c = 0; c < 3; ++c) w[3 * 5 + c] = 0.0;
+  w[3 * 13 + 1] = 500.0;
+  std::vector<double> qa = q, qb = q;
+  state_kernels<3>(Isa::sse2).orient(qa.data(), w.data(), 0, n, 0.01);
+  state_kernels<3>(Isa::avx2).orient(qb.data(), w.data(), 0, n, 0.01);
+  CHECK(std::memcmp(qa.data(), qb.data(), qa.size() * sizeof(double)) == 0);
+  CHECK(qa != q);
+  CHECK(std::equal(qa.begin() + 20, qa.begin() + 24, q.begin() + 20));  // (particle 5, at rest)
 }
 
 TEST_CASE("the AVX2 and the baseline kernels give one hash", "[parallel][simd]") {
