@@ -121,10 +121,24 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         for (std::size_t c = 0; c < hs; ++c) h_new[hs * kq + c] = nextv[c][q];
       }
     }
-    for (int q = 0; q < n; ++q) {  // L, in slot order
-      const std::size_t i = qi[q];
-      for (int c = 0; c < D; ++c) pf[D * i + c] += qf[c][q];
-      for (int c = 0; c < RD; ++c) pt[RD * i + c] += qt[c][q];
+    if (n > 0) {  // L, in slot order: each row's run of the queue summed in registers
+      std::size_t i = qi[0];
+      double lf[D], lt[RD];
+      for (int c = 0; c < D; ++c) lf[c] = pf[D * i + c];
+      for (int c = 0; c < RD; ++c) lt[c] = pt[RD * i + c];
+      for (int q = 0; q < n; ++q) {
+        if (qi[q] != i) {
+          for (int c = 0; c < D; ++c) pf[D * i + c] = lf[c];
+          for (int c = 0; c < RD; ++c) pt[RD * i + c] = lt[c];
+          i = qi[q];
+          for (int c = 0; c < D; ++c) lf[c] = pf[D * i + c];
+          for (int c = 0; c < RD; ++c) lt[c] = pt[RD * i + c];
+        }
+        for (int c = 0; c < D; ++c) lf[c] += qf[c][q];
+        for (int c = 0; c < RD; ++c) lt[c] += qt[c][q];
+      }
+      for (int c = 0; c < D; ++c) pf[D * i + c] = lf[c];
+      for (int c = 0; c < RD; ++c) pt[RD * i + c] = lt[c];
     }
     for (int q = 0; q < no; ++q) {  // the open slots, as slot_forces_body writes them
       const std::size_t ko = qo[q];
