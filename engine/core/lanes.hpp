@@ -64,6 +64,13 @@ GRAINFLOW_LANES_INLINE Pack4 sqrt(Pack4 x) {
   return Pack4{__builtin_sqrt(x[0]), __builtin_sqrt(x[1]), __builtin_sqrt(x[2]), __builtin_sqrt(x[3])};
 }
 GRAINFLOW_LANES_INLINE bool any(Mask4 m) { return (m[0] | m[1] | m[2] | m[3]) != 0; }
+// Four consecutive doubles (any alignment).
+GRAINFLOW_LANES_INLINE Pack4 load4(const double* p) {
+  Pack4 o;
+  __builtin_memcpy(&o, p, sizeof o);
+  return o;
+}
+GRAINFLOW_LANES_INLINE void store4(double* p, Pack4 o) { __builtin_memcpy(p, &o, sizeof o); }
 #pragma GCC diagnostic pop
 #else
 #define GRAINFLOW_LANES_PACK4 0

@@ -620,39 +620,35 @@ GRAINFLOW_INLINE bool correct_verlet_direct_packed(const CorrectArgs<D>& a, std:
   // (Explicit loads and stores: no restrict pointers needed.)
   const double *uf = a.u_f, *ut = a.u_t, *fw = a.f_wall, *tw = a.tau_wall, *x = a.s.x;
   double *pf = a.pf, *pt = a.pt, *v = a.s.v, *acc = a.s.d2, *w = a.s.w, *alpha = a.s.q2;
-  const auto load = [](const double* p) GRAINFLOW_INLINE_LAMBDA {
-    Pack4 o;
-    __builtin_memcpy(&o, p, sizeof o);
-    return o;
-  };
-  const auto store = [](double* p, Pack4 o) GRAINFLOW_INLINE_LAMBDA { __builtin_memcpy(p, &o, sizeof o); };
+  using lanes::load4;
+  using lanes::store4;
   const Pack4 top = lanes::splat<Pack4>(max_finite), bottom = lanes::splat<Pack4>(-max_finite);
   const auto finite = [&](Pack4 o) GRAINFLOW_INLINE_LAMBDA { return (o <= top) & (o >= bottom); };
   auto ok = finite(lanes::splat<Pack4>(0.0));
   std::size_t i = b;
   for (; i + 4 <= e; i += 4) {
     Pack4 m[D], mi[D], ji[RD];
-    spread<D>(load(a.mass + i), m);
-    spread<D>(load(a.inv_mass + i), mi);
-    spread<RD>(load(a.inv_inertia + i), ji);
+    spread<D>(load4(a.mass + i), m);
+    spread<D>(load4(a.inv_mass + i), mi);
+    spread<RD>(load4(a.inv_inertia + i), ji);
     for (int q = 0; q < D; ++q) {
       const std::size_t k = D * i + 4 * static_cast<std::size_t>(q);
-      const Pack4 f = ((load(uf + k) + load(pf + k)) + load(fw + k)) + m[q] * g[q];
-      store(pf + k, f);
+      const Pack4 f = ((load4(uf + k) + load4(pf + k)) + load4(fw + k)) + m[q] * g[q];
+      store4(pf + k, f);
       const Pack4 an = f * mi[q];
-      store(acc + k, an);
-      const Pack4 vn = load(v + k) + an * h;
-      store(v + k, vn);
-      ok &= finite(load(x + k)) & finite(vn);
+      store4(acc + k, an);
+      const Pack4 vn = load4(v + k) + an * h;
+      store4(v + k, vn);
+      ok &= finite(load4(x + k)) & finite(vn);
     }
     for (int q = 0; q < RD; ++q) {
       const std::size_t k = RD * i + 4 * static_cast<std::size_t>(q);
-      const Pack4 t = (load(ut + k) + load(pt + k)) + load(tw + k);
-      store(pt + k, t);
+      const Pack4 t = (load4(ut + k) + load4(pt + k)) + load4(tw + k);
+      store4(pt + k, t);
       const Pack4 an = t * ji[q];
-      store(alpha + k, an);
-      const Pack4 wn = load(w + k) + an * h;
-      store(w + k, wn);
+      store4(alpha + k, an);
+      const Pack4 wn = load4(w + k) + an * h;
+      store4(w + k, wn);
       ok &= finite(wn);
     }
   }
@@ -837,11 +833,7 @@ GRAINFLOW_INLINE std::size_t displacement_box_packed(const double* x, const doub
                                                      double* box) {
   using lanes::Pack4;
   if (e - b < 4) return b;
-  const auto load = [](const double* p) GRAINFLOW_INLINE_LAMBDA {
-    Pack4 o;
-    __builtin_memcpy(&o, p, sizeof o);
-    return o;
-  };
+  using lanes::load4;
   Pack4 lo[D], hi[D], d2 = lanes::splat<Pack4>(box[2 * D]);
   for (int c = 0; c < D; ++c) {
     lo[c] = lanes::splat<Pack4>(box[2 * c]);
@@ -850,7 +842,7 @@ GRAINFLOW_INLINE std::size_t displacement_box_packed(const double* x, const doub
   std::size_t i = b;
   for (; i + 4 <= e; i += 4) {
     Pack4 f[D], d[D];  // flat displacements, then one pack per component
-    for (int q = 0; q < D; ++q) f[q] = load(x + D * i + 4 * q) - load(r + D * i + 4 * q);
+    for (int q = 0; q < D; ++q) f[q] = load4(x + D * i + 4 * q) - load4(r + D * i + 4 * q);
     if constexpr (D == 2) {
       d[0] = __builtin_shufflevector(f[0], f[1], 0, 2, 4, 6);
       d[1] = __builtin_shufflevector(f[0], f[1], 1, 3, 5, 7);

@@ -316,35 +316,33 @@ void SimulationT<D>::update_wall_list() {
   if (!need) return;
   const double margin = wall_list_margin_skins * d_.skin;
   std::vector<std::uint32_t>& next = wall_list_next_;
+  std::vector<std::uint8_t>& near = wall_near_next_;  // each candidate's walls (WallForceArgs::near)
   next.clear();
+  near.clear();
   for (std::size_t i = 0; i < p_.size(); ++i) {
-    bool near = wall_active_[i] != 0;
-    for (int w = 0; w < walls && !near; ++w) {
+    // The walls it touched at its last evaluation, and those within the margin (the argument
+    // above holds wall by wall).
+    unsigned bits = wall_active_[i];
+    for (int w = 0; w < walls; ++w) {
       const auto wu = static_cast<std::size_t>(w);
-      near = box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin);
+      if (box_.enabled[wu] && !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin)) bits |= 1u << w;
     }
-    if (near) next.push_back(static_cast<std::uint32_t>(i));
+    if (bits == 0) continue;
+    next.push_back(static_cast<std::uint32_t>(i));
+    near.push_back(static_cast<std::uint8_t>(bits));
   }
   // A grain that leaves had its springs released at its last evaluation (and booked): its rows
   // go, and it books nothing from now on.
   remap_wall_rows(next);
-  // Each candidate's walls: those within the margin (the argument above holds wall by wall), the
-  // ones it touched at its last evaluation, and any whose spring is loaded (a restored one).
+  wall_near_.swap(near);
+  // ... and any wall whose spring is loaded (a restored one).
   const std::size_t hs = law_->wall_history_stride();
-  wall_near_.resize(wall_list_.size());
-  for (std::size_t c = 0; c < wall_list_.size(); ++c) {
-    const std::uint32_t i = wall_list_[c];
-    unsigned bits = wall_active_[i];
+  for (std::size_t c = 0; c < wall_list_.size(); ++c)
     for (int w = 0; w < walls; ++w) {
-      const auto wu = static_cast<std::size_t>(w);
-      if (!box_.enabled[wu]) continue;
-      const double* h = wall_history_.data() + hs * (walls * c + wu);
-      const bool loaded = std::any_of(h, h + hs, [](double v) { return v != 0.0; });
-      if (loaded || !((p_.x[i] - wl[wu].point).dot(wl[wu].normal) - p_.radius[i] >= margin)) bits |= 1u << w;
+      const double* h = wall_history_.data() + hs * (walls * c + static_cast<std::size_t>(w));
+      if (std::any_of(h, h + hs, [](double v) { return v != 0.0; }))
+        wall_near_[c] |= static_cast<std::uint8_t>(1u << w);
     }
-    wall_near_[c] = static_cast<std::uint8_t>(bits);
-  }
-  wall_near_valid_ = true;
   wall_ref_offset_ = off;
   wall_ref_drift_ = drift_;
   wall_list_stale_ = false;

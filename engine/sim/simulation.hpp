@@ -375,10 +375,9 @@ class SimulationT {
   // Wall candidates (ascending id): every grain that may touch a wall before the list is
   // rebuilt; see update_wall_list. wall_list_all_: no list, every grain is tested.
   std::vector<std::uint32_t> wall_list_;
-  // Per candidate: the walls it may touch (WallForceArgs::near), valid from update_wall_list's
-  // build until the list next changes.
-  std::vector<std::uint8_t> wall_near_;
-  bool wall_near_valid_ = false;
+  // Per candidate: the walls it may touch (WallForceArgs::near), from update_wall_list's build
+  // (remap_wall_rows empties it: a list built elsewhere has none, and every wall is tested).
+  std::vector<std::uint8_t> wall_near_, wall_near_next_;
   bool wall_list_all_ = false, wall_list_stale_ = true;
   std::array<double, walls> wall_ref_offset_{};  // each wall's offset along its normal at the build
   // Energy budget of the wall contacts (2 D per candidate), as PairList::bud_* for pairs.

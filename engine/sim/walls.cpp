@@ -43,7 +43,8 @@ WallForceArgs<D> SimulationT<D>::wall_force_args() {
   a.r = p_.radius.data();
   a.ids = wall_list_all_ ? nullptr : wall_list_.data();
   // (The energy budget reads every (candidate, wall) slot's terms each step: all are evaluated.)
-  if (!wall_list_all_ && wall_near_valid_ && !cfg_.simulation.energy_budget) a.near = wall_near_.data();
+  if (!wall_list_all_ && wall_near_.size() == wall_list_.size() && !cfg_.simulation.energy_budget)
+    a.near = wall_near_.data();
   a.constants = wall_constants_.data();
   a.history = wall_history_.data();
   a.f_wall = flat(f_wall_);
@@ -142,7 +143,7 @@ void SimulationT<D>::remap_wall_rows(std::vector<std::uint32_t>& next) {
   for (std::uint32_t i : old) wall_row_[i] = -1;
   for (std::size_t c = 0; c < m; ++c) wall_row_[next[c]] = static_cast<std::int32_t>(c);
   wall_list_.swap(next);
-  wall_near_valid_ = false;  // (update_wall_list sets it for its own builds)
+  wall_near_.clear();  // (update_wall_list builds it for its own lists)
 }
 
 template <int D>
