@@ -16,9 +16,12 @@
 namespace grainflow {
 
 struct ContactParams {
-  double kn = 1000.0;    // normal stiffness
-  double kt = 750.0;     // tangential stiffness
-  double zeta = 1.0;     // normal damping ratio: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical
+  double kn = 1000.0;  // normal stiffness
+  double kt = 750.0;   // tangential stiffness
+  double zeta = 1.0;   // normal damping ratio: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical
+  // > 0: gamma_n = damping_per_mass m_eff instead (LAMMPS gran/hooke's gamma_n, per unit
+  // effective mass: the damping ratio then varies as sqrt(m_eff) from pair to pair).
+  double damping_per_mass = 0.0;
   double gamma_t = 0.0;  // tangential viscous damping coefficient (force per velocity)
   double mu = 0.5;       // Coulomb friction coefficient
   // Hertz-Mindlin (algorithms/laws/hertz_mindlin.hpp).
@@ -27,6 +30,11 @@ struct ContactParams {
   double restitution = 0.5;     // e of a head-on impact, whatever the speed
   double impact_speed = 1.0;    // the largest expected impact speed: it sets the time step
   double hertz_damping = 0.0;   // derived from restitution by HertzMindlin::prepare
+  // The lever arms of every law (engine/sim/kernels_impl.hpp pair_core and the wall loop), set
+  // from material.lever_arm for all contacts alike: 0.5, the contact point (r - delta/2 for a
+  // pair, the centre's distance to the wall for a wall contact); 0, the full radius (LAMMPS
+  // gran/* and fix wall/gran, LIGGGHTS), whose pair torques leave delta x F_t per contact.
+  double lever_overlap = 0.5;
   // Rolling resistance (algorithms/laws/rolling.hpp).
   double rolling_friction = 0.0;  // mu_r: the couple is at most mu_r R* F_n
   double rolling_damping = 0.3;   // eta_r of the EPSD rolling dashpot (Ai et al. 2011: 0.3)
@@ -56,6 +64,7 @@ struct LinearSpringDashpot {
 
   // r_eff (R* = r_i r_j / (r_i + r_j), or r for a wall) is not used by the linear spring.
   static PairConstants pair_constants(const Params& p, double m_eff, double /*r_eff*/) {
+    if (p.damping_per_mass > 0.0) return {p.damping_per_mass * m_eff};
     return {2.0 * p.zeta * std::sqrt(p.kn * m_eff)};
   }
 

@@ -39,6 +39,9 @@ inline constexpr LawParam linear_params[] = {
     {"kt", &ContactParams::kt, LawParam::Check::non_negative, "tangential stiffness (force per length)"},
     {"damping", &ContactParams::zeta, LawParam::Check::non_negative,
      "normal damping ratio zeta: gamma_n = 2 zeta sqrt(kn m_eff); 1 = critical"},
+    {"damping_per_mass", &ContactParams::damping_per_mass, LawParam::Check::non_negative,
+     "normal damping per unit effective mass (LAMMPS gran/hooke's gamma_n): when > 0, gamma_n = damping_per_mass "
+     "m_eff replaces damping"},
     {"tangential_damping", &ContactParams::gamma_t, LawParam::Check::non_negative,
      "tangential viscous damping (force per velocity)"},
     {"friction", &ContactParams::mu, LawParam::Check::non_negative, "Coulomb friction coefficient mu"},

@@ -48,6 +48,13 @@ std::array<std::pair<const char*, MixingRule>, 2> mixing_choices() {
   return {{{mixing_names[0], MixingRule::harmonic}, {mixing_names[1], MixingRule::none}}};
 }
 
+template <class E, std::size_t N>
+std::array<std::pair<const char*, E>, N> enum_choices(const std::array<const char*, N>& names) {
+  std::array<std::pair<const char*, E>, N> out;
+  for (std::size_t k = 0; k < N; ++k) out[k] = {names[k], static_cast<E>(k)};
+  return out;
+}
+
 std::string show(const toml::node& n) {
   std::ostringstream os;
   if (auto s = n.as_string())
@@ -408,6 +415,7 @@ void read_materials(const toml::table& root, Reader& r, Config& c, ReadLaw& read
   mc.name = r.string("material", "name", mc.name);
   check_name("material.name", mc.name, "\"" + mc.name + "\"");
   mc.mixing = r.choice("material", "mixing", mc.mixing, mixing_choices());
+  mc.lever_arm = r.choice("material", "lever_arm", mc.lever_arm, enum_choices<LeverArm>(lever_arm_names));
   auto known = [&]() {
     std::vector<std::string> k;
     for (int m = 0; m < mc.count(); ++m) k.push_back(mc.name_of(m));
@@ -583,6 +591,13 @@ Config parse_config(const std::string& text, const std::string& source, const st
       double& v = params.*(lp.field);
       v = r.number(s, lp.key, v);
       const std::string key = s + "." + lp.key;
+      // A section's own damping wins over the damping_per_mass it inherits; both > 0 in one
+      // section is ambiguous (damping = 0 beside damping_per_mass is not: --set can add one).
+      if (lp.field == &ContactParams::zeta && r.find(s, "damping") && !r.find(s, "damping_per_mass"))
+        params.damping_per_mass = 0.0;
+      if (lp.field == &ContactParams::damping_per_mass && v > 0.0 && params.zeta > 0.0 && r.find(s, "damping") &&
+          r.find(s, "damping_per_mass"))
+        r.fail(key, Check::fmt(v), "give either " + s + ".damping or " + key + " (or set " + s + ".damping = 0)");
       switch (lp.check) {
         case LawParam::Check::positive:
           ck.positive(key.c_str(), v);
@@ -667,6 +682,8 @@ Config parse_config(const std::string& text, const std::string& source, const st
   sh.start_phase = r.number("shaking", "start_phase", sh.start_phase);
   if (!(sh.start_phase >= 0 && sh.start_phase < 1))
     r.fail("shaking.start_phase", Check::fmt(sh.start_phase), "must be in [0, 1)");
+  sh.wall_velocity =
+      r.choice("shaking", "wall_velocity", sh.wall_velocity, enum_choices<WallVelocityTime>(wall_velocity_names));
 
   c.gravity = r.vecn("gravity", "vector", c.gravity, three_d ? 3 : 2,
                      three_d ? " in 3D (simulation.dimension = 3)" : " in 2D (simulation.dimension = 2)");
@@ -856,7 +873,10 @@ std::string config_to_toml(const Config& c) {
     const LawInfo& law = law_info(kind);
     t.section(sec);
     if (with_name) t.str("law", law.name);
-    for (std::size_t k = 0; k < law.param_count; ++k) t.num(law.params[k].key, params.*(law.params[k].field));
+    for (std::size_t k = 0; k < law.param_count; ++k) {
+      if (law.params[k].field == &ContactParams::damping_per_mass && params.damping_per_mass == 0.0) continue;
+      t.num(law.params[k].key, params.*(law.params[k].field));
+    }
   };
   auto write_law = [&](const char* sec, const ContactParams& params, bool with_name) {
     write_law_as(c.material.law, sec, params, with_name);
@@ -866,6 +886,8 @@ std::string config_to_toml(const Config& c) {
   write_law("material", mc.grain, true);
   if (several || mc.name != MaterialConfig{}.name) t.str("name", mc.name);
   if (several || mc.mixing != MixingRule::harmonic) t.str("mixing", mixing_names[static_cast<std::size_t>(mc.mixing)]);
+  if (mc.lever_arm != LeverArm::contact_point)
+    t.str("lever_arm", lever_arm_names[static_cast<std::size_t>(mc.lever_arm)]);
   write_law_as(mc.wall_law(-1), "walls", mc.wall, mc.walls_law.has_value());
   for (std::size_t w = 0; w < wall_section_names.size(); ++w)
     if (mc.walls[w])
@@ -910,6 +932,8 @@ std::string config_to_toml(const Config& c) {
   t.num("start_time", sh.start_time);
   t.integer("start_steps", sh.start_steps);
   t.num("start_phase", sh.start_phase);
+  if (sh.wall_velocity != WallVelocityTime::grains)
+    t.str("wall_velocity", wall_velocity_names[static_cast<std::size_t>(sh.wall_velocity)]);
 
   t.section("gravity");
   t.raw("vector = [" + toml_number(c.gravity[0]) + ", " + toml_number(c.gravity[1]) +

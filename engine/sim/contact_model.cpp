@@ -108,6 +108,9 @@ class ContactModelFor final : public ContactModel<D> {
     walls_.resize(6 * nm_);
     for (std::size_t w = 0; w < 6; ++w)
       for (std::size_t a = 0; a < nm_; ++a) walls_[nm_ * w + a] = m.wall_params(w, static_cast<int>(a));
+    const double lever = m.lever_arm == LeverArm::radius ? 0.0 : 0.5;
+    for (auto& p : pairs_) p.lever_overlap = lever;
+    for (auto& p : walls_) p.lever_overlap = lever;
     for (auto& p : pairs_) Law::prepare(p);
     // Each wall's law: the grains' unless [walls] or [walls.<wall>] names another; then the
     // wall loop dispatches per wall and the slots take the largest of those laws' records.

@@ -120,8 +120,9 @@ GRAINFLOW_INLINE PairEval<D, T> pair_core(const typename Law::Params& law,
   e.delta = g.delta = (rl + rh) - dist;
   // Lever arms from each centre to the contact point, the middle of the overlap: they sum to
   // the centre distance, so the pair's torques about any point cancel and angular momentum is
-  // conserved (the full radii, used before, leave a torque delta x F_t per contact).
-  const T al = rl - 0.5 * e.delta, ah = rh - 0.5 * e.delta;
+  // conserved (the full radii, material.lever_arm = "radius", leave a torque delta x F_t per
+  // contact). lever_overlap is 0.5 or 0: r - 0.5 delta as before, or r exactly.
+  const T al = rl - law.lever_overlap * e.delta, ah = rh - law.lever_overlap * e.delta;
   for (int c = 0; c < D; ++c) g.dv[c] = vl[c] - vh[c];
   if constexpr (D == 2) {
     g.spin.s = wl[0] * al + wh[0] * ah;
@@ -490,10 +491,12 @@ GRAINFLOW_INLINE void wall_contact(const WallForceArgs<D>& a, const typename Law
   for (int k = 0; k < D; ++k) g.n[k] = a.normal[m][k];
   g.delta = delta;
   for (int k = 0; k < D; ++k) g.dv[k] = a.v[D * i + k] - a.velocity[m][k];
+  // The lever arm: centre to the contact point on the wall (or the radius, material.lever_arm).
+  const double arm = law.lever_overlap == 0.0 ? r : dist;
   if constexpr (D == 2) {
-    g.spin.s = a.w[i] * dist;  // the lever arm: centre to the contact point on the wall
+    g.spin.s = a.w[i] * arm;
   } else {
-    for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * dist;
+    for (int k = 0; k < 3; ++k) g.spin.s[k] = a.w[3 * i + k] * arm;
   }
   if constexpr (law_rolls<Law>)
     for (int k = 0; k < R<D>; ++k) g.w_rel[k] = a.w[R<D> * i + k];  // the wall does not turn
@@ -514,9 +517,9 @@ GRAINFLOW_INLINE void wall_contact(const WallForceArgs<D>& a, const typename Law
     for (int k = 0; k < D; ++k) a.contact_force[D * slot + k] = cf.f[k];
   const TorqueFactor<D> t = torque_factor<D>(g.n, cf.ft);
   if constexpr (D == 2) {
-    sum.tau[0] += -(dist * t.t);
+    sum.tau[0] += -(arm * t.t);
   } else {
-    for (int k = 0; k < 3; ++k) sum.tau[k] += -(dist * t.t[k]);
+    for (int k = 0; k < 3; ++k) sum.tau[k] += -(arm * t.t[k]);
   }
   if constexpr (law_rolls<Law>)
     for (int k = 0; k < R<D>; ++k) sum.tau[k] += cf.tr[k];

@@ -57,7 +57,7 @@ inline void budget_row(std::size_t i, std::uint32_t k0, std::uint32_t k1, const 
                        const double* __restrict bn, const double* __restrict bft, const double* __restrict bdn,
                        const double* __restrict bds, const double* __restrict bdl, const double* __restrict bdr,
                        const double* __restrict v, const double* __restrict w, const double* __restrict r, double dt,
-                       double* __restrict sums) {
+                       double lever, double* __restrict sums) {
   constexpr int RD = rot_dofs<D>;
   double cn = sums[0], ct = sums[1], cs = sums[2], cr = sums[3];
   for (std::uint32_t k = k0; k < k1; ++k) {
@@ -72,8 +72,8 @@ inline void budget_row(std::size_t i, std::uint32_t k0, std::uint32_t k1, const 
     const std::uint32_t j = partner[k];
     const double* n = bn + D * k;
     double spin[RD], dv[D], vr[D];
-    // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2.
-    const double ai = r[i] - 0.5 * bdl[k], aj = r[j] - 0.5 * bdl[k];
+    // The lever arms of the law's contact point (kernels_impl.hpp): r - delta/2 (or r).
+    const double ai = r[i] - lever * bdl[k], aj = r[j] - lever * bdl[k];
     for (int c = 0; c < RD; ++c) spin[c] = w[RD * i + c] * ai + w[RD * j + c] * aj;
     for (int c = 0; c < D; ++c) dv[c] = v[D * i + c] - v[D * j + c];
     budget_rel_velocity<D>(n, dv, spin, vr);
@@ -142,6 +142,8 @@ void SimulationT<D>::accumulate_budget() {
   const double* __restrict v = ahead_ ? flat(v_seen_) : flat(p_.v);
   const double* __restrict w = ahead_ ? flat(w_seen_) : flat(p_.w);
   const double* __restrict r = p_.radius.data();
+  const bool radius_lever = cfg_.material.lever_arm == LeverArm::radius;
+  const double lever = radius_lever ? 0.0 : 0.5;
   const double* __restrict bdr = l.rolling_budget ? l.bud_dr.data() : nullptr;
   const std::uint8_t* own = hooks_ ? hooks_->owned() : nullptr;
   const std::size_t np = p_.size();
@@ -160,7 +162,8 @@ void SimulationT<D>::accumulate_budget() {
         dv[k] = v[D * i + k] - wall.velocity[k];
         ft[k] = wall_bud_ft_[a][k];
       }
-      const double arm = r[i] - wall_bud_delta_[a];  // centre to the contact point on the wall
+      // Centre to the contact point on the wall (or the radius, material.lever_arm).
+      const double arm = radius_lever ? r[i] : r[i] - wall_bud_delta_[a];
       for (int k = 0; k < RD; ++k) spin[k] = w[RD * i + k] * arm;
       budget_rel_velocity<D>(n, dv, spin, vr);
       sums[0] += wall_bud_dn_[a] * (-budget_dot<D>(vr, n)) * dt;
@@ -183,7 +186,7 @@ void SimulationT<D>::accumulate_budget() {
           if (own && !own[i]) continue;
           double sums[terms] = {0, 0, 0, 0, 0};
           budget_row<D>(i, row[i], row[i + 1], partner, active, sliding, bn, bft, bdn, bds, bdl, bdr, v, w, r, dt,
-                        sums);
+                        lever, sums);
           for (int q = 0; q < terms; ++q) acc[q] += to_fixed(sums[q], chunk_bad);
         }
         for (int q = 0; q < terms; ++q) partial[terms * ch + q] = acc[q];

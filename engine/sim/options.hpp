@@ -68,6 +68,19 @@ inline constexpr std::array<const char*, 6> wall_section_names{"bottom", "top", 
 enum class MixingRule { harmonic, none };
 inline constexpr std::array<const char*, 2> mixing_names{"harmonic", "none"};
 
+// The lever arm of every contact's torque and of its contact point's velocity
+// (material.lever_arm): the contact point (the middle of a pair's overlap, the wall for a wall
+// contact; a pair's torques then cancel, angular momentum is conserved), or the full radius
+// (LAMMPS gran/* and fix wall/gran, LIGGGHTS: each contact leaves a torque delta x F_t).
+enum class LeverArm { contact_point, radius };
+inline constexpr std::array<const char*, 2> lever_arm_names{"contact_point", "radius"};
+
+// When a moving wall's velocity is taken for the forces at t + dt (shaking.wall_velocity):
+// at the time of the grains' velocity (t + dt/2 for velocity Verlet, t + dt for Gear), or at
+// the end of the step whatever the integrator (LAMMPS fix wall/gran wiggle).
+enum class WallVelocityTime { grains, end_of_step };
+inline constexpr std::array<const char*, 2> wall_velocity_names{"grains", "end_of_step"};
+
 // A grain material beyond the first ([materials.NAME]): the law's parameters, defaulting to
 // [material]'s, and its density (0: particles.density).
 struct Material {
@@ -87,6 +100,7 @@ struct MaterialConfig {
   std::array<std::optional<LawKind>, 6> wall_law_own{};  // [walls.bottom] law ...
   std::vector<Material> extra;                           // materials 1, 2, ... ([materials.NAME])
   MixingRule mixing = MixingRule::harmonic;
+  LeverArm lever_arm = LeverArm::contact_point;
   // [pairs.A.B] by (a, b), a <= b material ids; [pairs.A.walls] and [pairs.A.bottom] ... by
   // (a, wall id): the contact of a material's grains with a wall.
   std::vector<std::pair<std::pair<int, int>, ContactParams>> pairs, wall_pairs;
@@ -159,6 +173,7 @@ struct ShakingConfig {
   double start_time = 0.0;
   long start_steps = 0;      // shaking starts after this many steps (settling)
   double start_phase = 0.0;  // y = A [sin(w tau + 2 pi phi) - sin(2 pi phi)]; 0.75 starts at rest
+  WallVelocityTime wall_velocity = WallVelocityTime::grains;
 };
 
 struct NeighbourConfig {

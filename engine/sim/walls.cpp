@@ -15,7 +15,10 @@ namespace grainflow {
 template <int D>
 void SimulationT<D>::stage_walls() {
   const double t_next = static_cast<double>(st_.step + 1) * d_.dt;
-  const double t_velocity = cfg_.simulation.integrator == IntegratorKind::verlet ? t_next - 0.5 * d_.dt : t_next;
+  // (shaking.wall_velocity = "end_of_step": t + dt whatever the integrator, as LAMMPS's wiggle.)
+  const bool half =
+      cfg_.simulation.integrator == IntegratorKind::verlet && cfg_.shaking.wall_velocity == WallVelocityTime::grains;
+  const double t_velocity = half ? t_next - 0.5 * d_.dt : t_next;
   for (int w = 0; w < walls; ++w) {
     Wall<D>& wall = walls_[static_cast<std::size_t>(w)];
     wall = box_.wall(w, t_next);

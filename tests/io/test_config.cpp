@@ -47,6 +47,17 @@ TEST_CASE("bad keys and values name the key and the value", "[config]") {
   CHECK_THAT(error_of(std::string(base) + "[shaking]\ngamma = -1\nperiod = 1\n"), Catch::Contains("shaking.gamma"));
   CHECK_THAT(error_of(std::string(base) + "[shaking]\ngamma = 1\n"), Catch::Contains("shaking.period"));
   CHECK_THAT(error_of("[particles\ncount = 1\n"), Catch::Contains("test.toml:1") && Catch::Contains("malformed TOML"));
+  // Two damping keys in one section are ambiguous; the lever arm and the wall velocity are choices.
+  CHECK_THAT(error_of(std::string(base) + "[material]\ndamping = 0.5\ndamping_per_mass = 40.0\n"),
+             Catch::Contains("material.damping_per_mass") && Catch::Contains("40") && Catch::Contains("either"));
+  CHECK(testkit::config(std::string(base) + "[material]\ndamping = 0.0\ndamping_per_mass = 40.0\n")
+            .material.grain.damping_per_mass == 40.0);
+  CHECK_THAT(error_of(std::string(base) + "[material]\nlever_arm = \"centre\"\n"),
+             Catch::Contains("material.lever_arm") && Catch::Contains("contact_point, radius"));
+  CHECK_THAT(error_of(std::string(base) + "[shaking]\nwall_velocity = \"late\"\n"),
+             Catch::Contains("shaking.wall_velocity") && Catch::Contains("grains, end_of_step"));
+  CHECK_THAT(error_of(std::string(base) + "[material]\nlaw = \"hertz\"\ndamping_per_mass = 1.0\n"),
+             Catch::Contains("material.damping_per_mass"));
 }
 
 TEST_CASE("the time step derives from the collision time of the lightest pair", "[config]") {

@@ -14,9 +14,11 @@ struct Collision {
 };
 
 // Disks of radius 1, mass 1 (density 1/pi) approaching at relative speed 2.
-Collision collide(double zeta, const std::string& integrator, double dt_fraction, const std::string& backend) {
+// damping: the ratio zeta, or with per_mass the damping per unit effective mass gamma_n / m_eff.
+Collision collide(double damping, const std::string& integrator, double dt_fraction, const std::string& backend,
+                  bool per_mass = false) {
   std::vector<std::string> ov = testkit::backend_overrides(backend);
-  ov.push_back("material.damping=" + std::to_string(zeta));
+  ov.push_back((per_mass ? "material.damping_per_mass=" : "material.damping=") + std::to_string(damping));
   ov.push_back("simulation.integrator=\"" + integrator + "\"");
   ov.push_back("simulation.dt_fraction=" + std::to_string(dt_fraction));
   const Config c = testkit::config(R"(
@@ -72,6 +74,20 @@ TEST_CASE("restitution and duration match the clamped linear dashpot", "[physics
   const Collision c = collide(zeta, integrator, 0.001, backend);
   const double omega0 = std::sqrt(1000.0 / 0.5);
   CAPTURE(backend, integrator, zeta, c.restitution, c.duration);
+  CHECK(c.restitution == Approx(analytic::restitution_clamped(zeta)).epsilon(0.01));
+  CHECK(c.duration == Approx(analytic::duration_clamped(zeta) / omega0).epsilon(0.02));
+}
+
+// material.damping_per_mass (LAMMPS gran/hooke's gamma_n, per unit effective mass): the pair's
+// gamma_n = g m_eff is the damping ratio zeta = g m_eff / (2 sqrt(k_n m_eff)) = (g / 2)
+// sqrt(m_eff / k_n), so the same clamped-dashpot restitution at that zeta (Schwager & Poschel).
+TEST_CASE("damping per unit mass: the restitution of the zeta it makes for the pair", "[physics][collision]") {
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
+  const double zeta = GENERATE(0.1, 0.5, 1.0);
+  const double m_eff = 0.5, g = 2.0 * zeta * std::sqrt(1000.0 / m_eff);
+  const Collision c = collide(g, "verlet", 0.001, backend, true);
+  const double omega0 = std::sqrt(1000.0 / m_eff);
+  CAPTURE(backend, zeta, g, c.restitution, c.duration);
   CHECK(c.restitution == Approx(analytic::restitution_clamped(zeta)).epsilon(0.01));
   CHECK(c.duration == Approx(analytic::duration_clamped(zeta) / omega0).epsilon(0.02));
 }

@@ -91,6 +91,52 @@ TEST_CASE("angular momentum of a free frictional spinning cluster is conserved (
   CHECK(std::abs(l1 - l0) < 1e-12 * scale0);
 }
 
+// With the full radii as lever arms (material.lever_arm = "radius", LAMMPS's gran/* convention)
+// the pair's torques no longer cancel: about any point the pair adds (|d| - r_i - r_j) n x F_t
+// = -delta n x F_t per contact (d the centre distance, F_t the tangential force on i). Velocity
+// Verlet's kicks then change sum m x cross v + I w by dt/2 (T_n + T_n+1) per step, T the sum of
+// those torques at the step's two force evaluations (its drift keeps x cross v); the change
+// over the run is that sum to rounding, and far from zero.
+TEST_CASE("with the radius lever arms each contact adds -delta n x F_t to the angular momentum",
+          "[physics][conservation]") {
+  const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
+  auto ov = testkit::backend_overrides(backend);
+  ov.push_back("simulation.integrator=\"verlet\"");
+  ov.push_back("material.lever_arm=\"radius\"");
+  ov.push_back("simulation.energy_budget=true");  // the per-slot overlap, normal and F_t
+  const Config c = free_cluster(0.2, ov);
+  auto sim = testkit::simulation(c);
+  auto& pm = sim->particles_mut();
+  for (std::size_t i = 0; i < pm.size(); ++i) pm.w[i] = 0.5 * std::sin(1.7 * static_cast<double>(i));
+  auto net_torque = [&] {
+    const auto& l = sim->pairs();
+    double t = 0;
+    for (std::size_t k = 0; k < l.slots(); ++k) {
+      if (!l.active[k]) continue;
+      const auto& n = l.bud_n[k];
+      const auto& ft = l.bud_ft[k];
+      t += -l.bud_delta[k] * (n.x() * ft.y() - n.y() * ft.x());
+    }
+    return t;
+  };
+  const double dt = sim->derived().dt;
+  testkit::run(*sim, 1);
+  double scale = 0;
+  const double l0 = angular_momentum(sim->particles(), &scale);
+  double t_prev = net_torque(), predicted = 0, magnitude = 0;
+  for (int s = 0; s < 2000; ++s) {
+    testkit::run(*sim, 1);
+    const double t = net_torque();
+    predicted += 0.5 * dt * (t_prev + t);
+    magnitude += 0.5 * dt * (std::abs(t_prev) + std::abs(t));
+    t_prev = t;
+  }
+  const double l1 = angular_momentum(sim->particles(), &scale);
+  CAPTURE(backend, l0, l1, l1 - l0, predicted, (l1 - l0) - predicted, magnitude, scale);
+  REQUIRE(std::abs(predicted) > 1e-9 * scale);  // the radii's torque: a thousand times the tolerance
+  CHECK(std::abs((l1 - l0) - predicted) < 1e-12 * scale + 1e-9 * magnitude);
+}
+
 TEST_CASE("momentum of a free cluster is conserved to rounding", "[physics][conservation]") {
   const std::string backend = GENERATE(Catch::Generators::from_range(testkit::backends()));
   const std::string integrator = GENERATE("gear", "verlet");

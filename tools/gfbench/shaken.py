@@ -190,6 +190,38 @@ VARIANTS = (("frictionless walls", ["walls.friction=0"]),
             ("no friction at all", ["material.friction=0", "walls.friction=0"]))
 
 
+# The twin validated as a model: grainflow with LAMMPS's three conventions, each one of its
+# options, on the same settled bed against the same LAMMPS input. With all three the two codes
+# integrate the same equations; each alone shows its share of the sample model's difference.
+# With the damping matched the intruder's wall fixes take the grains' damping per unit mass, as
+# a single wall fix would (grainflow's damping_per_mass is per wall, not per grain).
+MATCHED = (("all three", ("lever", "walls", "damping")), ("lever arms only", ("lever",)),
+           ("wall velocity only", ("walls",)), ("damping only", ("damping",)))
+
+
+def matched_sets(tw, parts):
+    """grainflow's --set for LAMMPS's conventions: radius lever arms, the walls' velocity at
+    t + dt, the normal damping per unit effective mass of in.shaken."""
+    v, s = tw.variables, []
+    if "lever" in parts:
+        s.append('material.lever_arm="radius"')
+    if "walls" in parts:
+        s.append('shaking.wall_velocity="end_of_step"')
+    if "damping" in parts:
+        s += ["material.damping=0", "material.damping_per_mass=%s" % v["gn"]]
+        for w, g in (("bottom", "gnf"), ("left", "gns"), ("right", "gns")):
+            s += ["walls.%s.damping=0" % w, "walls.%s.damping_per_mass=%s" % (w, v[g])]
+    return s
+
+
+def matched_twin(ctx, tw, work, parts):
+    mt = Twin(ctx, work, matched_sets(tw, parts), bed_from=tw)
+    mt.variables = dict(tw.variables, data=mt.data)
+    if "damping" in parts:
+        mt.variables.update(gnfi=tw.variables["gnf"], gnsi=tw.variables["gns"])
+    return mt
+
+
 def validate(ctx, tw, steps):
     """The traced runs: grainflow serial and LAMMPS on one rank, every TRACE_EVERY steps; rows of
     (step, floor, grainflow's and LAMMPS's kinetic energy, contacts, wall contacts, grains' centre
@@ -327,15 +359,18 @@ ENSEMBLE_QUANTITIES = (("kinetic", "kinetic energy"), ("contacts", "grain-grain 
                        ("com_height", "grains' COM above the floor"), ("intruder_height", "intruder above the floor"))
 
 
-def ensemble(ctx, work, k, steps):
-    """Per start: (seed, worst, means) of a twin validated from that seed's settled bed."""
+def ensemble(ctx, work, k, steps, matched=False):
+    """Per start: (seed, worst, means) of a twin validated from that seed's settled bed (with
+    matched, grainflow with LAMMPS's conventions, MATCHED[0])."""
     out = []
     for seed in range(1, k + 1):
         tw = Twin(ctx, os.path.join(work, "ensemble-seed%d" % seed), seed=seed)
+        if matched:
+            tw = matched_twin(ctx, tw, os.path.join(work, "ensemble-seed%d-matched" % seed), MATCHED[0][1])
         rows = validate(ctx, tw, steps)
         worst, means, _, _ = compare(tw, rows)
-        log("bench: shaken ensemble seed %d: cycle KE %+.2f %%, contacts %+.2f %%, COM height %+.2f %%" % (
-            seed, 100 * rel(means["kinetic"][1], means["kinetic"][0]),
+        log("bench: shaken ensemble%s seed %d: cycle KE %+.2f %%, contacts %+.2f %%, COM height %+.2f %%" % (
+            " (matched)" if matched else "", seed, 100 * rel(means["kinetic"][1], means["kinetic"][0]),
             100 * rel(means["contacts"][1], means["contacts"][0]),
             100 * rel(means["com_height"][1], means["com_height"][0])))
         out.append((seed, worst, means))
@@ -358,13 +393,15 @@ def ensemble_summary(members):
     return res
 
 
-def ensemble_lines(members, steps, period_steps):
-    md = ["## Ensemble of starts: %d pours, each settled and shaken %d steps in both codes" % (len(members), steps), ""]
+def ensemble_lines(members, steps, period_steps, matched=False):
+    md = ["## Ensemble of starts%s: %d pours, each settled and shaken %d steps in both codes" % (
+        ", grainflow with LAMMPS's conventions" if matched else "", len(members), steps), ""]
     md.append("The sample's pour with particles.seed = 1..%d instead of 42, each settled 8000 steps with the box at rest "
-              "and written as both codes' start, then validated as above. Per start, the relative difference "
+              "and written as both codes' start, then validated as above%s. Per start, the relative difference "
               "(LAMMPS - grainflow) / grainflow of the second cycle's means (steps %d..%d), and the largest "
               "kinetic-energy and contact differences at the traced steps in (100, %d]:" % (
-                  len(members), period_steps, 2 * period_steps, EARLY_STEPS))
+                  len(members), " (grainflow with `%s`)" % " ".join(matched_names()) if matched else "", period_steps,
+                  2 * period_steps, EARLY_STEPS))
     md.append("")
     md.append("| seed | " + " | ".join(n for _, n in ENSEMBLE_QUANTITIES) + " | early KE (worst) | early contacts (worst) |")
     md.append("|---:|" + "---:|" * (len(ENSEMBLE_QUANTITIES) + 2))
@@ -385,7 +422,9 @@ def ensemble_lines(members, steps, period_steps):
             name, r["gf"], r["gf_sd"], r["lmp"], r["lmp_sd"], 100 * r["diff"], 100 * r["se"], tol))
     md.append("")
     md.append("A difference larger than about twice its standard error is a systematic one (the codes' models differ: "
-              "see the last section), a smaller one is within the start-to-start scatter.")
+              "see the last section), a smaller one is within the start-to-start scatter." if not matched else
+              "With the models matched every difference is the chaotic divergence of two codes' roundings after about "
+              "1000 steps: it should be within the start-to-start scatter.")
     md.append("")
     return md, summ
 
@@ -393,18 +432,21 @@ def ensemble_lines(members, steps, period_steps):
 def model_differences(tw):
     d = ["lever arms: grainflow's torque arm and the contact point's velocity use r_i - delta/2 from each centre (the middle "
          "of the overlap; r - delta for a wall), LAMMPS's the full radii, so the tangential slip velocity and the torques "
-         "differ by the order of delta / r (about 0.06 under 60 rows at k_n = 1000, less higher up)",
+         "differ by the order of delta / r (about 0.06 under 60 rows at k_n = 1000, less higher up); grainflow's "
+         "`material.lever_arm = \"radius\"` takes LAMMPS's",
          "wall velocity: grainflow's Verlet takes the walls' velocity at t + dt/2 (with the grains' half-step velocity), "
          "LAMMPS's wiggle at t + dt (the wall's position at t + dt in both): the walls' relative velocity differs by "
          "A omega^2 dt / 2 cos(omega t) <= %.2g (peak wall speed %.3g); along the side walls this is the tangential "
          "slip, so in the first steps, while the walls' speed is a few dt of acceleration, LAMMPS's side walls drag "
-         "the bed measurably harder (n + 1 against n + 1/2 steps of acceleration)" % (
+         "the bed measurably harder (n + 1 against n + 1/2 steps of acceleration); grainflow's "
+         "`shaking.wall_velocity = \"end_of_step\"` takes LAMMPS's" % (
              tw.amp * (2 * math.pi / tw.period) ** 2 * tw.dt / 2, tw.amp * 2 * math.pi / tw.period),
          "normal damping: grainflow 2 zeta sqrt(k_n m_eff) for every pair and wall contact; LAMMPS one gamma_n per unit "
          "effective mass per style, set for two mean grains (pairs) or one mean grain (walls): a grain pair's damping "
          "ratio is zeta sqrt(m_eff / m_eff,mean), within about +-5 %% for radii 1 +- 5 %%; the intruder's pairs have "
          "zeta %.3g in LAMMPS (m_eff of an intruder and a mean grain is %.2f x that of two mean grains: gran/hooke/history "
-         "has one gamma_n for all types); the intruder's wall contacts are exact (their own fixes)" % (
+         "has one gamma_n for all types); the intruder's wall contacts are exact (their own fixes); grainflow's "
+         "`damping_per_mass` takes LAMMPS's gamma_n" % (
              tw.intruder_pair_zeta, (tw.intruder_pair_zeta / tw.mat["damping"]) ** 2),
          "tangential history: both Cundall-Strack springs with k_t in force/distance, projected onto the tangent plane, "
          "rescaled on slip; LAMMPS drops a pair's history when it leaves the neighbour list or loses contact, grainflow "
@@ -457,6 +499,11 @@ def cmd_shaken(ctx):
         % (tw.dt, tw.amp, tw.period, tw.period_steps, tw.skin, len(tw.bed) - 1, tw.m_intruder, tw.m_mean))
     rows = validate(ctx, tw, steps)
     worst, means, cyc, verdict = compare(tw, rows)
+    matched = []
+    for k, (label, parts) in enumerate(MATCHED):
+        mt = matched_twin(ctx, tw, os.path.join(work, "matched%d" % k), parts)
+        mrows = validate(ctx, mt, steps if k == 0 else min(steps, EARLY_STEPS))
+        matched.append((label, parts, mt, mrows, compare(mt, mrows)))
     diagnosis = []
     if a.diagnose:
         for k, (label, sets) in enumerate(VARIANTS):
@@ -467,10 +514,14 @@ def cmd_shaken(ctx):
     else:
         lever = []
     members = ensemble(ctx, work, a.ensemble, steps) if a.ensemble else []
+    matched_members = ensemble(ctx, work, a.ensemble, steps, matched=True) if a.ensemble else []
     jobs = [] if a.no_timing else timing(ctx, tw, steps, threads)
-    summ = write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members)
+    summ = write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members, matched,
+                        matched_members)
+    for k, v in matched[0][4][3].items():
+        print("shaken twin, grainflow with LAMMPS's conventions, %s: %s" % (k, "agrees" if v else "DISAGREES"))
     for k, v in verdict.items():
-        print("shaken twin %s: %s" % (k, "agrees" if v else "DISAGREES"))
+        print("shaken twin, the sample's model, %s: %s" % (k, "agrees" if v else "DISAGREES"))
     for q, _ in ENSEMBLE_QUANTITIES[:3]:
         if summ:
             r = summ[q]
@@ -479,7 +530,71 @@ def cmd_shaken(ctx):
     return verdict
 
 
-def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members=()):
+def matched_names():
+    return ['material.lever_arm="radius"', 'shaking.wall_velocity="end_of_step"', "material.damping_per_mass",
+            "walls.*.damping_per_mass"]
+
+
+def early_table(rows):
+    md = ["| step | floor y | KE grainflow | KE LAMMPS | diff | contacts grainflow | contacts LAMMPS | diff | "
+          "wall contacts gf / LAMMPS | grains' COM y gf / LAMMPS |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        if r["step"] % TABLE_EVERY or r["step"] > EARLY_STEPS:
+            continue
+        md.append("| %d | %.4f | %.6g | %.6g | %+.3f %% | %d | %d | %+.3f %% | %d / %d | %.4f / %.4f |" % (
+            r["step"], r["floor_y"], r["gf_kinetic"], r["lmp_kinetic"], 100 * rel(r["lmp_kinetic"], r["gf_kinetic"]),
+            r["gf_contacts"], r["lmp_contacts"], 100 * rel(r["lmp_contacts"], r["gf_contacts"]), r["gf_wall_contacts"],
+            r["lmp_wall_contacts"], r["gf_com_y"], r["lmp_com_y"]))
+    md.append("")
+    return md
+
+
+def worst_line(rows, worst):
+    return ("Largest difference at the %d traced steps in (0, %d] (every %d steps): kinetic energy %.3f %% (step %d), "
+            "contacts %.3f %% (step %d), wall contacts %.3f %% (step %d), grains' centre of mass %.4f %% (step %d)." % (
+                len([r for r in rows if 0 < r["step"] <= EARLY_STEPS]), EARLY_STEPS, TRACE_EVERY,
+                100 * worst["kinetic"][0], worst["kinetic"][1], 100 * worst["contacts"][0], worst["contacts"][1],
+                100 * worst["wall_contacts"][0], worst["wall_contacts"][1], 100 * worst["com_y"][0], worst["com_y"][1]))
+
+
+def matched_lines(matched, rows, worst):
+    label, parts, mt, mrows, (mworst, mmeans, mcyc, mverdict) = matched[0]
+    md = ["## The twin validated: grainflow with LAMMPS's conventions", ""]
+    md.append("The codes differ in three conventions (last section), each of which grainflow can also take: "
+              "`material.lever_arm = \"radius\"` (LAMMPS's torque and slip arms), `shaking.wall_velocity = "
+              "\"end_of_step\"` (the wiggled walls' velocity at t + dt) and `damping_per_mass` (LAMMPS's gamma_n per "
+              "unit effective mass, for the grains and for each wall; the intruder's wall fixes then take the "
+              "grains' value). Run so, on the same settled bed against the same LAMMPS input, grainflow integrates "
+              "the equations of the twin, and the stated tolerances are met or not by the twin itself:")
+    md.append("")
+    md.append("`--set " + " --set ".join(matched_sets(mt, parts)) + "`")
+    md.append("")
+    md += early_table(mrows)
+    md.append(worst_line(mrows, mworst))
+    md.append("")
+    md.append("Second cycle (one start, after the trajectories diverged: the ensemble below is the comparison): " +
+              ", ".join("%s %+.2f %%" % (k.replace("_", " "), 100 * rel(mmeans[k][1], mmeans[k][0]))
+                        for k in ("kinetic", "contacts", "com_height") if k in mmeans) + ".")
+    md.append("")
+    md.append("Verdicts: " + ", ".join("%s %s" % (k.replace("_", " "), "agrees" if ok else "**disagrees**")
+                                       for k, ok in mverdict.items()) + ".")
+    md.append("")
+    md.append("Each convention's share: the largest differences in (0, %d] with grainflow taking LAMMPS's conventions "
+              "one at a time (the sample's model is the first row):" % EARLY_STEPS)
+    md.append("")
+    md.append("| grainflow takes | largest KE diff | KE diff at steps 100 / 300 / 500 / 700 / 900 | largest contacts diff |")
+    md.append("|---|---:|---|---:|")
+    at = lambda rs: " / ".join("%+.2f %%" % (100 * rel(r["lmp_kinetic"], r["gf_kinetic"]))
+                               for r in rs if r["step"] in (100, 300, 500, 700, 900))
+    for name, rs, w in [("none (the sample's model)", rows, worst)] + [(m[0], m[3], m[4][0]) for m in matched]:
+        md.append("| %s | %.3f %% (step %d) | %s | %.3f %% (step %d) |" % (
+            name, 100 * w["kinetic"][0], w["kinetic"][1], at(rs), 100 * w["contacts"][0], w["contacts"][1]))
+    md.append("")
+    return md
+
+
+def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members=(), matched=(),
+                 matched_members=()):
     fields = ["step", "floor_y", "gf_kinetic", "lmp_kinetic", "gf_contacts", "lmp_contacts", "gf_wall_contacts",
               "lmp_wall_contacts", "gf_com_y", "lmp_com_y", "gf_intruder_y", "lmp_intruder_y"]
     out_rows = [{k: (round(r[k], 6) if isinstance(r[k], float) else r[k]) for k in fields}
@@ -505,31 +620,21 @@ def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnos
          "means of the kinetic energy, the contacts and the grains' centre-of-mass height above the floor within %g %%"
          % (EARLY_STEPS, 100 * EARLY_TOL, tw.period_steps, 2 * tw.period_steps, 100 * CYCLE_TOL)),
     ])
-    md.append("## Before the trajectories go chaotic: every %d steps" % TABLE_EVERY)
+    if matched:
+        md += matched_lines(matched, rows, worst)
+    md.append("## The sample's own model against the twin, before the trajectories go chaotic: every %d steps"
+              % TABLE_EVERY)
     md.append("")
-    md.append("| step | floor y | KE grainflow | KE LAMMPS | diff | contacts grainflow | contacts LAMMPS | diff | "
-              "wall contacts gf / LAMMPS | grains' COM y gf / LAMMPS |")
-    md.append("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for r in rows:
-        if r["step"] % TABLE_EVERY or r["step"] > EARLY_STEPS:
-            continue
-        md.append("| %d | %.4f | %.6g | %.6g | %+.3f %% | %d | %d | %+.3f %% | %d / %d | %.4f / %.4f |" % (
-            r["step"], r["floor_y"], r["gf_kinetic"], r["lmp_kinetic"], 100 * rel(r["lmp_kinetic"], r["gf_kinetic"]),
-            r["gf_contacts"], r["lmp_contacts"], 100 * rel(r["lmp_contacts"], r["gf_contacts"]), r["gf_wall_contacts"],
-            r["lmp_wall_contacts"], r["gf_com_y"], r["lmp_com_y"]))
-    md.append("")
-    md.append("Largest difference at the %d traced steps in (0, %d] (every %d steps): kinetic energy %.3f %% (step %d), "
-              "contacts %.3f %% (step %d), wall contacts %.3f %% (step %d), grains' centre of mass %.4f %% (step %d)." % (
-                  len([r for r in rows if 0 < r["step"] <= EARLY_STEPS]), EARLY_STEPS, TRACE_EVERY,
-                  100 * worst["kinetic"][0], worst["kinetic"][1], 100 * worst["contacts"][0], worst["contacts"][1],
-                  100 * worst["wall_contacts"][0], worst["wall_contacts"][1], 100 * worst["com_y"][0], worst["com_y"][1]))
+    md += early_table(rows)
+    md.append(worst_line(rows, worst))
     md.append("")
     md.append("From step 100 on (the bed's kinetic energy above 190, out of the first steps' transient): kinetic energy "
               "%.3f %% (step %d), contacts %.3f %% (step %d)." % (
                   100 * worst["kinetic_from100"][0], worst["kinetic_from100"][1], 100 * worst["contacts_from100"][0],
                   worst["contacts_from100"][1]))
     md.append("")
-    md.append("## Second cycle: means over steps %d..%d (%d traced steps)" % (tw.period_steps, 2 * tw.period_steps, len(cyc)))
+    md.append("## The sample's own model, second cycle: means over steps %d..%d (%d traced steps)" % (
+        tw.period_steps, 2 * tw.period_steps, len(cyc)))
     md.append("")
     md.append("| quantity | grainflow | LAMMPS | diff | tolerance |")
     md.append("|---|---:|---:|---:|---|")
@@ -544,8 +649,9 @@ def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnos
                 tol = "%g %%: %s" % (100 * CYCLE_TOL, "agrees" if verdict["cycle_" + k] else "**disagrees**")
             md.append("| %s | %.6g | %.6g | %+.2f %% | %s |" % (names[k], g, l, 100 * rel(l, g), tol))
     md.append("")
-    md.append("Verdicts: " + ", ".join("%s %s" % (k.replace("_", " "), "agrees" if ok else "**disagrees**")
-                                       for k, ok in verdict.items()) + ".")
+    md.append("Verdicts of the sample's model (the differences are the conventions above): " +
+              ", ".join("%s %s" % (k.replace("_", " "), "agrees" if ok else "**disagrees**") for k, ok in verdict.items()) +
+              ".")
     md.append("")
     if diagnosis:
         md.append("## Where the early difference comes from: the same validation with parts of the law off in both codes")
@@ -579,6 +685,8 @@ def write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnos
     if members:
         lines, summ = ensemble_lines(members, steps, tw.period_steps)
         md += lines
+        if matched_members:
+            md += ensemble_lines(matched_members, steps, tw.period_steps, matched=True)[0]
         fields = ["seed"] + ["%s_%s" % (q, c) for q, _ in ENSEMBLE_QUANTITIES for c in ("gf", "lmp")]
         write_csv(os.path.join(ctx.out, "shaken_twin_ensemble.csv"), ctx.info, fields,
                   [dict([("seed", seed)] + [("%s_%s" % (q, c), round(m[q][i], 6)) for q, _ in ENSEMBLE_QUANTITIES
