@@ -518,6 +518,12 @@ def cmd_shaken(ctx):
     jobs = [] if a.no_timing else timing(ctx, tw, steps, threads)
     summ = write_report(ctx, tw, steps, rows, worst, means, cyc, verdict, jobs, diagnosis, lever, members, matched,
                         matched_members)
+    # The validation's numbers for scripts (tests/bench/test_shaken_twin.py): the largest early
+    # differences (relative, and the step) of the sample's model and of each matched variant.
+    pick = lambda w: {k: list(w[k]) for k in ("kinetic", "contacts", "com_y")}
+    with open(os.path.join(ctx.out, "shaken_twin_validation.json"), "w") as f:
+        json.dump({"early_steps": min(steps, EARLY_STEPS), "sample": pick(worst),
+                   "matched": {"+".join(parts): pick(res[0]) for _, parts, _, _, res in matched}}, f, indent=1)
     for k, v in matched[0][4][3].items():
         print("shaken twin, grainflow with LAMMPS's conventions, %s: %s" % (k, "agrees" if v else "DISAGREES"))
     for k, v in verdict.items():
