@@ -831,6 +831,15 @@ std::string SimulationT<D>::describe() const {
     os << " (pairs: " << mc.pairs.size() << " tables, else "
        << (mc.mixing == MixingRule::harmonic ? "harmonic mean" : "none") << ")";
   }
+  // LAMMPS's conventions, when asked for (the defaults keep the line as it was).
+  bool per_mass = mc.grain.damping_per_mass > 0.0 || mc.wall.damping_per_mass > 0.0;
+  for (const auto& w : mc.walls) per_mass |= w && w->damping_per_mass > 0.0;
+  for (const auto& m : mc.extra) per_mass |= m.params.damping_per_mass > 0.0;
+  if (mc.lever_arm != LeverArm::contact_point)
+    os << ", lever_arm=" << lever_arm_names[static_cast<std::size_t>(mc.lever_arm)];
+  if (cfg_.shaking.wall_velocity != WallVelocityTime::grains)
+    os << ", wall_velocity=" << wall_velocity_names[static_cast<std::size_t>(cfg_.shaking.wall_velocity)];
+  if (per_mass) os << ", normal damping per unit mass (damping_per_mass)";
   return os.str();
 }
 

@@ -64,6 +64,11 @@ TEST_CASE("per-wall parameters: a frictional floor under frictionless walls", "[
 TEST_CASE("a wall contact's lever arm: the contact point, or the radius", "[physics][walls]") {
   const double r = 0.5, m = r * r, delta = m * 1.0 / 50.0, a = r - delta;
   CHECK(final_speed({"walls.bottom.kn=50.0"}, a) == Approx(1.0 / (1.0 + 0.5 * r * r / (a * a))).epsilon(1e-4));
+  // The start line says when the radius is used, and only then.
+  CHECK(testkit::simulation(testkit::config(base, {"material.lever_arm=\"radius\""}))
+            ->describe()
+            .find("lever_arm=radius") != std::string::npos);
+  CHECK(testkit::simulation(testkit::config(base))->describe().find("lever_arm") == std::string::npos);
   CHECK(final_speed({"walls.bottom.kn=50.0", "material.lever_arm=\"radius\""}, a) == Approx(2.0 / 3.0).epsilon(1e-4));
 }
 
