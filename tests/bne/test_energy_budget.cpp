@@ -70,7 +70,9 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
   // rolling dissipation must be in the budget too).
   // "walls+materials": linear grain pairs, a Hertz floor and EPSD side walls (each wall its own
   // law: the mixed-law wall loop), and a steel intruder (several materials).
-  const std::string law = GENERATE("linear", "linear-epsd", "walls+materials");
+  // "lammps-conventions": the linear law with LAMMPS's radius lever arms, its walls' velocity at
+  // t + dt and its damping per unit mass (the budget must follow the arms the forces use).
+  const std::string law = GENERATE("linear", "linear-epsd", "walls+materials", "lammps-conventions");
   std::vector<std::string> ov = {"walls.friction=" + friction};
   if (law == "walls+materials") {
     for (const char* side : {"left", "right"})
@@ -81,6 +83,11 @@ TEST_CASE("energy budget of a shaken bed closes to 1% of the wall work", "[bne][
     ov.push_back("walls.bottom.friction=" + friction);
     for (const char* kv :
          {"materials.steel.kn=2000.0", "materials.steel.density=0.6", "particles.intruder_material=\"steel\""})
+      ov.push_back(kv);
+  } else if (law == "lammps-conventions") {
+    for (const char* kv :
+         {"material.lever_arm=\"radius\"", "shaking.wall_velocity=\"end_of_step\"", "material.damping=0",
+          "material.damping_per_mass=60.0", "walls.damping=0", "walls.damping_per_mass=40.0"})
       ov.push_back(kv);
   } else {
     ov.push_back("material.law=\"" + law + "\"");
