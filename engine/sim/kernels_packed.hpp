@@ -15,7 +15,9 @@
 //   slot_forces_body writes an open slot), and the queue is evaluated four lanes at a time:
 //   each lane recomputes the separation and distance with slot_forces_body's operations and
 //   runs the law's own evaluate, so it does what slot_forces_body does for that contact.
-// - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's.
+// - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's:
+//   taken from the lanes as the queue is evaluated (a crossing's from what the test stored), so
+//   that no contact's force and torque go through a store and a load in between.
 // Why: one contact is a chain of dependent roots and divisions (about 100 cycles) that the next
 // contact cannot overlap; four in the lanes of one register share the chain.
 // Tiled (a.cross_f set): a crossing (partner at or beyond e) joins the queue with the force and
@@ -69,6 +71,31 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
   int n = 0, no = 0, ne = 0;
   auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
     const int evaluated = Tiled ? ne : n;
+    // L, in slot order: each row's run of the queue summed in registers, straight from the
+    // lanes (a crossing from the values the test stored); li is the row being summed, cq the
+    // next queue position to add. pf / pt start at +0 and a row may span flushes.
+    std::size_t li = n > 0 ? qi[0] : 0;
+    double lf[D] = {}, lt[RD] = {};
+    if (n > 0) {
+      for (int c = 0; c < D; ++c) lf[c] = pf[D * li + c];
+      for (int c = 0; c < RD; ++c) lt[c] = pt[RD * li + c];
+    }
+    auto to_row = [&](std::size_t i) GRAINFLOW_INLINE_LAMBDA {
+      if (i == li) return;
+      for (int c = 0; c < D; ++c) pf[D * li + c] = lf[c];
+      for (int c = 0; c < RD; ++c) pt[RD * li + c] = lt[c];
+      li = i;
+      for (int c = 0; c < D; ++c) lf[c] = pf[D * li + c];
+      for (int c = 0; c < RD; ++c) lt[c] = pt[RD * li + c];
+    };
+    int cq = 0;
+    auto crossings_before = [&](int p) GRAINFLOW_INLINE_LAMBDA {
+      for (; cq < p; ++cq) {
+        to_row(qi[cq]);
+        for (int c = 0; c < D; ++c) lf[c] += qf[c][cq];
+        for (int c = 0; c < RD; ++c) lt[c] += qt[c][cq];
+      }
+    };
     for (int s = 0; s < evaluated; s += 4) {
       const int m = std::min(4, evaluated - s);
       std::size_t lo[4], hi[4], k[4];
@@ -109,8 +136,11 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       const Pack4* nextv = reinterpret_cast<const Pack4*>(&next);
       for (int q = 0; q < m; ++q) {
         const std::size_t kq = k[q];
-        for (int c = 0; c < D; ++c) qf[c][pos[q]] = pe.c.f[c][q];
-        for (int c = 0; c < RD; ++c) qt[c][pos[q]] = pe.tau_lo[c][q];
+        if constexpr (Tiled) crossings_before(pos[q]);
+        to_row(lo[q]);
+        for (int c = 0; c < D; ++c) lf[c] += pe.c.f[c][q];
+        for (int c = 0; c < RD; ++c) lt[c] += pe.tau_lo[c][q];
+        cq = pos[q] + 1;
         if (direct) {  // (in slot order: each particle's U in ascending lower id)
           for (int c = 0; c < D; ++c) u_f[D * hi[q] + c] += -pe.c.f[c][q];
           for (int c = 0; c < RD; ++c) u_t[RD * hi[q] + c] += pe.tau_hi[c][q];
@@ -121,24 +151,10 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         for (std::size_t c = 0; c < hs; ++c) h_new[hs * kq + c] = nextv[c][q];
       }
     }
-    if (n > 0) {  // L, in slot order: each row's run of the queue summed in registers
-      std::size_t i = qi[0];
-      double lf[D], lt[RD];
-      for (int c = 0; c < D; ++c) lf[c] = pf[D * i + c];
-      for (int c = 0; c < RD; ++c) lt[c] = pt[RD * i + c];
-      for (int q = 0; q < n; ++q) {
-        if (qi[q] != i) {
-          for (int c = 0; c < D; ++c) pf[D * i + c] = lf[c];
-          for (int c = 0; c < RD; ++c) pt[RD * i + c] = lt[c];
-          i = qi[q];
-          for (int c = 0; c < D; ++c) lf[c] = pf[D * i + c];
-          for (int c = 0; c < RD; ++c) lt[c] = pt[RD * i + c];
-        }
-        for (int c = 0; c < D; ++c) lf[c] += qf[c][q];
-        for (int c = 0; c < RD; ++c) lt[c] += qt[c][q];
-      }
-      for (int c = 0; c < D; ++c) pf[D * i + c] = lf[c];
-      for (int c = 0; c < RD; ++c) pt[RD * i + c] = lt[c];
+    if constexpr (Tiled) crossings_before(n);
+    if (n > 0) {
+      for (int c = 0; c < D; ++c) pf[D * li + c] = lf[c];
+      for (int c = 0; c < RD; ++c) pt[RD * li + c] = lt[c];
     }
     for (int q = 0; q < no; ++q) {  // the open slots, as slot_forces_body writes them
       const std::size_t ko = qo[q];
