@@ -13,8 +13,9 @@
 //   rare candidate in between takes the root and slot_forces_body's test, root < reach.
 // - The touching ones queue up (slot and row), the open ones too (slot: written as
 //   slot_forces_body writes an open slot), and the queue is evaluated four lanes at a time:
-//   each lane recomputes the separation and distance with slot_forces_body's operations and
-//   runs the law's own evaluate, so it does what slot_forces_body does for that contact.
+//   each lane takes the separation the test computed (x_i - x_j per component, as
+//   slot_forces_body computes it), its distance with slot_forces_body's operations, and runs the
+//   law's own evaluate, so it does what slot_forces_body does for that contact.
 // - The row sums L then add each row's contacts in slot order, from +0, as slot_forces_body's:
 //   taken from the lanes as the queue is evaluated (a crossing's from what the test stored), so
 //   that no contact's force and torque go through a store and a load in between.
@@ -68,6 +69,9 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
   std::uint32_t qk[cap + 8], qi[cap + 8], qo[cap + 8];
   int qe[Tiled ? cap + 1 : 1];  // Tiled: the queue positions to evaluate (the others are crossings)
   double qf[D][cap], qt[RD][cap];
+  // The separation x_lo - x_hi of each queued contact, as the test computed it (the same
+  // subtraction the evaluation would redo); +4 for the tail's repeats, +8 for the wide test.
+  double qd[D][cap + 8];
   int n = 0, no = 0, ne = 0;
   auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
     const int evaluated = Tiled ? ne : n;
@@ -96,6 +100,10 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         for (int c = 0; c < RD; ++c) lt[c] += qt[c][cq];
       }
     };
+    if constexpr (!Tiled)
+      if (n > 0)  // a short tail repeats its last contact: its lanes read these
+        for (int c = 0; c < D; ++c)
+          for (int q = n; q < n + 3; ++q) qd[c][q] = qd[c][n - 1];
     for (int s = 0; s < evaluated; s += 4) {
       const int m = std::min(4, evaluated - s);
       std::size_t lo[4], hi[4], k[4];
@@ -113,8 +121,12 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
                                    base[stride * idx[3] + c]};
                     };
       Pack4 d[D], vl[D], vh[D], wl[RD], wh[RD];
+      const std::size_t qpos[4] = {std::size_t(pos[0]), std::size_t(pos[1]), std::size_t(pos[2]), std::size_t(pos[3])};
       for (int c = 0; c < D; ++c) {
-        d[c] = at(x, lo, D, c) - at(x, hi, D, c);
+        if constexpr (Tiled)
+          d[c] = at(qd[c], qpos, 1, 0);
+        else
+          d[c] = lanes::load4(qd[c] + s);
         vl[c] = at(v, lo, D, c);
         vh[c] = at(v, hi, D, c);
       }
@@ -187,7 +199,7 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         qe[me] = m;
       }
       double d[D];
-      for (int c = 0; c < D; ++c) d[c] = xi[c] - x[D * j + c];
+      for (int c = 0; c < D; ++c) qd[c][m] = d[c] = xi[c] - x[D * j + c];
       const double reach = ri + r[j];
       double d2 = d[0] * d[0];
       for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
@@ -245,6 +257,7 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       _mm_mask_storeu_epi8(active + k, valid, _mm_maskz_mov_epi8(touching, one));
       const __m256i slots = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k)), iota);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(touching, slots));
+      for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(touching, dc[c]));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), row_i);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
       n += __builtin_popcount(touching);
