@@ -23,9 +23,10 @@
 // contact cannot overlap; four in the lanes of one register share the chain.
 // Tiled (a.cross_f set): a crossing (partner at or beyond e) joins the queue with the force and
 // torque cross_forces stored, for L in slot order, but is not evaluated (qe lists those that are).
-// Wide (AVX-512, untiled steps): the candidates are tested eight at a time (gathered, the same
-// operations per lane, the queue written by compress). Tiled steps keep the one-by-one test:
-// the wide one made their forces 12-17 % slower at 2 threads on the 3D bed (cause not found).
+// Wide (AVX-512, untiled steps): the candidates are tested eight slots at a time across rows
+// (gathered, the same operations per lane, the queue written by compress). Tiled steps keep
+// the one-by-one test: a wide one a row at a time made their forces 12-17 % slower at 2
+// threads on the 3D bed (cause not found; the across-rows test is not tried there yet).
 template <class Law, int D, bool Tiled = false, bool Wide = false>
 GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const typename Law::Params* table,
                                               std::size_t b, std::size_t e) {
@@ -221,22 +222,55 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
     if constexpr (Tiled) ne = me;
   };
 #if GRAINFLOW_AVX512_KERNELS
-  // The same test, eight candidates per pass (Wide only). Each lane does test's operations in
-  // test's order (d = x_i - x_j per component, ((d0 d0 + d1 d1) + d2 d2), reach = r_i + r_j, the
-  // same two bounds), so it gives test's answer; the queue gets the same entries in the same
-  // order (compress keeps the lanes' order).
   static_assert(!(Wide && Tiled), "the wide test is for untiled steps");
-  auto test_wide = [&](std::size_t i, std::uint32_t ka, std::uint32_t kb) GRAINFLOW_INLINE_LAMBDA_AVX512 {
-    __m512d xi[D];
-    for (int c = 0; c < D; ++c) xi[c] = _mm512_set1_pd(x[D * i + c]);
-    const __m512d ri = _mm512_set1_pd(r[i]);
+  // The wide test (Wide only): eight consecutive slots per pass wherever their rows end (with
+  // about four candidates a row, a pass per row left half of the lanes empty; testing across
+  // rows made the 3D bed's forces 20 % cheaper). Each lane's row, i plus the row starts at or
+  // below its slot (at most eight rows per pass), picks x_i and r_i from those rows' contiguous
+  // values; then each lane does test's operations in test's order (d = x_i - x_j per
+  // component, ((d0 d0 + d1 d1) + d2 d2), reach = r_i + r_j, the same two bounds), so it gives
+  // test's answer, and the queue gets the same entries in the same order (compress keeps the
+  // lanes' order).
+  auto test_rows = [&](std::size_t& i, std::uint32_t& k, std::uint32_t kend) GRAINFLOW_INLINE_LAMBDA_AVX512 {
     const __m512d above = _mm512_set1_pd(1.0 + 0x1p-50), below = _mm512_set1_pd(1.0 - 0x1p-49);
     const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    const __m256i row_i = _mm256_set1_epi32(static_cast<int>(i));
     const __m128i one = _mm_set1_epi8(1);
-    for (std::uint32_t k = ka; k < kb;) {
-      const unsigned left = kb - k;
+    while (k < kend && n + no < cap) {
+      while (row[i + 1] <= k) ++i;
+      unsigned left = std::min<unsigned>(kend - k, static_cast<unsigned>(cap - n - no));
+      left = std::min(left, 8u);
+      const __m256i slots = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k)), iota);
+      __m256i off = _mm256_setzero_si256();
+      for (std::size_t t = 1; i + t <= e && row[i + t] < k + left; ++t) {
+        if (t == 8) {  // lanes from row i + 8 on: the next pass
+          left = row[i + 8] - k;
+          break;
+        }
+        const __mmask8 past =
+            _mm256_cmp_epu32_mask(slots, _mm256_set1_epi32(static_cast<int>(row[i + t])), _MM_CMPINT_NLT);
+        off = _mm256_sub_epi32(off, _mm256_movm_epi32(past));
+      }
       const __mmask8 valid = left >= 8 ? __mmask8(0xff) : __mmask8((1u << left) - 1u);
+      // The rows i .. i + 7 (those below e): x and r, and each lane's own.
+      const std::size_t rows_here = std::min<std::size_t>(8, e - i);
+      __m512d win[D];
+      for (int wv = 0; wv < D; ++wv) {
+        const long rem = static_cast<long>(D * rows_here) - 8 * wv;
+        const __mmask8 mk = rem >= 8 ? __mmask8(0xff) : rem <= 0 ? __mmask8(0) : __mmask8((1u << rem) - 1u);
+        win[wv] = _mm512_maskz_loadu_pd(mk, x + D * i + 8 * wv);
+      }
+      const __m512i off64 = _mm512_maskz_cvtepu32_epi64(0xff, off);
+      __m512d xi[D];
+      for (int c = 0; c < D; ++c) {
+        const __m512i idx = _mm512_add_epi64(_mm512_mullo_epi64(off64, _mm512_set1_epi64(D)), _mm512_set1_epi64(c));
+        const __m512d first = _mm512_permutex2var_pd(win[0], idx, win[1]);
+        if constexpr (D == 3)
+          xi[c] = _mm512_mask_permutexvar_pd(first, _mm512_cmpge_epu64_mask(idx, _mm512_set1_epi64(16)), idx, win[2]);
+        else
+          xi[c] = first;
+      }
+      const __mmask8 rmask = rows_here >= 8 ? __mmask8(0xff) : __mmask8((1u << rows_here) - 1u);
+      const __m512d ri = _mm512_maskz_permutexvar_pd(0xff, off64, _mm512_maskz_loadu_pd(rmask, r + i));
       const __m256i j = _mm256_maskz_loadu_epi32(valid, partner + k);
       const __m512i j64 = _mm512_maskz_cvtepu32_epi64(0xff, j);
       const __m512d rj = _mm512_mask_i64gather_pd(_mm512_setzero_pd(), valid, j64, r, 8);
@@ -255,29 +289,34 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         touching |= _mm512_mask_cmp_pd_mask(between, _mm512_maskz_sqrt_pd(between, d2), reach, _CMP_LT_OQ);
       const __mmask8 open = valid & ~touching;
       _mm_mask_storeu_epi8(active + k, valid, _mm_maskz_mov_epi8(touching, one));
-      const __m256i slots = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(k)), iota);
+      const __m256i lane_row = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(i)), off);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(touching, slots));
       for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(touching, dc[c]));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), row_i);
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), _mm256_maskz_compress_epi32(touching, lane_row));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
       n += __builtin_popcount(touching);
       no += __builtin_popcount(open);
-      k += std::min(left, 8u);
+      k += left;
     }
   };
 #endif
   std::size_t i = b;
   std::uint32_t k = row[b];
+#if GRAINFLOW_AVX512_KERNELS
+  if constexpr (Wide) {  // the slots of the block's rows, eight at a time, then the queue
+    const std::uint32_t kend = row[e];
+    while (k < kend) {
+      test_rows(i, k, kend);
+      flush();
+    }
+    return lanes::any(bad4);
+  }
+#endif
   while (i < e) {
     while (i < e && n + no < cap) {  // fill the queue, row by row (a long row in pieces)
       const std::uint32_t end = row[i + 1];
       const std::uint32_t stop = std::min<std::uint32_t>(end, k + static_cast<std::uint32_t>(cap - n - no));
-#if GRAINFLOW_AVX512_KERNELS
-      if constexpr (Wide)
-        test_wide(i, k, stop);
-      else
-#endif
-        test(i, k, stop);
+      test(i, k, stop);
       k = stop;
       if (k == end) ++i;
     }
