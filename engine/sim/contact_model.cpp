@@ -62,12 +62,14 @@ GRAINFLOW_TARGET_AVX2 int wall_forces_avx2(const WallForceArgs<D>& a, const type
 #endif
 #if GRAINFLOW_AVX512_KERNELS
 // AVX-512: the packed kernel with its wide candidate test (a law that packs in D, one material,
-// an untiled step); any other step as AVX2's.
+// tiled or not); any other step as AVX2's.
 template <class Law, int D>
 GRAINFLOW_TARGET_AVX512 bool slot_forces_avx512(const SlotForceArgs<D>& a, const typename Law::Params* p, std::size_t b,
                                                 std::size_t e) {
-  if (packable(a))
+  if (packable(a)) {
     if (a.cross_f == nullptr) return kernels::slot_forces_packed_wide<Law, D, false, true>(a, p, b, e);
+    return kernels::slot_forces_packed_wide<Law, D, true, true>(a, p, b, e);
+  }
   return slot_forces_avx2<Law, D, false>(a, p, b, e);
 }
 #endif

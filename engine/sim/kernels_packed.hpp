@@ -23,10 +23,11 @@
 // contact cannot overlap; four in the lanes of one register share the chain.
 // Tiled (a.cross_f set): a crossing (partner at or beyond e) joins the queue with the force and
 // torque cross_forces stored, for L in slot order, but is not evaluated (qe lists those that are).
-// Wide (AVX-512, untiled steps): the candidates are tested eight slots at a time across rows
-// (gathered, the same operations per lane, the queue written by compress). Tiled steps keep
-// the one-by-one test: a wide one a row at a time made their forces 12-17 % slower at 2
-// threads on the 3D bed (cause not found; the across-rows test is not tried there yet).
+// Wide (AVX-512): the candidates are tested eight slots at a time across rows (gathered, the
+// same operations per lane, the queue written by compress), in tiled steps too, where a lane
+// whose partner is a crossing is queued with its stored results instead of being tested. (A
+// wide test one row at a time had made tiled steps 12-17 % slower at 2 threads; across rows
+// they are 5 % faster on the 10^4 bed, 23 % on the 10^5.)
 template <class Law, int D, bool Tiled = false, bool Wide = false>
 GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const typename Law::Params* table,
                                               std::size_t b, std::size_t e) {
@@ -68,7 +69,7 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
   constexpr int cap = 64;
   // (+8: the wide test stores eight entries wherever the queue ends)
   std::uint32_t qk[cap + 8], qi[cap + 8], qo[cap + 8];
-  int qe[Tiled ? cap + 1 : 1];  // Tiled: the queue positions to evaluate (the others are crossings)
+  int qe[Tiled ? cap + 8 : 1];  // Tiled: the queue positions to evaluate (the others are crossings)
   double qf[D][cap], qt[RD][cap];
   // The separation x_lo - x_hi of each queued contact, as the test computed it (the same
   // subtraction the evaluation would redo); +4 for the tail's repeats, +8 for the wide test.
@@ -222,7 +223,6 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
     if constexpr (Tiled) ne = me;
   };
 #if GRAINFLOW_AVX512_KERNELS
-  static_assert(!(Wide && Tiled), "the wide test is for untiled steps");
   // The wide test (Wide only): eight consecutive slots per pass wherever their rows end (with
   // about four candidates a row, a pass per row left half of the lanes empty; testing across
   // rows made the 3D bed's forces 20 % cheaper). Each lane's row, i plus the row starts at or
@@ -230,7 +230,8 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
   // values; then each lane does test's operations in test's order (d = x_i - x_j per
   // component, ((d0 d0 + d1 d1) + d2 d2), reach = r_i + r_j, the same two bounds), so it gives
   // test's answer, and the queue gets the same entries in the same order (compress keeps the
-  // lanes' order).
+  // lanes' order). Tiled: a crossing lane takes its queue position (the rank among the queued
+  // lanes) with cross_forces' stored results, as test's crossing does, and is not evaluated.
   auto test_rows = [&](std::size_t& i, std::uint32_t& k, std::uint32_t kend) GRAINFLOW_INLINE_LAMBDA_AVX512 {
     const __m512d above = _mm512_set1_pd(1.0 + 0x1p-50), below = _mm512_set1_pd(1.0 - 0x1p-49);
     const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
@@ -272,29 +273,51 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       const __mmask8 rmask = rows_here >= 8 ? __mmask8(0xff) : __mmask8((1u << rows_here) - 1u);
       const __m512d ri = _mm512_maskz_permutexvar_pd(0xff, off64, _mm512_maskz_loadu_pd(rmask, r + i));
       const __m256i j = _mm256_maskz_loadu_epi32(valid, partner + k);
+      // Tiled: a crossing (partner at or beyond e) is queued with its stored results, not tested.
+      const __mmask8 cross =
+          Tiled ? _mm256_mask_cmp_epu32_mask(valid, j, _mm256_set1_epi32(static_cast<int>(e)), _MM_CMPINT_NLT) : 0;
+      const __mmask8 tested = valid & ~cross;
       const __m512i j64 = _mm512_maskz_cvtepu32_epi64(0xff, j);
-      const __m512d rj = _mm512_mask_i64gather_pd(_mm512_setzero_pd(), valid, j64, r, 8);
+      const __m512d rj = _mm512_mask_i64gather_pd(_mm512_setzero_pd(), tested, j64, r, 8);
       const __m512i jd = D == 3 ? _mm512_add_epi64(j64, _mm512_add_epi64(j64, j64)) : _mm512_add_epi64(j64, j64);
       __m512d dc[D];
       for (int c = 0; c < D; ++c)
-        dc[c] = _mm512_sub_pd(xi[c], _mm512_mask_i64gather_pd(_mm512_setzero_pd(), valid, jd, x + c, 8));
+        dc[c] = _mm512_sub_pd(xi[c], _mm512_mask_i64gather_pd(_mm512_setzero_pd(), tested, jd, x + c, 8));
       __m512d d2 = _mm512_mul_pd(dc[0], dc[0]);
       for (int c = 1; c < D; ++c) d2 = _mm512_add_pd(d2, _mm512_mul_pd(dc[c], dc[c]));
       const __m512d reach = _mm512_add_pd(ri, rj);
       const __m512d r2 = _mm512_mul_pd(reach, reach);
-      const __mmask8 far = _mm512_mask_cmp_pd_mask(valid, d2, _mm512_mul_pd(r2, above), _CMP_GT_OQ);
-      __mmask8 touching = _mm512_mask_cmp_pd_mask(valid, d2, _mm512_mul_pd(r2, below), _CMP_LT_OQ);
-      const __mmask8 between = valid & ~(far | touching);
+      const __mmask8 far = _mm512_mask_cmp_pd_mask(tested, d2, _mm512_mul_pd(r2, above), _CMP_GT_OQ);
+      __mmask8 touching = _mm512_mask_cmp_pd_mask(tested, d2, _mm512_mul_pd(r2, below), _CMP_LT_OQ);
+      const __mmask8 between = tested & ~(far | touching);
       if (between) [[unlikely]]
         touching |= _mm512_mask_cmp_pd_mask(between, _mm512_maskz_sqrt_pd(between, d2), reach, _CMP_LT_OQ);
-      const __mmask8 open = valid & ~touching;
-      _mm_mask_storeu_epi8(active + k, valid, _mm_maskz_mov_epi8(touching, one));
+      const __mmask8 open = tested & ~touching;
+      const __mmask8 queued = touching | cross;  // in lane (slot) order
+      _mm_mask_storeu_epi8(active + k, tested, _mm_maskz_mov_epi8(touching, one));
       const __m256i lane_row = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(i)), off);
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(touching, slots));
-      for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(touching, dc[c]));
-      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), _mm256_maskz_compress_epi32(touching, lane_row));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(queued, slots));
+      for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(queued, dc[c]));
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), _mm256_maskz_compress_epi32(queued, lane_row));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
-      n += __builtin_popcount(touching);
+      if constexpr (Tiled) {
+        // Each queued lane's queue position; the touching ones are evaluated (qe), the
+        // crossings take cross_forces' stored results, in slot order (cx).
+        const __m256i at_q = _mm256_add_epi32(_mm256_set1_epi32(n), _mm256_maskz_expand_epi32(queued, iota));
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(qe + ne), _mm256_maskz_compress_epi32(touching, at_q));
+        if (cross) [[unlikely]] {
+          alignas(32) int qpos[8];
+          _mm256_store_si256(reinterpret_cast<__m256i*>(qpos), at_q);
+          for (unsigned cm = cross; cm; cm &= cm - 1) {
+            const int p = qpos[__builtin_ctz(cm)];
+            for (int c = 0; c < D; ++c) qf[c][p] = cross_f[D * cx + c];
+            for (int c = 0; c < RD; ++c) qt[c][p] = cross_tlo[RD * cx + c];
+            ++cx;
+          }
+        }
+        ne += __builtin_popcount(touching);
+      }
+      n += __builtin_popcount(queued);
       no += __builtin_popcount(open);
       k += left;
     }
