@@ -74,6 +74,9 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
   // The separation x_lo - x_hi of each queued contact, as the test computed it (the same
   // subtraction the evaluation would redo); +4 for the tail's repeats, +8 for the wide test.
   double qd[D][cap + 8];
+  // Wide: the partner and both radii of each queued contact, as the test loaded them.
+  std::uint32_t qj[Wide ? cap + 8 : 1];
+  double qrl[Wide ? cap + 8 : 1], qrh[Wide ? cap + 8 : 1];
   int n = 0, no = 0, ne = 0;
   auto flush = [&]() GRAINFLOW_INLINE_LAMBDA {
     const int evaluated = Tiled ? ne : n;
@@ -106,6 +109,12 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       if (n > 0)  // a short tail repeats its last contact: its lanes read these
         for (int c = 0; c < D; ++c)
           for (int q = n; q < n + 3; ++q) qd[c][q] = qd[c][n - 1];
+    if constexpr (Wide && !Tiled)
+      if (n > 0)
+        for (int q = n; q < n + 3; ++q) {
+          qrl[q] = qrl[n - 1];
+          qrh[q] = qrh[n - 1];
+        }
     for (int s = 0; s < evaluated; s += 4) {
       const int m = std::min(4, evaluated - s);
       std::size_t lo[4], hi[4], k[4];
@@ -115,7 +124,10 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
         pos[q] = Tiled ? qe[l] : l;
         k[q] = qk[pos[q]];
         lo[q] = qi[pos[q]];
-        hi[q] = partner[k[q]];
+        if constexpr (Wide)
+          hi[q] = qj[pos[q]];
+        else
+          hi[q] = partner[k[q]];
       }
       auto at = [&](const double* base, const std::size_t idx[4], std::size_t stride, std::size_t c)
                     GRAINFLOW_INLINE_LAMBDA {
@@ -138,7 +150,18 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       }
       Pack4 d2 = d[0] * d[0];
       for (int c = 1; c < D; ++c) d2 += d[c] * d[c];
-      const Pack4 dist = lanes::sqrt(d2), rl = at(r, lo, 1, 0), rh = at(r, hi, 1, 0);
+      const Pack4 dist = lanes::sqrt(d2);
+      Pack4 rl, rh;
+      if constexpr (Wide && !Tiled) {
+        rl = lanes::load4(qrl + s);
+        rh = lanes::load4(qrh + s);
+      } else if constexpr (Wide) {
+        rl = at(qrl, qpos, 1, 0);
+        rh = at(qrh, qpos, 1, 0);
+      } else {
+        rl = at(r, lo, 1, 0);
+        rh = at(r, hi, 1, 0);
+      }
       bad4 |= (rl + rh) - dist > overlap_limit * lanes::select(rh < rl, rh, rl);
       H4 old, next;
       C4 pc;
@@ -298,6 +321,11 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       const __m256i lane_row = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(i)), off);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(queued, slots));
       for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(queued, dc[c]));
+      if constexpr (Wide) {
+        _mm256_storeu_si256(reinterpret_cast<__m256i*>(qj + n), _mm256_maskz_compress_epi32(queued, j));
+        _mm512_storeu_pd(qrl + n, _mm512_maskz_compress_pd(queued, ri));
+        _mm512_storeu_pd(qrh + n, _mm512_maskz_compress_pd(queued, rj));
+      }
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), _mm256_maskz_compress_epi32(queued, lane_row));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
       if constexpr (Tiled) {
