@@ -44,9 +44,6 @@ std::array<std::pair<const char*, LawKind>, laws.size()> law_choices() {
   for (std::size_t k = 0; k < laws.size(); ++k) out[k] = {laws[k].name, laws[k].kind};
   return out;
 }
-std::array<std::pair<const char*, MixingRule>, 2> mixing_choices() {
-  return {{{mixing_names[0], MixingRule::harmonic}, {mixing_names[1], MixingRule::none}}};
-}
 
 template <class E, std::size_t N>
 std::array<std::pair<const char*, E>, N> enum_choices(const std::array<const char*, N>& names) {
@@ -414,7 +411,7 @@ void read_materials(const toml::table& root, Reader& r, Config& c, ReadLaw& read
   };
   mc.name = r.string("material", "name", mc.name);
   check_name("material.name", mc.name, "\"" + mc.name + "\"");
-  mc.mixing = r.choice("material", "mixing", mc.mixing, mixing_choices());
+  mc.mixing = r.choice("material", "mixing", mc.mixing, enum_choices<MixingRule>(mixing_names));
   mc.lever_arm = r.choice("material", "lever_arm", mc.lever_arm, enum_choices<LeverArm>(lever_arm_names));
   auto known = [&]() {
     std::vector<std::string> k;

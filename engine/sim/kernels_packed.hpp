@@ -107,13 +107,12 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
     };
     if constexpr (!Tiled)
       if (n > 0)  // a short tail repeats its last contact: its lanes read these
-        for (int c = 0; c < D; ++c)
-          for (int q = n; q < n + 3; ++q) qd[c][q] = qd[c][n - 1];
-    if constexpr (Wide && !Tiled)
-      if (n > 0)
         for (int q = n; q < n + 3; ++q) {
-          qrl[q] = qrl[n - 1];
-          qrh[q] = qrh[n - 1];
+          for (int c = 0; c < D; ++c) qd[c][q] = qd[c][n - 1];
+          if constexpr (Wide) {
+            qrl[q] = qrl[n - 1];
+            qrh[q] = qrh[n - 1];
+          }
         }
     for (int s = 0; s < evaluated; s += 4) {
       const int m = std::min(4, evaluated - s);
@@ -321,11 +320,9 @@ GRAINFLOW_INLINE bool GRAINFLOW_PACKED_KERNEL(const SlotForceArgs<D>& a, const t
       const __m256i lane_row = _mm256_add_epi32(_mm256_set1_epi32(static_cast<int>(i)), off);
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qk + n), _mm256_maskz_compress_epi32(queued, slots));
       for (int c = 0; c < D; ++c) _mm512_storeu_pd(qd[c] + n, _mm512_maskz_compress_pd(queued, dc[c]));
-      if constexpr (Wide) {
-        _mm256_storeu_si256(reinterpret_cast<__m256i*>(qj + n), _mm256_maskz_compress_epi32(queued, j));
-        _mm512_storeu_pd(qrl + n, _mm512_maskz_compress_pd(queued, ri));
-        _mm512_storeu_pd(qrh + n, _mm512_maskz_compress_pd(queued, rj));
-      }
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(qj + n), _mm256_maskz_compress_epi32(queued, j));
+      _mm512_storeu_pd(qrl + n, _mm512_maskz_compress_pd(queued, ri));
+      _mm512_storeu_pd(qrh + n, _mm512_maskz_compress_pd(queued, rj));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qi + n), _mm256_maskz_compress_epi32(queued, lane_row));
       _mm256_storeu_si256(reinterpret_cast<__m256i*>(qo + no), _mm256_maskz_compress_epi32(open, slots));
       if constexpr (Tiled) {
